@@ -1,0 +1,1 @@
+"""Controllers designed on quadsim's derived models (never on MuJoCo internals)."""

@@ -1,0 +1,182 @@
+"""Vehicle parameters, read from the MJCF: the model file is the only place they are written.
+
+``VehicleParams.from_model`` checks that the compiled model is a plus-configuration quadrotor in the thesis's
+rotor order (rotor 1 on -x, 2 on +y, 3 on +x, 4 on -y, reaction-torque signs -, +, -, +) and refuses anything else
+with a message that says what is wrong, so that the mixer and the derived models can rely on that layout.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+ROTOR_NAMES = ("rotor1", "rotor2", "rotor3", "rotor4")
+# Unit arm directions (body x, y) of rotors 1..4 and the sign of each rotor's reaction torque about body z.
+ROTOR_DIRECTIONS = ((-1.0, 0.0), (0.0, 1.0), (1.0, 0.0), (0.0, -1.0))
+YAW_SIGNS = (-1.0, 1.0, -1.0, 1.0)
+ISA_AIR_DENSITY = 1.225
+"""kg/m^3, International Standard Atmosphere at sea level; used when a model has no ``air_density`` numeric."""
+
+
+class VehicleModelError(ValueError):
+    """The MJCF is not a vehicle quadsim can fly (with the reason in the message)."""
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Physical parameters of a plus-configuration quadrotor (SI units, body frame z up).
+
+    Attributes:
+        mass: kg.
+        inertia: principal moments (Jx, Jy, Jz) about the body axes, kg m^2.
+        arm: distance d from the centre of mass to each rotor axis, m.
+        yaw_coeff: Cd, reaction torque about body z per newton of rotor thrust, m (thesis Eq. 2.30).
+        thrust_min, thrust_max: per-rotor thrust limits, N.
+        rotor_radius: m, for the momentum-theory power of thesis Eq. 2.24.
+        air_density: kg/m^3.
+        gravity: magnitude of gravitational acceleration, m/s^2 (acting along world -z).
+    """
+
+    mass: float
+    inertia: tuple[float, float, float]
+    arm: float
+    yaw_coeff: float
+    thrust_min: float
+    thrust_max: float
+    rotor_radius: float
+    air_density: float
+    gravity: float
+
+    @property
+    def hover_thrust(self) -> float:
+        """Collective thrust that balances gravity, m g (N)."""
+        return self.mass * self.gravity
+
+    @property
+    def hover_rotor_thrust(self) -> float:
+        """Per-rotor thrust at hover, m g / 4 (N)."""
+        return self.hover_thrust / 4.0
+
+    @property
+    def rotor_disc_area(self) -> float:
+        """Area swept by one rotor, m^2."""
+        return math.pi * self.rotor_radius**2
+
+    def scaled(self, mass_scale: float = 1.0, inertia_scale: float = 1.0) -> "VehicleParams":
+        """A copy with mass and inertia multiplied by the given factors (model mismatch)."""
+        return dataclasses.replace(
+            self,
+            mass=self.mass * mass_scale,
+            inertia=tuple(j * inertia_scale for j in self.inertia),
+        )
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel) -> "VehicleParams":
+        """Read the parameters from a compiled MuJoCo model (vehicle alone or in a scene)."""
+        body = vehicle_body_id(model)
+        if not np.allclose(model.body_ipos[body], 0.0, atol=1e-9):
+            raise VehicleModelError("the vehicle body's centre of mass must be at its frame origin")
+        if not np.allclose(np.abs(model.body_iquat[body]), [1.0, 0.0, 0.0, 0.0], atol=1e-9):
+            raise VehicleModelError("the vehicle body's principal inertia axes must be its frame axes")
+        children = [b for b in range(model.nbody) if model.body_parentid[b] == body and b != body]
+        if any(model.body_subtreemass[b] > 0.0 for b in children):
+            raise VehicleModelError("the vehicle must be one rigid body (a child body carries mass)")
+
+        actuators = rotor_actuator_ids(model)
+        positions, cds, limits = [], [], []
+        for i, act in enumerate(actuators):
+            name = ROTOR_NAMES[i]
+            if model.actuator_trntype[act] != mujoco.mjtTrn.mjTRN_SITE:
+                raise VehicleModelError(f"actuator {name} must act on a site")
+            site = model.actuator_trnid[act, 0]
+            if model.site_bodyid[site] != body:
+                raise VehicleModelError(f"actuator {name}'s site must be on the vehicle body")
+            if not np.allclose(np.abs(model.site_quat[site]), [1.0, 0.0, 0.0, 0.0], atol=1e-9):
+                raise VehicleModelError(f"site of {name} must be aligned with the body axes")
+            gear = model.actuator_gear[act]
+            if not np.allclose(gear[:5], [0.0, 0.0, 1.0, 0.0, 0.0], atol=1e-12):
+                raise VehicleModelError(f"actuator {name}: gear must be '0 0 1 0 0 c' (thrust along z, yaw torque c)")
+            if math.copysign(1.0, gear[5]) != YAW_SIGNS[i] or gear[5] == 0.0:
+                sign = "negative" if YAW_SIGNS[i] < 0 else "positive"
+                raise VehicleModelError(f"actuator {name}: yaw gear must be {sign} (plus layout, thesis Eq. 2.30)")
+            if not model.actuator_ctrllimited[act]:
+                raise VehicleModelError(f"actuator {name} needs a ctrlrange (its thrust limits in N)")
+            positions.append(model.site_pos[site][:2])
+            cds.append(abs(gear[5]))
+            limits.append(tuple(model.actuator_ctrlrange[act]))
+
+        arm = float(np.mean([np.hypot(*p) for p in positions]))
+        for i, p in enumerate(positions):
+            expected = arm * np.array(ROTOR_DIRECTIONS[i])
+            if not np.allclose(p, expected, atol=1e-6 * max(arm, 1.0)):
+                raise VehicleModelError(
+                    f"{ROTOR_NAMES[i]} is at body (x, y) = ({p[0]:.4g}, {p[1]:.4g}); the plus layout needs "
+                    f"({expected[0]:.4g}, {expected[1]:.4g}) (rotor 1 on -x, 2 on +y, 3 on +x, 4 on -y)"
+                )
+        if max(cds) - min(cds) > 1e-12 * max(cds):
+            raise VehicleModelError("all rotors must have the same yaw coefficient |gear[5]|")
+        if len(set(limits)) != 1:
+            raise VehicleModelError("all rotors must have the same ctrlrange")
+        thrust_min, thrust_max = limits[0]
+        if thrust_min < 0.0 or thrust_max <= thrust_min:
+            raise VehicleModelError("rotor ctrlrange must be [Tmin, Tmax] with 0 <= Tmin < Tmax (N)")
+
+        gravity = model.opt.gravity
+        if not np.allclose(gravity[:2], 0.0) or gravity[2] >= 0.0:
+            raise VehicleModelError("gravity must point along world -z")
+
+        return cls(
+            mass=float(model.body_subtreemass[body]),
+            inertia=tuple(float(j) for j in model.body_inertia[body]),
+            arm=arm,
+            yaw_coeff=float(cds[0]),
+            thrust_min=float(thrust_min),
+            thrust_max=float(thrust_max),
+            rotor_radius=_rotor_radius(model),
+            air_density=_numeric(model, "air_density", ISA_AIR_DENSITY),
+            gravity=float(-gravity[2]),
+        )
+
+
+def vehicle_body_id(model: mujoco.MjModel) -> int:
+    """Id of the one body with a free joint."""
+    free = [model.jnt_bodyid[j] for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    if len(free) != 1:
+        raise VehicleModelError(f"the model must have exactly one free-floating body, found {len(free)}")
+    return int(free[0])
+
+
+def rotor_actuator_ids(model: mujoco.MjModel) -> list[int]:
+    """Actuator ids of rotor1..rotor4, in rotor order."""
+    ids = []
+    for name in ROTOR_NAMES:
+        act = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+        if act < 0:
+            raise VehicleModelError(f"the model has no actuator named {name} (rotor1..rotor4 are required)")
+        ids.append(act)
+    if model.nu != 4:
+        raise VehicleModelError(f"the model must have exactly the four rotor actuators, found {model.nu}")
+    return ids
+
+
+def _rotor_radius(model: mujoco.MjModel) -> float:
+    radii = []
+    for name in ROTOR_NAMES:
+        geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{name}_disc")
+        if geom < 0 or model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_CYLINDER:
+            raise VehicleModelError(f"the model needs a cylinder geom {name}_disc (its radius is the rotor radius)")
+        radii.append(float(model.geom_size[geom][0]))
+    if max(radii) - min(radii) > 1e-12:
+        raise VehicleModelError("all rotor discs must have the same radius")
+    return radii[0]
+
+
+def _numeric(model: mujoco.MjModel, name: str, default: float) -> float:
+    idx = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
+    if idx < 0:
+        return default
+    return float(model.numeric_data[model.numeric_adr[idx]])

@@ -1,0 +1,258 @@
+"""Three plants behind one interface: MuJoCo rigid-body physics, the thesis's nonlinear ODE, and the linear model.
+
+Every plant takes the four rotor thrust commands (N), holds them for a number of physics steps, and reports the
+thesis 12-state. The plant, not the controller, owns model mismatch (``quadsim.world.Mismatch``): the simulated
+vehicle may be heavier, have more inertia, weaker rotors or a rotor lag, while controllers keep the nominal model.
+All three take a world-frame wind force on the centre of mass. Only the MuJoCo plant has a ground.
+
+A plant raises ``PlantFault`` when a flight cannot go on (a hard ground impact, a physics-engine instability).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from quadsim import state as S
+from quadsim.dynamics import rigid_state, rk4_step, thesis_state
+from quadsim.linear import hover_model, zoh_matrices
+from quadsim.mixer import Mixer, wrench_of
+from quadsim.params import VehicleParams, rotor_actuator_ids, vehicle_body_id
+from quadsim.status import PlantFault, Status
+from quadsim.world import Mismatch, build_world, floor_height, geom_bottom
+
+PLANT_KINDS = ("mujoco", "nonlinear", "linear")
+
+CRASH_SPEED = 2.0
+"""m/s: touching the ground while descending faster than this is a crash (and any touch by a non-landing geom)."""
+
+
+class Plant(Protocol):
+    """What the simulation loop needs from a plant."""
+
+    kind: str
+    physics_dt: float
+    params: VehicleParams
+    """The simulated vehicle's parameters, mismatch included."""
+
+    def reset(self, x0: np.ndarray, thrusts: np.ndarray) -> None:
+        """Place the vehicle at thesis state x0 with rotors delivering ``thrusts`` (N)."""
+
+    def advance(self, thrusts: np.ndarray, force_W: np.ndarray, nsteps: int) -> None:
+        """Hold rotor thrust commands (N) and a world-frame force (N) for nsteps physics steps."""
+
+    def read_state(self, out: np.ndarray) -> np.ndarray:
+        """Write the thesis 12-state into ``out`` and return it."""
+
+
+class MujocoPlant:
+    """Full rigid-body physics in MuJoCo, with ground contact.
+
+    The 12-state is read from the free joint: position and world-frame velocity directly, ZYX Euler angles from
+    the quaternion (wxyz), Euler rates from the body angular velocity by thesis Eq. 2.9.
+    """
+
+    kind = "mujoco"
+
+    def __init__(self, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None):
+        nominal = VehicleParams.from_model(build_world(model_path))
+        self.model = build_world(model_path, mismatch, physics_dt)
+        self.data = mujoco.MjData(self.model)
+        self.physics_dt = float(self.model.opt.timestep)
+        self.params = nominal.scaled(mismatch.mass_scale, mismatch.inertia_scale)
+        self.mismatch = mismatch
+        self._body = vehicle_body_id(self.model)
+        self._actuators = np.array(rotor_actuator_ids(self.model))
+        if not np.array_equal(self._actuators, np.arange(4)):
+            raise ValueError("actuators rotor1..rotor4 must be the model's first four actuators, in order")
+        self._qadr = int(self.model.jnt_qposadr[self.model.body_jntadr[self._body]])
+        self._vadr = int(self.model.jnt_dofadr[self.model.body_jntadr[self._body]])
+        self._floor = floor_height(self.model)
+        self._landing = self._landing_geoms()
+        self._vehicle_geoms = {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == self._body}
+        self._warnings = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                          mujoco.mjtWarning.mjWARN_BADQVEL)
+        self._zdot = 0.0
+
+    def _landing_geoms(self) -> set[int]:
+        """Collision geoms whose bottom touches the floor when the vehicle stands level (its landing gear)."""
+        data = mujoco.MjData(self.model)
+        data.qpos[self._qadr:self._qadr + 7] = [0, 0, 0, 1, 0, 0, 0]
+        mujoco.mj_kinematics(self.model, data)
+        return {
+            g for g in range(self.model.ngeom)
+            if self.model.geom_bodyid[g] == self._body and self.model.geom_contype[g] | self.model.geom_conaffinity[g]
+            and geom_bottom(self.model, data, g) <= self._floor + 1e-3
+        }
+
+    def reset(self, x0: np.ndarray, thrusts: np.ndarray) -> None:
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        px, vx, py, vy, pz, vz, phi, phidot, theta, thetadot, psi, psidot = (float(v) for v in x0)
+        d.qpos[self._qadr:self._qadr + 7] = (px, py, pz, *S.euler_to_quat(phi, theta, psi))
+        d.qvel[self._vadr:self._vadr + 6] = (vx, vy, vz, *S.euler_rates_to_body_rates(phi, theta, phidot, thetadot, psidot))
+        d.ctrl[:4] = thrusts
+        if m.na:
+            d.act[:4] = thrusts
+        mujoco.mj_forward(m, d)
+        self._zdot = vz
+
+    def advance(self, thrusts: np.ndarray, force_W: np.ndarray, nsteps: int) -> None:
+        d = self.data
+        d.ctrl[:4] = thrusts
+        d.xfrc_applied[self._body, :3] = force_W
+        mujoco.mj_step(self.model, d, nsteps)
+        for w in self._warnings:
+            if d.warning[w].number:
+                raise PlantFault(Status.DIVERGED, f"MuJoCo reported {mujoco.mjtWarning(w).name} (unstable simulation)")
+        if d.ncon:
+            self._check_contacts()
+        self._zdot = float(d.qvel[self._vadr + 2])
+
+    def _check_contacts(self) -> None:
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            for g in (c.geom1, c.geom2):
+                if g not in self._vehicle_geoms:
+                    continue
+                if g not in self._landing:
+                    name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom {g}"
+                    raise PlantFault(Status.CRASHED, f"{name} hit the ground")
+                if self._zdot < -CRASH_SPEED:
+                    raise PlantFault(Status.CRASHED, f"touched down at {-self._zdot:.1f} m/s (limit {CRASH_SPEED} m/s)")
+
+    def read_state(self, out: np.ndarray) -> np.ndarray:
+        px, py, pz, qw, qx, qy, qz = self.data.qpos[self._qadr:self._qadr + 7].tolist()
+        vx, vy, vz, p, q, r = self.data.qvel[self._vadr:self._vadr + 6].tolist()
+        phi, theta, psi = S.quat_to_euler(qw, qx, qy, qz)
+        phidot, thetadot, psidot = S.body_rates_to_euler_rates(phi, theta, p, q, r)
+        out[:] = (px, vx, py, vy, pz, vz, phi, phidot, theta, thetadot, psi, psidot)
+        return out
+
+
+class NonlinearPlant:
+    """The thesis's nonlinear ODE (``quadsim.dynamics``) integrated by fixed-step RK4 at the physics step.
+
+    A rotor lag is solved in closed form inside each step; there is no ground.
+    """
+
+    kind = "nonlinear"
+
+    def __init__(self, nominal: VehicleParams, mismatch: Mismatch = Mismatch(), physics_dt: float = 0.002):
+        self.params = nominal.scaled(mismatch.mass_scale, mismatch.inertia_scale)
+        self.physics_dt = float(physics_dt)
+        self.mismatch = mismatch
+        self._scale = mismatch.thrust_scale
+        tau = mismatch.motor_tau
+        self._lag_half = math.exp(-0.5 * physics_dt / tau) if tau > 0 else 0.0
+        self._lag_full = math.exp(-physics_dt / tau) if tau > 0 else 0.0
+        self._s: list[float] = [0.0] * 12
+        self._f: list[float] = [0.0] * 4
+
+    def reset(self, x0: np.ndarray, thrusts: np.ndarray) -> None:
+        self._s = rigid_state(x0)
+        self._f = [float(v) for v in thrusts]
+
+    def advance(self, thrusts: np.ndarray, force_W: np.ndarray, nsteps: int) -> None:
+        cmd = [float(v) for v in thrusts]
+        force = [float(v) for v in force_W]
+        arm, cd, k, params, h = self.params.arm, self.params.yaw_coeff, self._scale, self.params, self.physics_dt
+        s, f = self._s, self._f
+        if self.mismatch.motor_tau > 0.0:
+            eh, ef = self._lag_half, self._lag_full
+            for _ in range(nsteps):
+                fh = [c + (fi - c) * eh for c, fi in zip(cmd, f)]
+                f1 = [c + (fi - c) * ef for c, fi in zip(cmd, f)]
+                w0 = wrench_of(k * f[0], k * f[1], k * f[2], k * f[3], arm, cd)
+                wh = wrench_of(k * fh[0], k * fh[1], k * fh[2], k * fh[3], arm, cd)
+                w1 = wrench_of(k * f1[0], k * f1[1], k * f1[2], k * f1[3], arm, cd)
+                s = rk4_step(s, w0, wh, w1, params, force, h)
+                f = f1
+        else:
+            w = wrench_of(k * cmd[0], k * cmd[1], k * cmd[2], k * cmd[3], arm, cd)
+            for _ in range(nsteps):
+                s = rk4_step(s, w, w, w, params, force, h)
+            f = cmd
+        self._s, self._f = s, f
+
+    def read_state(self, out: np.ndarray) -> np.ndarray:
+        return thesis_state(self._s, out)
+
+
+class LinearPlant:
+    """The hover linearization itself, stepped exactly (zero-order hold over the physics steps).
+
+    The plant's own mass and inertia (mismatch included) set its matrices; gravity enters as the affine term
+    -B u_op so that a heavier plant sinks under the nominal hover thrust. A rotor lag adds four states.
+    """
+
+    kind = "linear"
+
+    def __init__(self, nominal: VehicleParams, mismatch: Mismatch = Mismatch(), physics_dt: float = 0.002):
+        self.params = nominal.scaled(mismatch.mass_scale, mismatch.inertia_scale)
+        self.physics_dt = float(physics_dt)
+        self.mismatch = mismatch
+        model = hover_model(self.params)
+        mix = Mixer.from_params(self.params).matrix * mismatch.thrust_scale
+        E = np.zeros((S.NX, 3))
+        E[S.VELOCITY, :] = np.eye(3) / self.params.mass
+        lag = mismatch.motor_tau > 0.0
+        n = S.NX + (4 if lag else 0)
+        Ac = np.zeros((n, n))
+        Bc = np.zeros((n, 8))  # inputs: 4 thrust commands, 3 wind force, 1 constant
+        Ac[:S.NX, :S.NX] = model.A
+        if lag:
+            Ac[:S.NX, S.NX:] = model.B @ mix
+            Ac[S.NX:, S.NX:] = -np.eye(4) / mismatch.motor_tau
+            Bc[S.NX:, :4] = np.eye(4) / mismatch.motor_tau
+        else:
+            Bc[:S.NX, :4] = model.B @ mix
+        Bc[:S.NX, 4:7] = E
+        Bc[:S.NX, 7] = -model.B @ model.u_op
+        self._Ac, self._Bc = Ac, Bc
+        self._lag = lag
+        self._xi = np.zeros(n)
+        self._v = np.zeros(8)
+        self._v[7] = 1.0
+        self._steps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def _transition(self, nsteps: int) -> tuple[np.ndarray, np.ndarray]:
+        if nsteps not in self._steps:
+            self._steps[nsteps] = zoh_matrices(self._Ac, self._Bc, nsteps * self.physics_dt)
+        return self._steps[nsteps]
+
+    def reset(self, x0: np.ndarray, thrusts: np.ndarray) -> None:
+        self._xi[:S.NX] = x0
+        if self._lag:
+            self._xi[S.NX:] = thrusts
+
+    def advance(self, thrusts: np.ndarray, force_W: np.ndarray, nsteps: int) -> None:
+        Ad, Bd = self._transition(nsteps)
+        self._v[:4] = thrusts
+        self._v[4:7] = force_W
+        self._xi = Ad @ self._xi + Bd @ self._v
+
+    def read_state(self, out: np.ndarray) -> np.ndarray:
+        out[:] = self._xi[:S.NX]
+        return out
+
+
+def make_plant(kind: str, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None) -> Plant:
+    """The plant of a kind ("mujoco", "nonlinear" or "linear") for a vehicle MJCF.
+
+    The ODE plants take their nominal parameters from the same MJCF, so all three fly the same vehicle.
+    """
+    if kind == "mujoco":
+        return MujocoPlant(model_path, mismatch, physics_dt)
+    nominal_model = build_world(model_path)
+    nominal = VehicleParams.from_model(nominal_model)
+    dt = float(nominal_model.opt.timestep) if physics_dt is None else physics_dt
+    if kind == "nonlinear":
+        return NonlinearPlant(nominal, mismatch, dt)
+    if kind == "linear":
+        return LinearPlant(nominal, mismatch, dt)
+    raise ValueError(f"unknown plant kind {kind!r} (expected one of {', '.join(PLANT_KINDS)})")

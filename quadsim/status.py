@@ -1,0 +1,26 @@
+"""How a flight ended."""
+
+from __future__ import annotations
+
+from enum import Enum
+
+
+class Status(str, Enum):
+    """Outcome of a flight. A flight that ends early is a result, not an exception."""
+
+    COMPLETED = "completed"
+    CRASHED = "crashed"        # hit the ground hard, or tilted past 90 degrees
+    DIVERGED = "diverged"      # non-finite or runaway state or command, or a physics-engine instability
+    INTERRUPTED = "interrupted"  # stopped by the user (Ctrl-C)
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class PlantFault(Exception):
+    """Raised by a plant when the flight cannot go on; carries the status and a one-line reason."""
+
+    def __init__(self, status: Status, reason: str):
+        super().__init__(reason)
+        self.status = status
+        self.reason = reason

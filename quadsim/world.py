@@ -1,0 +1,128 @@
+"""Building the MuJoCo world that a flight runs in: the vehicle MJCF, a floor, and any plant mismatch.
+
+A vehicle file (``models/quadrotor_plus.xml``) holds only the vehicle. If the file has no ground plane (a scene
+file such as ``models/scene.xml`` has one), a floor is added at the height of the vehicle's lowest collision
+point, so that the state z = 0 means "standing on the ground" whatever the vehicle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from quadsim.params import ROTOR_NAMES, vehicle_body_id
+from quadsim.resources import models_dir
+
+FLOOR_NAME = "floor"
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """How the simulated vehicle differs from the nominal one that controllers are designed on.
+
+    Attributes:
+        mass_scale: factor on the vehicle's mass (> 0).
+        inertia_scale: factor on all three principal moments of inertia (> 0).
+        thrust_scale: each rotor delivers this fraction of its commanded thrust and yaw torque (> 0).
+        motor_tau: time constant of a first-order lag from commanded to delivered thrust, s (>= 0; 0 = none).
+    """
+
+    mass_scale: float = 1.0
+    inertia_scale: float = 1.0
+    thrust_scale: float = 1.0
+    motor_tau: float = 0.0
+
+
+def available_models() -> list[str]:
+    """Names of the shipped MJCF files (without .xml)."""
+    return sorted(p.stem for p in models_dir().glob("*.xml"))
+
+
+def resolve_model(model: str, base_dir: Path | None = None) -> Path:
+    """Path of an MJCF given a shipped model's name or a file path (relative paths against ``base_dir``).
+
+    Raises FileNotFoundError naming the shipped models when nothing matches.
+    """
+    as_path = Path(model)
+    if as_path.suffix == ".xml" or as_path.parent != Path("."):
+        candidate = as_path if as_path.is_absolute() or base_dir is None else base_dir / as_path
+        if candidate.is_file():
+            return candidate
+        raise FileNotFoundError(f"no MJCF file at {candidate}")
+    shipped = models_dir() / f"{model}.xml"
+    if shipped.is_file():
+        return shipped
+    raise FileNotFoundError(f"unknown vehicle model {model!r} (shipped: {', '.join(available_models())})")
+
+
+def floor_height(model: mujoco.MjModel) -> float:
+    """World z (m) of the vehicle's lowest collision point with the vehicle's origin at z = 0, level."""
+    data = mujoco.MjData(model)
+    body = vehicle_body_id(model)
+    qadr = model.jnt_qposadr[model.body_jntadr[body]]
+    data.qpos[qadr:qadr + 7] = [0, 0, 0, 1, 0, 0, 0]
+    mujoco.mj_kinematics(model, data)
+    lowest = np.inf
+    for g in range(model.ngeom):
+        if model.geom_bodyid[g] != body or (model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0):
+            continue
+        lowest = min(lowest, geom_bottom(model, data, g))
+    if not np.isfinite(lowest):
+        raise ValueError("the vehicle has no collision geoms to stand on")
+    return float(lowest)
+
+
+def geom_bottom(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> float:
+    """Lowest world z of a geom (exact for spheres, capsules and boxes; bounding sphere otherwise)."""
+    z = data.geom_xpos[g][2]
+    size = model.geom_size[g]
+    R = data.geom_xmat[g].reshape(3, 3)
+    kind = model.geom_type[g]
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return z - size[0]
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return z - abs(R[2, 2]) * size[1] - size[0]
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return z - float(np.abs(R[2, :]) @ size)
+    return z - model.geom_rbound[g]
+
+
+def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | None = None) -> mujoco.MjModel:
+    """Compile the world of a vehicle file with the given mismatch applied to the simulated vehicle.
+
+    Args:
+        path: vehicle or scene MJCF.
+        mismatch: scale factors and rotor lag (see ``Mismatch``).
+        timestep: physics step in s; ``None`` keeps the file's.
+    """
+    spec = mujoco.MjSpec.from_file(str(path))
+    nominal = spec.compile()
+    if not any(g.type == mujoco.mjtGeom.mjGEOM_PLANE for g in spec.worldbody.geoms):
+        spec.worldbody.add_geom(
+            name=FLOOR_NAME,
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[0.0, 0.0, 0.05],
+            pos=[0.0, 0.0, floor_height(nominal)],
+            rgba=[0.25, 0.3, 0.35, 1.0],
+        )
+        spec.worldbody.add_light(pos=[0.0, 0.0, 5.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+
+    body = spec.bodies[vehicle_body_id(nominal)]
+    body.mass *= mismatch.mass_scale
+    body.inertia = np.asarray(body.inertia) * mismatch.inertia_scale
+    for name in ROTOR_NAMES:
+        act = spec.actuator(name)
+        if act is None:
+            continue  # VehicleParams.from_model reports the missing actuator with a clear message
+        act.gear = np.asarray(act.gear) * mismatch.thrust_scale
+        if mismatch.motor_tau > 0.0:
+            act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+            dynprm = np.zeros(len(act.dynprm))
+            dynprm[0] = mismatch.motor_tau
+            act.dynprm = dynprm
+    if timestep is not None:
+        spec.option.timestep = timestep
+    return spec.compile()

@@ -1,0 +1,23 @@
+"""Shared fixtures: the shipped vehicle, its compiled world and its parameters."""
+
+from __future__ import annotations
+
+import pytest
+
+from quadsim.params import VehicleParams
+from quadsim.world import build_world, resolve_model
+
+
+@pytest.fixture(scope="session")
+def vehicle_path():
+    return resolve_model("quadrotor_plus")
+
+
+@pytest.fixture(scope="session")
+def world(vehicle_path):
+    return build_world(vehicle_path)
+
+
+@pytest.fixture(scope="session")
+def params(world):
+    return VehicleParams.from_model(world)

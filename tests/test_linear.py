@@ -1,0 +1,58 @@
+"""Derived linear models: analytic hover linearization vs MuJoCo, ZOH vs python-control, subsystems."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from quadsim import state as S
+from quadsim.fdlinear import mujoco_hover_model
+from quadsim.linear import (attitude_model, discretize, hover_model, translation_model, xy_model,
+                            z_model)
+
+
+def test_hover_model_signs_and_values(params):
+    model = hover_model(params)
+    g, m = params.gravity, params.mass
+    assert model.A[S.XDOT, S.THETA] == pytest.approx(g)     # xddot = g theta
+    assert model.A[S.YDOT, S.PHI] == pytest.approx(-g)      # yddot = -g phi
+    assert np.count_nonzero(model.A) == 8                   # six integrator chains plus the two couplings
+    assert model.B[S.ZDOT, 0] == pytest.approx(1 / m)
+    assert np.diag(model.B[[S.PHIDOT, S.THETADOT, S.PSIDOT], 1:]) == pytest.approx(1 / np.array(params.inertia))
+    assert np.count_nonzero(model.B) == 4
+    assert model.u_op == pytest.approx([m * g, 0, 0, 0])
+
+
+def test_analytic_model_equals_mujoco_finite_differences(world, params):
+    model = hover_model(params)
+    A_mj, B_mj = mujoco_hover_model(world)
+    assert np.abs(A_mj - model.A).max() < 1e-6 * np.abs(model.A).max()
+    assert np.abs(B_mj - model.B).max() < 1e-6 * np.abs(model.B).max()
+
+
+@pytest.mark.parametrize("dt", [0.002, 0.01, 0.1])
+def test_zoh_discretization_matches_python_control(params, dt):
+    model = hover_model(params)
+    ours = discretize(model, dt)
+    theirs = control.c2d(control.ss(model.A, model.B, model.C, np.zeros((12, 4))), dt, method="zoh")
+    assert ours.A == pytest.approx(theirs.A, abs=1e-12)
+    assert ours.B == pytest.approx(theirs.B, abs=1e-12)
+    assert ours.dt == dt and ours.u_op == pytest.approx(model.u_op)
+
+
+def test_subsystems_are_the_thesis_models_with_signs_fixed(params):
+    g, m = params.gravity, params.mass
+    Jx, Jy, Jz = params.inertia
+    xy = xy_model(params)  # Eq. 3.1, inputs [phi, theta]
+    assert xy.B == pytest.approx(np.array([[0, 0], [0, g], [0, 0], [-g, 0]]))
+    assert xy.A == pytest.approx(np.array([[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]]))
+    z = z_model(params)  # Eq. 3.2
+    assert z.B == pytest.approx(np.array([[0], [1 / m]])) and z.u_op == pytest.approx([m * g])
+    att = attitude_model(params)  # Eq. 3.3
+    assert att.B[[1, 3, 5]] == pytest.approx(np.diag([1 / Jx, 1 / Jy, 1 / Jz]))
+    tr = translation_model(params)  # model 2's translation, inputs [phi, theta, T]
+    assert tr.B == pytest.approx(np.array([[0, 0, 0], [0, g, 0], [0, 0, 0], [-g, 0, 0], [0, 0, 0], [0, 0, 1 / m]]))
+    assert list(tr.state_index) == [S.X, S.XDOT, S.Y, S.YDOT, S.Z, S.ZDOT]
+    with pytest.raises(ValueError, match="already discrete"):
+        discretize(discretize(hover_model(params), 0.1), 0.1)

@@ -1,0 +1,74 @@
+"""Mixer: MuJoCo's own actuator wrench equals the thesis mixer; round trip; prioritized saturation."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from quadsim.mixer import Mixer
+from quadsim.state import euler_to_quat, rotation_matrix
+
+
+@pytest.fixture()
+def mixer(params):
+    return Mixer.from_params(params)
+
+
+def test_mujoco_actuator_wrench_equals_thesis_formulas(world, params):
+    d, cd = params.arm, params.yaw_coeff
+    rng = np.random.default_rng(7)
+    data = mujoco.MjData(world)
+    for _ in range(20):
+        T = rng.uniform(0.0, params.thrust_max, 4)
+        phi, theta, psi = rng.uniform(-0.6, 0.6, 3)
+        data.qpos[:7] = [0.0, 0.0, 1.0, *euler_to_quat(phi, theta, psi)]
+        data.ctrl[:] = T
+        mujoco.mj_forward(world, data)
+        force_W, torque_B = data.qfrc_actuator[:3], data.qfrc_actuator[3:6]
+        # thesis Eq. 2.28-2.31 in the body frame; the free joint's rotational dofs are body-frame
+        assert torque_B == pytest.approx([d * (T[1] - T[3]), d * (T[0] - T[2]), cd * (-T[0] + T[1] - T[2] + T[3])], abs=1e-12)
+        assert force_W == pytest.approx(rotation_matrix(phi, theta, psi) @ [0.0, 0.0, T.sum()], abs=1e-12)
+
+
+def test_round_trip(mixer):
+    rng = np.random.default_rng(3)
+    T = rng.uniform(0.0, 6.0, (50, 4))
+    assert mixer.thrusts(mixer.wrench(T)) == pytest.approx(T, abs=1e-12)
+    for t in T:
+        out, saturated = mixer.allocate(mixer.wrench(t))
+        assert not saturated
+        assert out == pytest.approx(t, abs=1e-12)
+
+
+def test_yaw_is_given_up_first(mixer, params):
+    T = params.hover_thrust
+    request = np.array([T, 0.05, -0.08, 2.0])  # yaw far beyond reach
+    out, saturated = mixer.allocate(request)
+    assert saturated
+    assert np.all(out >= params.thrust_min - 1e-12) and np.all(out <= params.thrust_max + 1e-12)
+    got = mixer.wrench(out)
+    assert got[:3] == pytest.approx(request[:3], abs=1e-12)  # thrust, roll and pitch delivered exactly
+    assert 0.0 < got[3] < request[3]  # as much yaw as is left, in the requested direction
+
+
+def test_collective_thrust_gives_way_to_roll_and_pitch(mixer, params):
+    Tmax = params.thrust_max
+    request = np.array([4.0 * Tmax, 0.3, 0.0, 0.0])  # more thrust than the rotors have, with a roll torque
+    out, saturated = mixer.allocate(request)
+    assert saturated
+    got = mixer.wrench(out)
+    assert got[1] == pytest.approx(0.3, abs=1e-12)  # roll kept
+    # the most thrust that leaves room for it: pair (2, 4) gives up 2 |tau_x| / (2 d)
+    assert got[0] == pytest.approx(4.0 * Tmax - 0.3 / params.arm, abs=1e-9)
+    assert out.max() == pytest.approx(Tmax)
+
+
+def test_impossible_roll_is_clipped_on_its_own_pair(mixer, params):
+    request = np.array([params.hover_thrust, 5.0, 0.01, 0.0])
+    out, saturated = mixer.allocate(request)
+    assert saturated
+    got = mixer.wrench(out)
+    assert got[1] == pytest.approx(params.arm * params.thrust_max)  # the largest roll torque one pair can give
+    assert got[2] == pytest.approx(0.01)  # pitch untouched
+    assert np.all(out >= -1e-12) and np.all(out <= params.thrust_max + 1e-12)

@@ -1,0 +1,79 @@
+"""The MJCF vehicle and scene: compile, step cleanly, hover, stand on the floor."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from quadsim.params import VehicleModelError, VehicleParams
+from quadsim.resources import models_dir
+from quadsim.world import floor_height, build_world
+
+
+def _warnings(data):
+    return {mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(data.warning) if w.number}
+
+
+def test_hummingbird_parameters_read_from_the_mjcf(params):
+    assert params.mass == pytest.approx(0.68)
+    assert params.inertia == pytest.approx((0.007, 0.007, 0.012))
+    assert params.arm == pytest.approx(0.17)
+    assert params.yaw_coeff == pytest.approx(0.016)
+    assert (params.thrust_min, params.thrust_max) == pytest.approx((0.0, 8.54858e-6 * 838**2), abs=1e-3)
+    assert params.rotor_radius == pytest.approx(0.1)
+    assert params.gravity == pytest.approx(9.81)
+    assert params.air_density == pytest.approx(1.225)
+
+
+def test_random_thrusts_inside_ctrlrange_step_without_warnings(world, params):
+    data = mujoco.MjData(world)
+    mujoco.mj_resetDataKeyframe(world, data, world.key("hover").id)
+    rng = np.random.default_rng(1)
+    for _ in range(3000):  # 6 s at 2 ms, new random thrusts every step, contact with the floor included
+        data.ctrl[:] = rng.uniform(params.thrust_min, params.thrust_max, 4)
+        mujoco.mj_step(world, data)
+    assert _warnings(data) == {}
+    assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+
+
+def test_hover_keyframe_is_an_equilibrium(world, params):
+    key = world.key("hover")
+    assert key.ctrl == pytest.approx(np.full(4, params.hover_rotor_thrust), abs=1e-4)
+    data = mujoco.MjData(world)
+    mujoco.mj_resetDataKeyframe(world, data, key.id)
+    start = data.qpos.copy()
+    mujoco.mj_step(world, data, 1000)  # 2 s
+    assert np.linalg.norm(data.qpos[:3] - start[:3]) < 1e-3
+    assert np.abs(data.qpos[3:] - start[3:]).max() < 1e-6
+
+
+def test_state_z_zero_stands_on_the_floor_in_scene_and_built_world(world):
+    scene = mujoco.MjModel.from_xml_path(str(models_dir() / "scene.xml"))
+    floor = mujoco.mj_name2id(scene, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    assert scene.geom_pos[floor][2] == pytest.approx(floor_height(world), abs=1e-9)
+    for model in (scene, world):
+        data = mujoco.MjData(model)
+        for z, contacts in ((1e-4, 0), (-1e-6, 4)):  # just above: airborne; just below: on its four feet
+            data.qpos[:7] = [0, 0, z, 1, 0, 0, 0]
+            mujoco.mj_forward(model, data)
+            assert data.ncon == contacts
+            assert all(abs(data.contact[i].dist + 1e-6) < 1e-9 for i in range(data.ncon))
+            feet = {model.geom(data.contact[i].geom[j]).name for i in range(data.ncon) for j in (0, 1)}
+            assert feet <= {"floor", "foot1", "foot2", "foot3", "foot4"}
+
+
+def test_rotor_sites_are_a_plus_layout_with_rotor1_on_minus_x(world):
+    pos = {f"rotor{i}": world.site(f"rotor{i}").pos[:2] for i in range(1, 5)}
+    assert pos["rotor1"] == pytest.approx([-0.17, 0.0])
+    assert pos["rotor2"] == pytest.approx([0.0, 0.17])
+    assert pos["rotor3"] == pytest.approx([0.17, 0.0])
+    assert pos["rotor4"] == pytest.approx([0.0, -0.17])
+
+
+def test_a_model_with_rotors_in_another_order_is_refused(tmp_path, vehicle_path):
+    text = vehicle_path.read_text().replace('site name="rotor1" pos="-0.17 0 0.025"', 'site name="rotor1" pos="0.17 0 0.025"')
+    bad = tmp_path / "swapped.xml"
+    bad.write_text(text)
+    with pytest.raises(VehicleModelError, match="rotor1 is at body"):
+        VehicleParams.from_model(build_world(bad))

@@ -1,0 +1,127 @@
+"""The three plants: the ODE is MuJoCo's physics, the linear model agrees to first order, mismatch and wind act."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from quadsim import state as S
+from quadsim.mixer import Mixer
+from quadsim.plant import LinearPlant, MujocoPlant, NonlinearPlant, make_plant
+from quadsim.status import PlantFault, Status
+from quadsim.world import Mismatch
+
+CONTROL_DT = 0.01
+
+
+def doublet(plant, amplitude, params, duration=1.0, force=(0.0, 0.0, 0.0)):
+    """Open loop from hover at 1 m: a 0.1 s + 0.1 s torque doublet on all three axes; states every 10 ms."""
+    mixer = Mixer.from_params(params)
+    x0 = np.zeros(12)
+    x0[S.Z] = 1.0
+    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
+    nsub = round(CONTROL_DT / plant.physics_dt)
+    out, states = np.zeros(12), []
+    for k in range(round(duration / CONTROL_DT)):
+        t = k * CONTROL_DT
+        s = 1.0 if t < 0.1 else (-1.0 if t < 0.2 else 0.0)
+        wrench = np.array([params.hover_thrust * (1 + 2 * amplitude * s), 0.7 * amplitude * s, amplitude * s, 0.3 * amplitude * s])
+        thrusts, saturated = mixer.allocate(wrench)
+        assert not saturated
+        plant.advance(thrusts, np.asarray(force), nsub)
+        states.append(plant.read_state(out).copy())
+    return np.array(states)
+
+
+def test_nonlinear_ode_is_mujocos_rigid_body_physics(vehicle_path, params):
+    """With MuJoCo's RK4 at the same step, the thesis's ODE (typos fixed) and MuJoCo agree to round-off."""
+    mj = MujocoPlant(vehicle_path)
+    mj.model.opt.integrator = 1  # mjINT_RK4
+    ode = NonlinearPlant(params)
+    a = doublet(mj, 0.05, params, force=(0.3, -0.2, 0.1))
+    b = doublet(ode, 0.05, params, force=(0.3, -0.2, 0.1))
+    assert np.abs(a[:, S.ATTITUDE]).max() > 0.05  # a real manoeuvre, not a hover
+    assert np.abs(a - b).max() < 1e-8
+
+
+def test_mujoco_default_integrator_stays_close_to_the_ode(vehicle_path, params):
+    a = doublet(MujocoPlant(vehicle_path), 0.05, params)
+    b = doublet(NonlinearPlant(params), 0.05, params)
+    assert np.abs(a[:, S.ATTITUDE] - b[:, S.ATTITUDE]).max() < 2e-3  # rad; semi-implicit Euler at 2 ms
+    assert np.abs(a[:, S.POSITION] - b[:, S.POSITION]).max() < 2e-3  # m
+
+
+def test_linear_model_agrees_to_first_order_and_departs_for_large_manoeuvres(params):
+    errors = []
+    for amplitude in (0.005, 0.05):
+        lin = doublet(LinearPlant(params), amplitude, params)
+        ode = doublet(NonlinearPlant(params), amplitude, params)
+        errors.append(np.abs(lin[:, S.POSITION] - ode[:, S.POSITION]).max())
+    small, large = errors
+    assert small < 5e-4  # m, for attitude excursions under 0.01 rad
+    assert large > 5e-3  # m, for excursions of about 0.07 rad
+    assert 50 < large / small < 200  # the error is second order: 10x the amplitude, about 100x the error
+
+
+@pytest.mark.parametrize("kind", ["mujoco", "nonlinear", "linear"])
+def test_a_heavier_plant_sinks_under_nominal_hover_thrust(vehicle_path, params, kind):
+    plant = make_plant(kind, vehicle_path, Mismatch(mass_scale=1.2))
+    x0 = np.zeros(12)
+    x0[S.Z] = 1.0
+    hover = np.full(4, params.hover_rotor_thrust)  # nominal: what a controller designed on 0.68 kg commands
+    plant.reset(x0, hover)
+    plant.advance(hover, np.zeros(3), 250)  # 0.5 s
+    z = plant.read_state(np.zeros(12))[S.Z]
+    expected_drop = 0.5 * params.gravity * (1 - 1 / 1.2) * 0.5**2
+    assert 1.0 - z == pytest.approx(expected_drop, rel=0.02)
+
+
+@pytest.mark.parametrize("kind", ["mujoco", "nonlinear", "linear"])
+def test_weak_rotors_lag_and_wind(vehicle_path, params, kind):
+    """thrust_scale, motor_tau and a wind force each act as their closed forms say (vertical and x axes)."""
+    tau, scale, extra, wind = 0.05, 0.9, 1.0, 0.2
+    plant = make_plant(kind, vehicle_path, Mismatch(thrust_scale=scale, motor_tau=tau))
+    x0 = np.zeros(12)
+    x0[S.Z] = 1.0
+    hover = params.hover_rotor_thrust
+    plant.reset(x0, np.full(4, hover / scale))  # delivering exactly the hover thrust
+    t = 0.2
+    plant.advance(np.full(4, hover / scale + extra), np.array([wind, 0.0, 0.0]), round(t / plant.physics_dt))
+    x = plant.read_state(np.zeros(12))
+    # delivered extra thrust 4*scale*extra*(1 - exp(-t/tau)): zdot = 4 scale extra / m * (t - tau (1 - e^{-t/tau}))
+    zdot = 4 * scale * extra / params.mass * (t - tau * (1 - math.exp(-t / tau)))
+    assert x[S.ZDOT] == pytest.approx(zdot, rel=0.01)
+    assert x[S.XDOT] == pytest.approx(wind / params.mass * t, rel=0.01)
+
+
+@pytest.mark.parametrize("kind", ["mujoco", "nonlinear", "linear"])
+def test_more_inertia_turns_slower(vehicle_path, params, kind):
+    plant = make_plant(kind, vehicle_path, Mismatch(inertia_scale=2.0))
+    x0 = np.zeros(12)
+    x0[S.Z] = 1.0
+    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
+    thrusts, _ = Mixer.from_params(params).allocate(np.array([params.hover_thrust, 0.01, 0.0, 0.0]))
+    plant.advance(thrusts, np.zeros(3), 50)  # 0.1 s of roll torque
+    phi = plant.read_state(np.zeros(12))[S.PHI]
+    assert phi == pytest.approx(0.5 * 0.01 / (2 * params.inertia[0]) * 0.1**2, rel=0.02)
+
+
+def test_mujoco_ground_holds_a_resting_vehicle_and_a_drop_is_a_crash(vehicle_path):
+    plant = MujocoPlant(vehicle_path)
+    plant.reset(np.zeros(12), np.zeros(4))
+    plant.advance(np.zeros(4), np.zeros(3), 500)  # 1 s with rotors off, standing on its feet
+    assert abs(plant.read_state(np.zeros(12))[S.Z]) < 1e-3
+    x0 = np.zeros(12)
+    x0[S.Z] = 1.0
+    plant.reset(x0, np.zeros(4))
+    with pytest.raises(PlantFault) as fault:
+        for _ in range(100):
+            plant.advance(np.zeros(4), np.zeros(3), 5)
+    assert fault.value.status is Status.CRASHED and "touched down" in fault.value.reason
+
+
+def test_unknown_plant_kind_is_refused(vehicle_path):
+    with pytest.raises(ValueError, match="unknown plant kind 'quantum'"):
+        make_plant("quantum", vehicle_path)
