@@ -10,6 +10,7 @@ import json
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -23,6 +24,16 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not value > 0.0 or not np.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
     return value
 
 
@@ -83,12 +94,180 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     return 0
 
 
+def _options(pairs: Sequence[str]) -> dict:
+    from quadsim.flight import parse_option_value
+
+    out = {}
+    for pair in pairs or ():
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise UserError(f"--option {pair!r}: expected KEY=VALUE (e.g. max_position=0.05 or model3.max_position=0.05)")
+        out[key.strip()] = parse_option_value(value.strip())
+    return out
+
+
+def _out_dir(args: argparse.Namespace, default: str) -> Path:
+    return Path(args.out) if args.out else Path("runs") / default
+
+
+def _progress_bar(total: int, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="sample", leave=False, disable=None, file=sys.stderr)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from quadsim.artifacts import write_json
+    from quadsim.flight import prepare_flight
+    from quadsim.metrics import metrics
+    from quadsim.report import run_summary
+    from quadsim.scenario import load_scenario
+    from quadsim.sim import fly
+
+    scenario = load_scenario(args.scenario)
+    flight = prepare_flight(scenario, controller=args.controller, plant=args.plant, rate_hz=args.rate,
+                            seed=args.seed, options=_options(args.option))
+    for warning in flight.warnings:
+        print(f"quadsim: warning: {warning}", file=sys.stderr)
+    out = _out_dir(args, f"{scenario.title}-{flight.controller_name}-{flight.plant.kind}")
+    bar = _progress_bar(flight.n_samples, f"{flight.controller_name} on {flight.plant.kind}")
+    last = [0]
+
+    def progress(done: int, total: int) -> None:
+        bar.update(done - last[0])
+        last[0] = done
+
+    run = fly(flight, progress)
+    bar.close()
+    document = metrics(run)
+    write_json(out / "metrics.json", document)
+    print(run_summary(document))
+    print(f"  wrote {out / 'metrics.json'}")
+    return _exit_code([run])
+
+
+def _exit_code(runs) -> int:
+    from quadsim.status import Status
+
+    statuses = {r.status for r in runs}
+    if Status.INTERRUPTED in statuses:
+        return 130
+    if statuses & {Status.CRASHED, Status.DIVERGED}:
+        return 3
+    return 0
+
+
+def _names(text: str | None, known: Sequence[str], what: str) -> list[str] | None:
+    if text is None:
+        return None
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise UserError(f"--{what}: expected a comma-separated list of names")
+    return names
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from controllers import registry
+    from quadsim.artifacts import write_json
+    from quadsim.compare import compare
+    from quadsim.metrics import metrics
+    from quadsim.plant import PLANT_KINDS
+    from quadsim.report import compare_table
+    from quadsim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    controllers = _names(args.controllers, registry.names(), "controllers") or registry.names()
+    plants = _names(args.plants, PLANT_KINDS, "plants") or list(PLANT_KINDS)
+    for p in plants:
+        if p not in PLANT_KINDS:
+            raise UserError(f"--plants: unknown plant {p!r} (expected {', '.join(PLANT_KINDS)})")
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(controllers) * len(plants), desc=f"compare {scenario.title}", unit="run", leave=False,
+               disable=None, file=sys.stderr)
+
+    def on_run(run) -> None:
+        bar.set_postfix_str(f"{run.controller} on {run.plant}: {run.status}")
+        bar.update(1)
+
+    runs = compare(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed, options=_options(args.option),
+                   on_run=on_run)
+    bar.close()
+    rows = [metrics(r) for r in runs]
+    document = {"scenario": scenario.title, "controllers": controllers, "plants": plants, "runs": rows}
+    out = _out_dir(args, f"compare-{scenario.title}")
+    write_json(out / "compare.json", document)
+    if args.json:
+        import json
+
+        from quadsim.artifacts import json_safe
+
+        print(json.dumps(json_safe(document)))
+    else:
+        axes = list(runs[0].referenced) if runs else []
+        print(compare_table(rows, axes))
+        print(f"\nwrote {out / 'compare.json'}")
+    return _exit_code(runs)
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from quadsim.scenario import available_scenarios
+
+    shipped = available_scenarios()
+    width = max(len(n) for n in shipped) if shipped else 0
+    for name, path in shipped.items():
+        print(f"{name:<{width}}  {_first_comment(path)}")
+    return 0
+
+
+def _first_comment(path: Path) -> str:
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if line.startswith("#"):
+            return line.lstrip("# ").strip()
+    return ""
+
+
+def cmd_controllers(args: argparse.Namespace) -> int:
+    from controllers import registry
+
+    width = max(len(e.name) for e in registry.REGISTRY)
+    for e in registry.REGISTRY:
+        aliases = f" (also: {', '.join(e.aliases)})" if e.aliases else ""
+        print(f"{e.name:<{width}}  {e.summary}, {e.default_rate_hz:g} Hz by default{aliases}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="quadsim",
         description="Fly linear quadrotor controllers on the hover model, its nonlinear ODE and MuJoCo physics.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--rate", type=_positive_float, help="control rate in Hz (default: scenario, else controller)")
+    common.add_argument("--seed", type=_non_negative_int, help="random seed (default: the scenario's)")
+    common.add_argument("--out", help="output folder (default: runs/<name>)")
+    common.add_argument("--option", action="append", metavar="KEY=VALUE",
+                        help="controller option, e.g. max_position=0.05 or model3.max_position=0.05 (repeatable)")
+
+    run = sub.add_parser("run", parents=[common], help="fly one scenario with one controller")
+    run.add_argument("scenario", help="scenario file or shipped scenario name (see 'quadsim scenarios')")
+    run.add_argument("--controller", help="controller name (default: the scenario's; see 'quadsim controllers')")
+    run.add_argument("--plant", choices=("mujoco", "nonlinear", "linear"), help="plant (default: the scenario's)")
+    run.set_defaults(func=cmd_run)
+
+    cmp = sub.add_parser("compare", parents=[common], help="fly every controller on every plant, print a table")
+    cmp.add_argument("scenario", help="scenario file or shipped scenario name")
+    cmp.add_argument("--controllers", help="comma-separated controller names (default: all)")
+    cmp.add_argument("--plants", help="comma-separated plants (default: linear,nonlinear,mujoco)")
+    cmp.add_argument("--json", action="store_true", help="print compare.json to stdout instead of the table")
+    cmp.set_defaults(func=cmd_compare)
+
+    sc = sub.add_parser("scenarios", help="list the shipped scenarios")
+    sc.set_defaults(func=cmd_scenarios)
+    ct = sub.add_parser("controllers", help="list the controllers")
+    ct.set_defaults(func=cmd_controllers)
 
     lin = sub.add_parser("linearize", help="print the hover model's A and B, analytic and from MuJoCo")
     lin.add_argument("--json", action="store_true", help="print one JSON object instead of tables")

@@ -74,9 +74,16 @@ class MujocoPlant:
         self._floor = floor_height(self.model)
         self._landing = self._landing_geoms()
         self._vehicle_geoms = {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == self._body}
-        self._warnings = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
-                          mujoco.mjtWarning.mjWARN_BADQVEL)
         self._zdot = 0.0
+        # views into MjData, cached: attribute access builds a new array wrapper every time
+        d = self.data
+        self._ctrl = d.ctrl[:4]
+        self._force = d.xfrc_applied[self._body, :3]
+        self._qpos = d.qpos[self._qadr:self._qadr + 7]
+        self._qvel = d.qvel[self._vadr:self._vadr + 6]
+        self._warning_counts = d.warning.number
+        self._unstable = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                                            mujoco.mjtWarning.mjWARN_BADQVEL)]
 
     def _landing_geoms(self) -> set[int]:
         """Collision geoms whose bottom touches the floor when the vehicle stands level (its landing gear)."""
@@ -103,15 +110,16 @@ class MujocoPlant:
 
     def advance(self, thrusts: np.ndarray, force_W: np.ndarray, nsteps: int) -> None:
         d = self.data
-        d.ctrl[:4] = thrusts
-        d.xfrc_applied[self._body, :3] = force_W
+        self._ctrl[:] = thrusts
+        self._force[:] = force_W
         mujoco.mj_step(self.model, d, nsteps)
-        for w in self._warnings:
-            if d.warning[w].number:
+        counts = self._warning_counts
+        for w in self._unstable:
+            if counts[w]:
                 raise PlantFault(Status.DIVERGED, f"MuJoCo reported {mujoco.mjtWarning(w).name} (unstable simulation)")
         if d.ncon:
             self._check_contacts()
-        self._zdot = float(d.qvel[self._vadr + 2])
+        self._zdot = float(self._qvel[2])
 
     def _check_contacts(self) -> None:
         for i in range(self.data.ncon):
@@ -126,8 +134,8 @@ class MujocoPlant:
                     raise PlantFault(Status.CRASHED, f"touched down at {-self._zdot:.1f} m/s (limit {CRASH_SPEED} m/s)")
 
     def read_state(self, out: np.ndarray) -> np.ndarray:
-        px, py, pz, qw, qx, qy, qz = self.data.qpos[self._qadr:self._qadr + 7].tolist()
-        vx, vy, vz, p, q, r = self.data.qvel[self._vadr:self._vadr + 6].tolist()
+        px, py, pz, qw, qx, qy, qz = self._qpos.tolist()
+        vx, vy, vz, p, q, r = self._qvel.tolist()
         phi, theta, psi = S.quat_to_euler(qw, qx, qy, qz)
         phidot, thetadot, psidot = S.body_rates_to_euler_rates(phi, theta, p, q, r)
         out[:] = (px, vx, py, vy, pz, vz, phi, phidot, theta, thetadot, psi, psidot)

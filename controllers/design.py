@@ -1,0 +1,131 @@
+"""Optimal-control design tools shared by the controllers: weights, LQR, DLQR and their checks.
+
+A design that cannot be computed (a non-positive-definite R, an unstabilizable pair, a Riccati solve that fails
+or yields an unstable loop) raises ``DesignError`` with a message that says which and why, before any flight.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import numpy as np
+import scipy.linalg
+from pydantic import BaseModel, ConfigDict, Field
+
+Positive = Annotated[float, Field(gt=0.0)]
+
+
+class DesignError(ValueError):
+    """A controller design that cannot be computed; the message says why."""
+
+
+class BrysonWeights(BaseModel):
+    """Bryson's rule: each weight is 1 / (largest acceptable value)^2 of its state error or input deviation.
+
+    Defaults suit a vehicle of the Hummingbird's size (m = 0.68 kg, d = 0.17 m, Tmax = 6 N per rotor): a 0.1 m
+    position error costs as much as a 2 N thrust deviation or a 0.3 N m roll torque.
+    """
+
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
+    max_position: Positive = 0.1
+    """m, x y z error"""
+    max_velocity: Positive = 0.5
+    """m/s"""
+    max_angle: Positive = 0.2
+    """rad, phi theta error (and attitude commands of the cascaded models)"""
+    max_yaw: Positive = 0.2
+    """rad, psi error"""
+    max_rate: Positive = 1.0
+    """rad/s, Euler-rate error"""
+    max_thrust: Positive = 2.0
+    """N, deviation of collective thrust from hover"""
+    max_torque: Positive = 0.3
+    """N m, roll and pitch torque"""
+    max_yaw_torque: Positive = 0.05
+    """N m, yaw torque"""
+    weights: Literal["bryson", "thesis"] = "bryson"
+    """'bryson' (these maxima) or 'thesis' (Q = C'C on the six position-like states, R = I, as in the thesis)"""
+    q: Annotated[list[Positive], Field(min_length=1)] | None = None
+    """explicit diagonal of Q for the design's states, overriding the rule"""
+    r: Annotated[list[Positive], Field(min_length=1)] | None = None
+    """explicit diagonal of R for the design's inputs"""
+
+    def limit(self, name: str) -> float:
+        """Largest acceptable value of a state or input, by its name."""
+        table = {
+            "x": self.max_position, "y": self.max_position, "z": self.max_position,
+            "xdot": self.max_velocity, "ydot": self.max_velocity, "zdot": self.max_velocity,
+            "phi": self.max_angle, "theta": self.max_angle, "psi": self.max_yaw,
+            "phidot": self.max_rate, "thetadot": self.max_rate, "psidot": self.max_rate,
+            "T": self.max_thrust, "tau_x": self.max_torque, "tau_y": self.max_torque, "tau_z": self.max_yaw_torque,
+        }
+        return table[name]
+
+    def matrices(self, states: tuple[str, ...], inputs: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """(Q, R) for a design model with these state and input names."""
+        if self.weights == "thesis":
+            position_like = {"x", "y", "z", "phi", "theta", "psi"}
+            Q = np.diag([1.0 if s in position_like else 0.0 for s in states])
+            R = np.eye(len(inputs))
+        else:
+            Q = np.diag([1.0 / self.limit(s) ** 2 for s in states])
+            R = np.diag([1.0 / self.limit(u) ** 2 for u in inputs])
+        if self.q is not None:
+            if len(self.q) != len(states):
+                raise DesignError(f"q needs {len(states)} entries ({', '.join(states)}), got {len(self.q)}")
+            Q = np.diag(self.q)
+        if self.r is not None:
+            if len(self.r) != len(inputs):
+                raise DesignError(f"r needs {len(inputs)} entries ({', '.join(inputs)}), got {len(self.r)}")
+            R = np.diag(self.r)
+        return Q, R
+
+
+def _check_weights(Q: np.ndarray, R: np.ndarray) -> None:
+    if not np.allclose(Q, Q.T) or np.linalg.eigvalsh(Q).min() < -1e-12:
+        raise DesignError("Q must be symmetric positive semi-definite")
+    if not np.allclose(R, R.T) or np.linalg.eigvalsh(R).min() <= 0.0:
+        raise DesignError("R must be symmetric positive definite")
+
+
+def _check_stabilizable(A: np.ndarray, B: np.ndarray, discrete: bool) -> None:
+    """PBH test: every eigenvalue that is not strictly stable must be controllable."""
+    n = A.shape[0]
+    for lam in np.linalg.eigvals(A):
+        unstable = abs(lam) >= 1.0 - 1e-9 if discrete else lam.real >= -1e-9
+        if unstable and np.linalg.matrix_rank(np.hstack([A - lam * np.eye(n), B]), tol=1e-9) < n:
+            raise DesignError(f"(A, B) is not stabilizable: mode {lam:.3g} cannot be moved by the inputs")
+
+
+def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous LQR (CARE): K = R^-1 B' P minimising int x'Qx + u'Ru dt, u = -K x. Returns (K, P)."""
+    _check_weights(Q, R)
+    _check_stabilizable(A, B, discrete=False)
+    try:
+        P = scipy.linalg.solve_continuous_are(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f"continuous Riccati equation has no stabilizing solution ({exc}); "
+                          "every unstable or marginal mode must be weighted in Q") from None
+    K = np.linalg.solve(R, B.T @ P)
+    _check_closed_loop(np.linalg.eigvals(A - B @ K), discrete=False)
+    return K, P
+
+
+def dlqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Discrete LQR (DARE): K = (R + B'PB)^-1 B'PA minimising sum x'Qx + u'Ru, u = -K x. Returns (K, P)."""
+    _check_weights(Q, R)
+    _check_stabilizable(A, B, discrete=True)
+    try:
+        P = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f"discrete Riccati equation has no stabilizing solution ({exc}); "
+                          "every unstable or marginal mode must be weighted in Q") from None
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    _check_closed_loop(np.linalg.eigvals(A - B @ K), discrete=True)
+    return K, P
+
+
+def _check_closed_loop(eigs: np.ndarray, discrete: bool) -> None:
+    worst = np.abs(eigs).max() if discrete else eigs.real.max()
+    if (discrete and worst >= 1.0) or (not discrete and worst >= 0.0):
+        raise DesignError(f"the design's closed loop is not stable (worst eigenvalue {worst:.3g})")

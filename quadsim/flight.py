@@ -1,0 +1,224 @@
+"""Assembling a flight from a scenario: vehicle, plant, controller, reference, noise and wind, all before take-off.
+
+Everything that can be wrong with the input is found here and reported as a one-line ``UserError`` naming the
+file and key, so that a flight that starts has nothing left to refuse.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from controllers import registry
+from controllers.base import Controller, DesignContext, NoiseLevels
+from quadsim import state as S
+from quadsim.errors import UserError
+from quadsim.mixer import Mixer
+from quadsim.params import VehicleModelError, VehicleParams
+from quadsim.plant import Plant, make_plant
+from quadsim.reference import FigureEight, KeyframeAxis, Reference, Trajectory
+from quadsim.scenario import ReferenceSpec, Scenario
+from quadsim.world import Mismatch, build_world, resolve_model
+
+SAMPLE_DT_TARGET = 0.01
+"""s: rows of a Run are at most this far apart, whatever the controller's rate (a divisor of its period)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Flight:
+    """A flight ready to fly (see ``quadsim.sim.fly``).
+
+    Attributes:
+        scenario: the validated scenario (with command-line overrides applied).
+        controller_name: registry name of the controller.
+        plant: the simulated vehicle; controller: designed on ``params``; mixer: nominal rotor limits.
+        params: the nominal vehicle parameters.
+        rate_hz: control rate; sample_dt: s between recorded samples; updates_every: samples per control update;
+        physics_steps: physics steps per sample; n_samples: samples in the whole flight.
+        trajectory: reference at sample_dt, padded beyond the end for the controller's preview.
+        x0: initial state; noise: (updates, 12) measurement noise; wind: (n_samples, 3) force in N.
+    """
+
+    scenario: Scenario
+    controller_name: str
+    plant: Plant
+    controller: Controller
+    mixer: Mixer
+    params: VehicleParams
+    rate_hz: float
+    sample_dt: float
+    updates_every: int
+    physics_steps: int
+    n_samples: int
+    trajectory: Trajectory
+    x0: np.ndarray
+    noise: np.ndarray
+    wind: np.ndarray
+    warnings: tuple[str, ...] = field(default=())
+
+
+def build_reference(spec: ReferenceSpec, params: VehicleParams) -> Reference:
+    """The scenario's reference: each axis through the waypoints that name it, plus a figure-eight.
+
+    An axis interpolates between the waypoints that name it, holds its first value before the first of them and
+    its last value after the last; waypoints that do not name it do not affect it.
+    """
+    axes: dict[str, KeyframeAxis] = {}
+    for axis in S.AXES:
+        named = [(w.t, getattr(w, axis)) for w in spec.waypoints if getattr(w, axis) is not None]
+        if named:
+            times, values = zip(*named)
+            axes[axis] = KeyframeAxis(tuple(times), tuple(values), spec.interpolation)
+    eight = None
+    if spec.figure_eight is not None:
+        f = spec.figure_eight
+        eight = FigureEight(f.start, f.period, f.cycles, (f.size[0], f.size[1]), f.ramp or f.period / 2)
+    return Reference(axes=axes, figure_eight=eight, params=params)
+
+
+def wind_samples(scenario: Scenario, t: np.ndarray) -> np.ndarray:
+    """(len(t), 3) world-frame wind force at the sample times: the constant force plus active gusts (N)."""
+    force = np.tile(np.asarray(scenario.wind.force, dtype=float), (len(t), 1))
+    for gust in scenario.wind.gusts:
+        active = (t >= gust.t) & (t < gust.t + gust.duration)
+        force[active] += gust.force
+    return force
+
+
+def parse_option_value(text: str) -> Any:
+    """A command-line option value as TOML (``0.05``, ``[1, 2]``, ``"daqp"``), else the bare string."""
+    import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _controller_options(scenario: Scenario, entry: registry.ControllerEntry,
+                        cli_options: Mapping[str, Any]) -> Any:
+    where = str(scenario.source or "<scenario>")
+    tables = scenario.controller.option_tables
+    for key in tables:
+        try:
+            registry.lookup(key)
+        except UserError:
+            hint = difflib.get_close_matches(key, registry.names(), n=1)
+            extra = f" (did you mean {hint[0]!r}?)" if hint else f"; controllers: {', '.join(registry.names())}"
+            raise UserError(f"{where}: controller.{key}: not a controller's option table{extra}") from None
+    from_file = tables.get(entry.name, {})
+    registry.parse_options(entry, from_file, where, f"controller.{entry.name}.")
+    mine = {}
+    for key, value in cli_options.items():
+        owner, _, name = key.rpartition(".")
+        if not owner or registry.lookup(owner).name == entry.name:
+            mine[name] = value
+    return registry.parse_options(entry, {**from_file, **mine}, "--option", "")
+
+
+def _timing(scenario: Scenario, rate_hz: float, where: str) -> tuple[float, int, int, int]:
+    """(sample_dt, updates_every, physics_steps per sample, n_samples) for a rate; refuses impossible rates."""
+    dt = scenario.plant.physics_dt
+    steps = 1.0 / (rate_hz * dt)
+    per_update = round(steps)
+    if per_update < 1 or abs(steps - per_update) > 1e-6 * steps:
+        raise UserError(
+            f"{where}: controller rate {rate_hz:g} Hz is not a whole number of physics steps of {dt:g} s "
+            f"(1 / (rate * physics_dt) = {steps:.4g}); try {1.0 / (max(per_update, 1) * dt):g} Hz"
+        )
+    per_sample = math.gcd(per_update, max(1, round(SAMPLE_DT_TARGET / dt)))
+    sample_dt = per_sample * dt
+    n_samples = max(1, math.ceil(scenario.duration / sample_dt - 1e-9))
+    return sample_dt, per_update // per_sample, per_sample, n_samples
+
+
+def prepare_flight(
+    scenario: Scenario,
+    controller: str | None = None,
+    plant: str | None = None,
+    rate_hz: float | None = None,
+    seed: int | None = None,
+    options: Mapping[str, Any] | None = None,
+) -> Flight:
+    """Everything a flight needs, from a scenario and optional command-line overrides.
+
+    Args:
+        scenario: the validated scenario.
+        controller: registry name; default the scenario's ``controller.name``.
+        plant: "mujoco", "nonlinear" or "linear"; default the scenario's ``plant.kind``.
+        rate_hz: control rate; default the scenario's ``controller.rate``, else the controller's own default.
+        seed: random seed; default the scenario's.
+        options: controller options from the command line, ``key`` or ``controller.key`` -> value.
+    """
+    where = str(scenario.source or "<scenario>")
+    overrides: dict[str, dict[str, Any]] = {}
+    if plant is not None:
+        overrides["plant"] = {"kind": plant}
+    if seed is not None:
+        overrides["seed"] = seed  # type: ignore[assignment]
+    if overrides:
+        scenario = scenario.with_overrides(**overrides)
+
+    try:
+        entry = registry.lookup(controller or scenario.controller.name)
+    except UserError as exc:
+        raise UserError(f"--controller: {exc}" if controller else f"{where}: controller.name: {exc}") from None
+    rate = rate_hz or scenario.controller.rate or entry.default_rate_hz
+
+    try:
+        vehicle_path = resolve_model(scenario.vehicle.model, scenario.base_dir)
+        nominal_world = build_world(vehicle_path)
+        params = VehicleParams.from_model(nominal_world)
+    except (FileNotFoundError, VehicleModelError, ValueError) as exc:
+        raise UserError(f"{where}: vehicle.model: {exc}") from None
+
+    sample_dt, updates_every, physics_steps, n_samples = _timing(scenario, rate, where)
+    reference = build_reference(scenario.reference, params)
+    noise_levels = NoiseLevels(**scenario.noise.model_dump())
+    ctx = DesignContext(params=params, rate_hz=rate, free=reference.free, noise=noise_levels,
+                        options=_controller_options(scenario, entry, options or {}))
+    ctrl = registry.build(entry.name, ctx, where)
+    pad = (ctrl.preview + 1) * updates_every
+    trajectory = reference.sample(sample_dt, n_samples + pad)
+
+    p = scenario.plant
+    mismatch = Mismatch(p.mass_scale, p.inertia_scale, p.thrust_scale, p.motor_tau)
+    sim_plant = make_plant(p.kind, vehicle_path, mismatch, p.physics_dt)
+    if p.kind == "mujoco":
+        sim_plant.model.opt.integrator = {"euler": 0, "rk4": 1, "implicitfast": 3}[p.integrator]
+
+    x0 = reference.initial_state()
+    x0[S.POSITION] += scenario.initial.position_offset
+    x0[S.VELOCITY] += scenario.initial.velocity
+    x0[S.ATTITUDE] += scenario.initial.attitude_offset
+
+    rng = np.random.default_rng(scenario.seed)
+    n_updates = math.ceil(n_samples / updates_every)
+    noise = rng.standard_normal((n_updates, S.NX)) * noise_levels.per_state()
+    wind = wind_samples(scenario, trajectory.t[:n_samples])
+
+    return Flight(
+        scenario=scenario, controller_name=entry.name, plant=sim_plant, controller=ctrl,
+        mixer=Mixer.from_params(params), params=params, rate_hz=rate, sample_dt=sample_dt,
+        updates_every=updates_every, physics_steps=physics_steps, n_samples=n_samples, trajectory=trajectory,
+        x0=x0, noise=noise, wind=wind, warnings=tuple(feasibility_warnings(scenario, params, rate)),
+    )
+
+
+def feasibility_warnings(scenario: Scenario, params: VehicleParams, rate_hz: float) -> list[str]:
+    """Legal but physically doubtful settings, said before the flight (the flight still runs)."""
+    p = scenario.plant
+    out = []
+    available = 4 * params.thrust_max * p.thrust_scale
+    needed = params.hover_thrust * p.mass_scale
+    if available <= needed:
+        out.append(f"the rotors deliver at most {available:.3g} N but hovering needs {needed:.3g} N "
+                   f"(thrust_scale {p.thrust_scale:g}, mass_scale {p.mass_scale:g}): the vehicle cannot fly")
+    elif available < 1.3 * needed:
+        out.append(f"thrust margin is only {available / needed:.2f}x the hover thrust: expect saturation")
+    return out

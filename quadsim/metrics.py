@@ -1,0 +1,140 @@
+"""Metrics: plain functions of a Run, gathered into the ``metrics.json`` document.
+
+Errors are scored on the axes the scenario references, over every sample flown. Yaw errors are wrapped.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from quadsim import state as S
+from quadsim.run import Run
+
+POSITION_AXES = ("x", "y", "z")
+
+
+def axis_errors(run: Run) -> dict[str, np.ndarray]:
+    """(K,) tracking error of each referenced axis (m or rad), yaw wrapped into [-pi, pi)."""
+    out = {}
+    for axis in run.referenced:
+        i = S.AXIS_INDEX[axis]
+        e = run.x[:, i] - run.x_ref[:, i]
+        if axis == "psi":
+            e = (e + math.pi) % (2.0 * math.pi) - math.pi
+        out[axis] = e
+    return out
+
+
+def _rms(v: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(v**2))) if v.size else float("nan")
+
+
+def rmse(run: Run) -> dict[str, float]:
+    """RMS error per referenced axis, plus ``position``: RMS of the 3-D error over referenced position axes."""
+    errors = axis_errors(run)
+    out = {a: _rms(e) for a, e in errors.items()}
+    pos = [errors[a] for a in POSITION_AXES if a in errors]
+    if pos and run.samples:
+        out["position"] = float(np.sqrt(np.mean(np.sum(np.square(pos), axis=0))))
+    return out
+
+
+def max_abs_error(run: Run) -> dict[str, float]:
+    """Largest absolute error per referenced axis, plus ``position`` (largest 3-D error norm)."""
+    errors = axis_errors(run)
+    out = {a: float(np.abs(e).max()) if e.size else float("nan") for a, e in errors.items()}
+    pos = [errors[a] for a in POSITION_AXES if a in errors]
+    if pos and run.samples:
+        out["position"] = float(np.sqrt(np.sum(np.square(pos), axis=0)).max())
+    return out
+
+
+def final_position_error(run: Run) -> float:
+    """3-D position error at the last sample over the referenced position axes, m (nan if none)."""
+    errors = axis_errors(run)
+    pos = [errors[a][-1] for a in POSITION_AXES if a in errors and run.samples]
+    return float(np.linalg.norm(pos)) if pos else float("nan")
+
+
+def tilt_deg(run: Run) -> np.ndarray:
+    """(K,) angle between body z and world z, degrees."""
+    c = np.cos(run.x[:, S.PHI]) * np.cos(run.x[:, S.THETA])
+    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def rotor_power(run: Run) -> np.ndarray:
+    """(K,) total ideal rotor power from momentum theory, thesis Eq. 2.24 per rotor: T^1.5 / sqrt(2 rho A), W."""
+    return np.sum(np.clip(run.thrust, 0.0, None) ** 1.5, axis=1) / math.sqrt(2.0 * run.air_density * run.rotor_disc_area)
+
+
+def energy(run: Run) -> float:
+    """Ideal rotor energy over the flight, J (power of the commanded thrusts, held over each sample)."""
+    return float(np.sum(rotor_power(run)) * run.sample_dt)
+
+
+def thrust_variation(run: Run) -> float:
+    """Mean absolute change of the rotor commands between consecutive control updates, N."""
+    commands = run.thrust[run.update_rows[run.update_rows < run.samples]]
+    return float(np.mean(np.abs(np.diff(commands, axis=0)))) if len(commands) > 1 else 0.0
+
+
+def estimate_rmse(run: Run) -> dict[str, float] | None:
+    """RMS of the 3-D position and attitude estimate errors (m, rad), for controllers that estimate."""
+    if run.estimate is None or not run.samples:
+        return None
+    dp = run.estimate[:, S.POSITION] - run.x[:, S.POSITION]
+    da = run.estimate[:, S.ATTITUDE] - run.x[:, S.ATTITUDE]
+    da[:, 2] = (da[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
+    return {"position": float(np.sqrt(np.mean(np.sum(dp**2, axis=1)))),
+            "attitude": float(np.sqrt(np.mean(np.sum(da**2, axis=1))))}
+
+
+def measurement_rmse(run: Run) -> dict[str, float]:
+    """RMS of the 3-D position and attitude measurement errors (m, rad): the noise the controller saw."""
+    dp = run.y[:, S.POSITION] - run.x[:, S.POSITION]
+    da = run.y[:, S.ATTITUDE] - run.x[:, S.ATTITUDE]
+    return {"position": float(np.sqrt(np.mean(np.sum(dp**2, axis=1)))) if run.samples else float("nan"),
+            "attitude": float(np.sqrt(np.mean(np.sum(da**2, axis=1)))) if run.samples else float("nan")}
+
+
+def solve_time_ms(run: Run) -> dict[str, float]:
+    """Median, 99th percentile and maximum controller update time, ms."""
+    if not run.solve_time_s.size:
+        return {"median": float("nan"), "p99": float("nan"), "max": float("nan")}
+    ms = run.solve_time_s * 1e3
+    return {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())}
+
+
+def metrics(run: Run) -> dict[str, Any]:
+    """The metrics.json document of a run."""
+    return {
+        "scenario": run.scenario,
+        "controller": run.controller,
+        "plant": run.plant,
+        "status": str(run.status),
+        "reason": run.reason,
+        "seed": run.seed,
+        "duration_s": run.flown_s,
+        "requested_duration_s": run.duration_s,
+        "physics_dt": run.physics_dt,
+        "control_rate": run.control_rate_hz,
+        "referenced": list(run.referenced),
+        "rmse": rmse(run),
+        "max_abs_error": max_abs_error(run),
+        "final_position_error_m": final_position_error(run),
+        "max_tilt_deg": float(tilt_deg(run).max()) if run.samples else float("nan"),
+        "rotor_thrust_min_N": float(run.thrust.min()) if run.samples else float("nan"),
+        "rotor_thrust_max_N": float(run.thrust.max()) if run.samples else float("nan"),
+        "saturation_fraction": float(np.mean(run.saturated)) if run.saturated.size else 0.0,
+        "thrust_variation_N": thrust_variation(run),
+        "estimate_rmse": estimate_rmse(run),
+        "measurement_rmse": measurement_rmse(run),
+        "energy_J": energy(run),
+        "solve_time_ms": solve_time_ms(run),
+        "wall_time_s": run.wall_time_s,
+        "realtime_factor": run.flown_s / run.wall_time_s if run.wall_time_s > 0 else float("inf"),
+        **{k: v for k, v in run.controller_stats.items()},
+    }

@@ -1,0 +1,56 @@
+"""Human-readable summaries: one run's metrics, and the controllers x plants comparison table."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+UNITS = {"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad", "position": "m"}
+
+
+def _num(v: Any, digits: int = 3) -> str:
+    return "-" if v is None or v != v else f"{v:.{digits}g}"
+
+
+def run_summary(m: dict[str, Any]) -> str:
+    """A few lines describing one run's metrics document."""
+    lines = [
+        f"{m['scenario']}: {m['controller']} on {m['plant']}, {m['duration_s']:.1f} of {m['requested_duration_s']:.1f} s "
+        f"at {m['control_rate']:g} Hz -> {m['status']}" + (f" ({m['reason']})" if m["reason"] else ""),
+        "  RMSE      " + "  ".join(f"{a} {_num(v)} {UNITS[a]}" for a, v in m["rmse"].items()),
+        "  max error " + "  ".join(f"{a} {_num(v)} {UNITS[a]}" for a, v in m["max_abs_error"].items()),
+        f"  final position error {_num(m['final_position_error_m'])} m, max tilt {_num(m['max_tilt_deg'])} deg, "
+        f"rotors {_num(m['rotor_thrust_min_N'])}..{_num(m['rotor_thrust_max_N'])} N, "
+        f"saturated {100 * m['saturation_fraction']:.1f}% of updates",
+        f"  energy {_num(m['energy_J'], 4)} J, thrust variation {_num(m['thrust_variation_N'])} N, "
+        f"controller {_num(m['solve_time_ms']['median'] * 1e3)} us median / {_num(m['solve_time_ms']['p99'] * 1e3)} us p99, "
+        f"{_num(m['realtime_factor'])}x real time",
+    ]
+    if m.get("estimate_rmse"):
+        e, y = m["estimate_rmse"], m["measurement_rmse"]
+        lines.append(f"  estimate error position {_num(e['position'])} m (measured {_num(y['position'])} m), "
+                     f"attitude {_num(e['attitude'])} rad (measured {_num(y['attitude'])} rad)")
+    if "mpc_fallbacks" in m:
+        lines.append(f"  MPC fallbacks: {m['mpc_fallbacks']:g}")
+    return "\n".join(lines)
+
+
+def compare_table(rows: Sequence[dict[str, Any]], axes: Sequence[str]) -> str:
+    """Controllers x plants: RMSE per referenced axis, largest position error, energy, status."""
+    head = ["controller", "plant"] + [f"{a} RMSE [{UNITS[a]}]" for a in axes] + ["max pos err [m]", "energy [J]", "sat %",
+                                                                                "status"]
+    body = []
+    for m in rows:
+        body.append([m["controller"], m["plant"]] + [_num(m["rmse"].get(a)) for a in axes] + [
+            _num(m["max_abs_error"].get("position")), _num(m["energy_J"], 4),
+            f"{100 * m['saturation_fraction']:.1f}", m["status"]])
+    widths = [max(len(str(r[i])) for r in [head] + body) for i in range(len(head))]
+    fmt = lambda r: "  ".join(str(c).ljust(w) if i < 2 else str(c).rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
+    lines = [fmt(head), "  ".join("-" * w for w in widths)]
+    previous = None
+    for r in body:
+        if previous is not None and r[0] != previous:
+            lines.append("")
+        lines.append(fmt(r))
+        previous = r[0]
+    return "\n".join(lines)

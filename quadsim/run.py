@@ -1,0 +1,78 @@
+"""The result of one flight: arrays of what happened, how it ended, and what it cost.
+
+Metrics, recordings and plots are all functions of a ``Run``. Arrays are samples-first: row k is the sample at
+``t[k] = k * sample_dt`` (the state at that instant, and the command held from then until the next sample).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quadsim.status import Status
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """One flight.
+
+    Attributes:
+        scenario, controller, plant: names; seed: the scenario's seed.
+        duration_s: the requested flight time, s (a run that ended early has fewer samples).
+        physics_dt: s; control_rate_hz: Hz; sample_dt: s between rows.
+        t: (K,) s.
+        x: (K, 12) true state (thesis order).
+        x_ref: (K, 12) reference state; referenced: the axes the scenario names; free: unregulated state indices.
+        y: (K, 12) the measurement the controller last saw (noise included).
+        estimate: (K, 12) the controller's state estimate, or None.
+        u: (K, 4) wrench the controller asked for [T, tau_x, tau_y, tau_z] (N, N m).
+        thrust: (K, 4) rotor thrust commands after the mixer (N).
+        wind: (K, 3) world-frame wind force (N).
+        update_rows: (M,) row index of each control update.
+        saturated: (M,) whether the mixer clipped at each control update.
+        solve_time_s: (M,) wall time of each controller update, s.
+        thrust_limits: (min, max) rotor thrust, N.
+        rotor_disc_area: m^2 and air_density: kg/m^3, for the momentum-theory power.
+        status, reason: how the flight ended.
+        wall_time_s: wall time of the loop itself.
+        controller_stats: counters reported by the controller (e.g. mpc_fallbacks).
+    """
+
+    scenario: str
+    controller: str
+    plant: str
+    seed: int
+    duration_s: float
+    physics_dt: float
+    control_rate_hz: float
+    sample_dt: float
+    t: np.ndarray
+    x: np.ndarray
+    x_ref: np.ndarray
+    referenced: tuple[str, ...]
+    free: np.ndarray
+    y: np.ndarray
+    estimate: np.ndarray | None
+    u: np.ndarray
+    thrust: np.ndarray
+    wind: np.ndarray
+    update_rows: np.ndarray
+    saturated: np.ndarray
+    solve_time_s: np.ndarray
+    thrust_limits: tuple[float, float]
+    rotor_disc_area: float
+    air_density: float
+    status: Status
+    reason: str
+    wall_time_s: float
+    controller_stats: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def samples(self) -> int:
+        return len(self.t)
+
+    @property
+    def flown_s(self) -> float:
+        """Simulated time actually flown, s."""
+        return self.samples * self.sample_dt

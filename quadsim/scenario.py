@@ -1,0 +1,333 @@
+"""Scenario files: TOML parsed once into frozen, validated values.
+
+The schema is declared with pydantic (types, ranges, unknown keys refused, non-finite numbers refused); a
+validation failure becomes one ``UserError`` line naming the file, the key and what was expected, with a
+"did you mean" for misspelt keys and choices. See the README's "Scenario files" for every key.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from quadsim.errors import UserError
+from quadsim.resources import scenarios_dir
+
+_STRICT = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
+
+Positive = Annotated[float, Field(gt=0.0)]
+NonNegative = Annotated[float, Field(ge=0.0)]
+Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+
+
+class VehicleSpec(BaseModel):
+    """``[vehicle]``: which MJCF to fly."""
+
+    model_config = _STRICT
+    model: str = "quadrotor_plus"
+    """A shipped model's name (``models/<name>.xml``) or a path relative to the scenario file."""
+
+
+class PlantSpec(BaseModel):
+    """``[plant]``: the simulated vehicle and how it differs from the design model."""
+
+    model_config = _STRICT
+    kind: Literal["mujoco", "nonlinear", "linear"] = "mujoco"
+    mass_scale: Positive = 1.0
+    inertia_scale: Positive = 1.0
+    thrust_scale: Positive = 1.0
+    motor_tau: NonNegative = 0.0
+    """s, time constant of a first-order lag from commanded to delivered rotor thrust."""
+    physics_dt: Annotated[float, Field(gt=0.0, le=0.05)] = 0.002
+    """s, physics step."""
+    integrator: Literal["euler", "implicitfast", "rk4"] = "euler"
+    """MuJoCo's integrator (the mujoco plant only)."""
+
+
+class ControllerSpec(BaseModel):
+    """``[controller]``: the default controller, the update rate, and per-controller option tables.
+
+    ``[controller.model3]``, ``[controller.mpc]``, ...: options of that controller, checked by the controller
+    itself when it is built; they apply whenever that controller flies (also in ``compare``).
+    """
+
+    model_config = ConfigDict(strict=True, extra="allow", frozen=True, allow_inf_nan=False)
+    name: str = "model3"
+    rate: Positive | None = None
+    """Hz; None means each controller's own default (the thesis's 10 Hz for the discrete models)."""
+
+    @model_validator(mode="after")
+    def _extras_are_tables(self) -> "ControllerSpec":
+        for key, value in (self.model_extra or {}).items():
+            if not isinstance(value, dict):
+                raise ValueError(
+                    f"unknown key {key!r} = {value!r}; [controller] takes name, rate and option tables named "
+                    f"after controllers, such as [controller.model3]"
+                )
+        return self
+
+    @property
+    def option_tables(self) -> dict[str, dict[str, Any]]:
+        """Option tables by controller name, as written in the file."""
+        return dict(self.model_extra or {})
+
+
+class Waypoint(BaseModel):
+    """One keyframe: a time and targets for some axes (m, rad)."""
+
+    model_config = _STRICT
+    t: NonNegative
+    x: float | None = None
+    y: float | None = None
+    z: float | None = None
+    phi: float | None = None
+    theta: float | None = None
+    psi: float | None = None
+
+
+class FigureEightSpec(BaseModel):
+    """``[reference.figure_eight]``: a horizontal figure-eight added to x and y."""
+
+    model_config = _STRICT
+    start: NonNegative = 0.0
+    """s, when the vehicle starts moving."""
+    period: Positive = 12.0
+    """s per loop."""
+    cycles: Positive = 1.0
+    size: Annotated[list[NonNegative], Field(min_length=2, max_length=2)] = [1.5, 0.75]
+    """(Lx, Ly), full extents in m."""
+    ramp: Positive | None = None
+    """s to speed up and to slow down; default half a period."""
+
+
+class ReferenceSpec(BaseModel):
+    """``[reference]``: keyframes, their interpolation, and an optional figure-eight."""
+
+    model_config = _STRICT
+    waypoints: Annotated[list[Waypoint], Field(min_length=1)]
+    interpolation: Literal["linear", "smooth", "step"] = "linear"
+    figure_eight: FigureEightSpec | None = None
+
+    @model_validator(mode="after")
+    def _times_increase(self) -> "ReferenceSpec":
+        for i in range(1, len(self.waypoints)):
+            if not self.waypoints[i].t > self.waypoints[i - 1].t:
+                raise ValueError(
+                    f"waypoints[{i}].t = {self.waypoints[i].t:g} must be greater than waypoints[{i - 1}].t = "
+                    f"{self.waypoints[i - 1].t:g} (t strictly increasing)"
+                )
+        return self
+
+
+class Gust(BaseModel):
+    """A wind gust: an extra world-frame force (N) from ``t`` for ``duration`` seconds."""
+
+    model_config = _STRICT
+    t: NonNegative
+    duration: Positive
+    force: Vector3
+
+
+class WindSpec(BaseModel):
+    """``[wind]``: a constant world-frame force on the body (N), plus gusts."""
+
+    model_config = _STRICT
+    force: Vector3 = [0.0, 0.0, 0.0]
+    gusts: list[Gust] = []
+
+
+class NoiseSpec(BaseModel):
+    """``[noise]``: standard deviations of zero-mean Gaussian measurement noise on the 12-state."""
+
+    model_config = _STRICT
+    position: NonNegative = 0.0
+    """m"""
+    velocity: NonNegative = 0.0
+    """m/s"""
+    attitude: NonNegative = 0.0
+    """rad"""
+    rate: NonNegative = 0.0
+    """rad/s"""
+
+
+class InitialSpec(BaseModel):
+    """``[initial]``: where the vehicle starts relative to the reference at t = 0."""
+
+    model_config = _STRICT
+    position_offset: Vector3 = [0.0, 0.0, 0.0]
+    """m"""
+    velocity: Vector3 = [0.0, 0.0, 0.0]
+    """m/s, world frame"""
+    attitude_offset: Vector3 = [0.0, 0.0, 0.0]
+    """(phi, theta, psi) in rad"""
+
+
+class Scenario(BaseModel):
+    """A whole scenario file."""
+
+    model_config = _STRICT
+    name: str | None = None
+    duration: Positive
+    """s of simulated flight."""
+    seed: Annotated[int, Field(ge=0)] = 0
+    vehicle: VehicleSpec = VehicleSpec()
+    plant: PlantSpec = PlantSpec()
+    controller: ControllerSpec = ControllerSpec()
+    reference: ReferenceSpec
+    wind: WindSpec = WindSpec()
+    noise: NoiseSpec = NoiseSpec()
+    initial: InitialSpec = InitialSpec()
+    source: Annotated[Path | None, Field(exclude=True)] = None
+    """The file it was read from (not a TOML key)."""
+
+    @property
+    def title(self) -> str:
+        """The scenario's name: its ``name`` key, else its file's stem."""
+        return self.name or (self.source.stem if self.source else "scenario")
+
+    @property
+    def base_dir(self) -> Path:
+        return self.source.parent if self.source else Path.cwd()
+
+    def with_overrides(self, **sections: dict[str, Any]) -> "Scenario":
+        """A copy with keys of some sections replaced, validated like the file (e.g. ``plant={"kind": "linear"}``)."""
+        data = self.model_dump()
+        for section, values in sections.items():
+            if isinstance(data.get(section), dict):
+                data[section].update(values)
+            else:
+                data[section] = values
+        return _validate(data, self.source)
+
+
+def available_scenarios() -> dict[str, Path]:
+    """Shipped scenarios by name."""
+    return {p.stem: p for p in sorted(scenarios_dir().glob("*.toml"))}
+
+
+def resolve_scenario(name_or_path: str) -> Path:
+    """A scenario file from a path, or a shipped scenario's name (``thesis``)."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise UserError(f"{path}: no such scenario file")
+        return path
+    shipped = available_scenarios()
+    if name_or_path in shipped:
+        return shipped[name_or_path]
+    hint = difflib.get_close_matches(name_or_path, shipped, n=1)
+    suggestion = f" (did you mean {hint[0]!r}?)" if hint else ""
+    raise UserError(f"unknown scenario {name_or_path!r}{suggestion}; shipped: {', '.join(shipped)}")
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read and validate a scenario; any problem is a one-line ``UserError`` naming the file and key."""
+    path = resolve_scenario(str(name_or_path))
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise UserError(f"{path}: invalid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path}: cannot read: {exc}") from None
+    return _validate(data, path)
+
+
+def _validate(data: dict[str, Any], path: Path | None) -> Scenario:
+    try:
+        return Scenario.model_validate({**data, "source": path})
+    except ValidationError as exc:
+        raise UserError(f"{path or '<scenario>'}: {describe_error(exc, Scenario)}") from None
+
+
+def describe_error(exc: ValidationError, root: type[BaseModel]) -> str:
+    """One line for the first error of a pydantic validation: ``key: what was expected``."""
+    errors = exc.errors(include_url=False)
+    err = errors[0]
+    loc = [p for p in err["loc"] if p not in ("function-after",)]
+    key = _key_path(loc)
+    kind, given = err["type"], err.get("input")
+    if kind == "extra_forbidden":
+        known = _fields_at(root, loc[:-1])
+        hint = difflib.get_close_matches(str(loc[-1]), known, n=1)
+        expected = f"did you mean {hint[0]!r}?" if hint else f"expected one of: {', '.join(known)}"
+        text = f"unknown key ({expected})"
+    elif kind == "missing":
+        text = "required key is missing"
+    elif kind == "literal_error":
+        choices = err.get("ctx", {}).get("expected", "")
+        hint = difflib.get_close_matches(str(given), [c.strip(" '") for c in choices.replace(" or ", ",").split(",")], n=1)
+        text = f"expected {choices}, got {given!r}" + (f" (did you mean {hint[0]!r}?)" if hint else "")
+    elif kind == "value_error":
+        text = str(err.get("ctx", {}).get("error", err["msg"]))
+    elif kind in ("model_type", "dict_type"):
+        text = f"must be a table ([section] or {{ key = value }}), got {given!r}"
+    elif kind in ("too_short", "too_long"):
+        ctx = err.get("ctx", {})
+        size = _declared_length(root, loc)
+        if size:
+            text = f"must have {size} items, got {given!r}"
+        elif kind == "too_short":
+            text = f"must have at least {ctx.get('min_length')} item(s), got {given!r}"
+        else:
+            text = f"must have at most {ctx.get('max_length')} item(s), got {given!r}"
+    else:
+        text = f"{err['msg'].replace('Input should be', 'must be')}, got {given!r}"
+    more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
+    return f"{key}: {text}{more}" if key else f"{text}{more}"
+
+
+def _declared_length(root: type[BaseModel], loc: list[Any]) -> int | None:
+    """The exact length a list field requires, if its min and max agree."""
+    model: Any = root
+    field = None
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        field = getattr(model, "model_fields", {}).get(part)
+        if field is None:
+            return None
+        model = _model_of(field.annotation)
+    if field is None:
+        return None
+    lo = [m.min_length for m in field.metadata if getattr(m, "min_length", None) is not None]
+    hi = [m.max_length for m in field.metadata if getattr(m, "max_length", None) is not None]
+    return lo[0] if lo and hi and lo[0] == hi[0] else None
+
+
+def _key_path(loc: list[Any]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif not isinstance(part, str) or part in ("float", "int", "list[float]", "none"):
+            continue
+        else:
+            out += f".{part}" if out else part
+    return out
+
+
+def _fields_at(root: type[BaseModel], loc: list[Any]) -> list[str]:
+    """Field names of the model found by walking ``loc`` from ``root`` (for "did you mean")."""
+    model: Any = root
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        field = getattr(model, "model_fields", {}).get(part)
+        if field is None:
+            return []
+        model = _model_of(field.annotation)
+    return [n for n in getattr(model, "model_fields", {}) if n != "source"]
+
+
+def _model_of(annotation: Any) -> Any:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in getattr(annotation, "__args__", ()):
+        found = _model_of(arg)
+        if found is not None:
+            return found
+    return None

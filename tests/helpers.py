@@ -1,0 +1,29 @@
+"""Small helpers shared by the closed-loop tests."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+from quadsim.flight import prepare_flight
+from quadsim.scenario import Scenario, load_scenario
+from quadsim.sim import fly
+
+
+def scenario_file(tmp_path: Path, text: str, name: str = "case.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def flown(scenario: str | Path | Scenario, **kw):
+    """Fly a scenario (name, path or value) with prepare_flight's keyword overrides; return the Run."""
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    return fly(prepare_flight(sc, **kw))
+
+
+def quadsim(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "quadsim", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, timeout=timeout)
