@@ -126,6 +126,8 @@ def dlqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np
 
 
 def _check_closed_loop(eigs: np.ndarray, discrete: bool) -> None:
+    """Refuse a loop that is not asymptotically stable (a marginal mode left by an unweighted state included)."""
     worst = np.abs(eigs).max() if discrete else eigs.real.max()
-    if (discrete and worst >= 1.0) or (not discrete and worst >= 0.0):
-        raise DesignError(f"the design's closed loop is not stable (worst eigenvalue {worst:.3g})")
+    if (discrete and worst >= 1.0 - 1e-9) or (not discrete and worst >= -1e-9):
+        raise DesignError(f"the design's closed loop is not asymptotically stable (worst eigenvalue {worst:.3g}); "
+                          "every unstable or marginal mode must be weighted in Q")

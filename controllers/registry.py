@@ -13,7 +13,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from controllers import lqr
+from controllers import cascade, kalman, lqr, rhc
 from controllers.base import Controller, DesignContext
 from controllers.design import BrysonWeights, DesignError
 from quadsim.errors import UserError
@@ -40,9 +40,22 @@ class ControllerEntry:
     aliases: tuple[str, ...] = ()
 
 
+THESIS_TS_HZ = 10.0
+"""The thesis's sample period for its discrete models, Ts = 0.1 s."""
+
 REGISTRY: tuple[ControllerEntry, ...] = (
+    ControllerEntry("model1", cascade.make_model1, BrysonWeights, 100.0,
+                    "thesis model 1: continuous LQR on x-y, z and attitude, cascaded", ("cascade-3",)),
+    ControllerEntry("model2", cascade.make_model2, BrysonWeights, 100.0,
+                    "thesis model 2: continuous LQR on translation and rotation, cascaded", ("cascade-2",)),
     ControllerEntry("model3", lqr.make_model3, BrysonWeights, 100.0,
                     "thesis model 3: continuous LQR on all twelve states", ("lqr", "full-lqr")),
+    ControllerEntry("model4", lqr.make_model4, BrysonWeights, THESIS_TS_HZ,
+                    "thesis model 4: discrete LQR on the ZOH model at the control period", ("dlqr",)),
+    ControllerEntry("model5", kalman.make_model5, kalman.KalmanOptions, THESIS_TS_HZ,
+                    "thesis model 5: discrete LQR on a steady-state Kalman filter's estimate", ("lqg", "dlqr-kalman")),
+    ControllerEntry("model6", rhc.make_model6, rhc.RHCOptions, THESIS_TS_HZ,
+                    "thesis model 6: receding-horizon Riccati recursion with reference preview", ("rhc",)),
 )
 
 

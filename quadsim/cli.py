@@ -177,7 +177,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     controllers = _names(args.controllers, registry.names(), "controllers") or registry.names()
-    plants = _names(args.plants, PLANT_KINDS, "plants") or list(PLANT_KINDS)
+    plants = _names(args.plants, PLANT_KINDS, "plants") or ["linear", "nonlinear", "mujoco"]
     for p in plants:
         if p not in PLANT_KINDS:
             raise UserError(f"--plants: unknown plant {p!r} (expected {', '.join(PLANT_KINDS)})")

@@ -81,23 +81,33 @@ def thrust_variation(run: Run) -> float:
     return float(np.mean(np.abs(np.diff(commands, axis=0)))) if len(commands) > 1 else 0.0
 
 
+def _update_errors(run: Run, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """3-D position and attitude errors (m, rad) of ``values`` against the true state at the control updates.
+
+    Scored at the update instants, where the controller formed them: between updates they are held while the
+    vehicle moves on, and that staleness is not an estimation or sensor error.
+    """
+    rows = run.update_rows[run.update_rows < run.samples]
+    dp = values[rows][:, S.POSITION] - run.x[rows][:, S.POSITION]
+    da = values[rows][:, S.ATTITUDE] - run.x[rows][:, S.ATTITUDE]
+    da[:, 2] = (da[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
+    return np.sqrt(np.sum(dp**2, axis=1)), np.sqrt(np.sum(da**2, axis=1))
+
+
 def estimate_rmse(run: Run) -> dict[str, float] | None:
-    """RMS of the 3-D position and attitude estimate errors (m, rad), for controllers that estimate."""
+    """RMS of the 3-D position and attitude estimate errors at the control updates (m, rad), for estimators."""
     if run.estimate is None or not run.samples:
         return None
-    dp = run.estimate[:, S.POSITION] - run.x[:, S.POSITION]
-    da = run.estimate[:, S.ATTITUDE] - run.x[:, S.ATTITUDE]
-    da[:, 2] = (da[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
-    return {"position": float(np.sqrt(np.mean(np.sum(dp**2, axis=1)))),
-            "attitude": float(np.sqrt(np.mean(np.sum(da**2, axis=1))))}
+    dp, da = _update_errors(run, run.estimate)
+    return {"position": _rms(dp), "attitude": _rms(da)}
 
 
 def measurement_rmse(run: Run) -> dict[str, float]:
-    """RMS of the 3-D position and attitude measurement errors (m, rad): the noise the controller saw."""
-    dp = run.y[:, S.POSITION] - run.x[:, S.POSITION]
-    da = run.y[:, S.ATTITUDE] - run.x[:, S.ATTITUDE]
-    return {"position": float(np.sqrt(np.mean(np.sum(dp**2, axis=1)))) if run.samples else float("nan"),
-            "attitude": float(np.sqrt(np.mean(np.sum(da**2, axis=1)))) if run.samples else float("nan")}
+    """RMS of the 3-D position and attitude measurement errors at the control updates (m, rad): the sensor noise."""
+    if not run.samples:
+        return {"position": float("nan"), "attitude": float("nan")}
+    dp, da = _update_errors(run, run.y)
+    return {"position": _rms(dp), "attitude": _rms(da)}
 
 
 def solve_time_ms(run: Run) -> dict[str, float]:

@@ -1,0 +1,129 @@
+"""The thesis's model 5: discrete LQR on a steady-state Kalman filter's estimate (thesis section 2.3.2).
+
+Design model: the hover model discretized (ZOH) at the controller's period, ``x+ = Ad x + Bd (u - u_op) + w``,
+measured ``y = C x + v``, where C picks the measured entries of the state (position, attitude and Euler rates by
+default; the velocity only if asked for). Measurement covariance R from the scenario's noise levels
+(with a floor, so an ideal sensor does not make the filter singular); process noise W from white acceleration
+disturbances on the translational and rotational channels, discretized exactly (Van Loan's method).
+
+The filter runs on the controller's own commands, each period::
+
+    x_post  = x_prior + L (y - C x_prior)          (innovation with the yaw difference wrapped)
+    u       = u_ref - K (x_post - x_ref)
+    x_prior = Ad x_post + Bd (u - u_op)
+
+with L the steady-state gain of the Riccati equation of the filter (thesis Eq. 2.60-2.62), computed once.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+import numpy as np
+import scipy.linalg
+from pydantic import Field
+
+from controllers.base import DesignContext, RefWindow, tracking_error
+from controllers.design import BrysonWeights, DesignError, Positive, dlqr
+from quadsim import state as S
+from quadsim.linear import discretize, hover_model
+
+Channel = Literal["position", "velocity", "attitude", "rate"]
+CHANNEL_STATES = {"position": S.POSITION, "velocity": S.VELOCITY, "attitude": S.ATTITUDE, "rate": S.RATE}
+
+
+class KalmanOptions(BrysonWeights):
+    """Model 5's options: the LQR weights plus the filter's noise model."""
+
+    measure: Annotated[list[Channel], Field(min_length=1)] = ["position", "attitude", "rate"]
+    """which parts of the state the sensors measure"""
+    min_noise_std: Positive = 1e-3
+    """floor on each measurement's standard deviation (SI units), so R stays positive definite"""
+    process_accel: Positive = 0.1
+    """m/s^2, standard deviation (per sqrt(s)) of the white acceleration disturbance the filter expects"""
+    process_angular_accel: Positive = 0.5
+    """rad/s^2, the same on the angular channels"""
+
+
+def process_noise(A: np.ndarray, dt: float, accel: float, angular_accel: float) -> np.ndarray:
+    """Discrete process-noise covariance over dt (s) of white accelerations on the rate states (Van Loan's method).
+
+    Args:
+        A: continuous state matrix (12x12, thesis order).
+        accel: m/s^2 per sqrt(s) on xdot, ydot, zdot; angular_accel: rad/s^2 per sqrt(s) on the Euler rates.
+    """
+    n = A.shape[0]
+    Wc = np.zeros((n, n))
+    Wc[S.VELOCITY, S.VELOCITY] = accel**2
+    Wc[S.RATE, S.RATE] = angular_accel**2
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A
+    M[:n, n:] = Wc
+    M[n:, n:] = A.T
+    E = scipy.linalg.expm(M * dt)
+    Ad = E[n:, n:].T
+    Qd = Ad @ E[:n, n:]
+    return 0.5 * (Qd + Qd.T)
+
+
+def steady_state_kalman(Ad: np.ndarray, C: np.ndarray, W: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(L, P): filter gain ``x_post = x_prior + L (y - C x_prior)`` and the prior covariance P."""
+    try:
+        P = scipy.linalg.solve_discrete_are(Ad.T, C.T, W, V)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f"the Kalman filter's Riccati equation has no solution ({exc}); "
+                          "the measured channels must make every mode observable") from None
+    L = P @ C.T @ np.linalg.inv(C @ P @ C.T + V)
+    return L, P
+
+
+class KalmanLQR:
+    """DLQR on the posterior estimate of a steady-state Kalman filter (thesis model 5).
+
+    Attributes:
+        K: (4, 12) DLQR gain; L: (12, m) filter gain; C: (m, 12) measurement matrix.
+        estimate: (12,) the latest posterior estimate.
+    """
+
+    preview = 0
+
+    def __init__(self, ctx: DesignContext):
+        opts: KalmanOptions = ctx.options
+        continuous = hover_model(ctx.params)
+        model = discretize(continuous, ctx.dt)
+        Q, R = opts.matrices(model.states, model.inputs)
+        self.K = dlqr(model.A, model.B, Q, R)[0]
+        measured = np.concatenate([CHANNEL_STATES[c] for c in dict.fromkeys(opts.measure)])
+        self.measured = np.sort(measured)
+        self.C = np.eye(S.NX)[self.measured]
+        std = np.maximum(ctx.noise.per_state()[self.measured], opts.min_noise_std)
+        self.V = np.diag(std**2)
+        self.W = process_noise(continuous.A, ctx.dt, opts.process_accel, opts.process_angular_accel)
+        self.L, self.P = steady_state_kalman(model.A, self.C, self.W, self.V)
+        self.Ad, self.Bd, self.u_op = model.A, model.B, model.u_op
+        self._psi_row = int(np.searchsorted(self.measured, S.PSI)) if S.PSI in self.measured else None
+        self.rate_hz = ctx.rate_hz
+        self._free = ctx.free
+        self.estimate = np.zeros(S.NX)
+        self._prior = np.zeros(S.NX)
+
+    def reset(self, x0: np.ndarray) -> None:
+        self._prior = np.array(x0, dtype=float)
+        self.estimate = self._prior.copy()
+
+    def update(self, t: float, y: np.ndarray, ref: RefWindow) -> np.ndarray:
+        innovation = y[self.measured] - self._prior[self.measured]
+        if self._psi_row is not None:
+            innovation[self._psi_row] = (innovation[self._psi_row] + math.pi) % (2.0 * math.pi) - math.pi
+        self.estimate = self._prior + self.L @ innovation
+        u = ref.u[0] - self.K @ tracking_error(self.estimate, ref.x[0], self._free)
+        self._prior = self.Ad @ self.estimate + self.Bd @ (u - self.u_op)
+        return u
+
+    def stats(self) -> dict[str, float]:
+        return {}
+
+
+def make_model5(ctx: DesignContext) -> KalmanLQR:
+    return KalmanLQR(ctx)

@@ -1,0 +1,72 @@
+"""The thesis's six models flown on all three plants: its chapter 4, checked on physics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from helpers import flown
+from quadsim import metrics as M
+from quadsim import state as S
+from quadsim.scenario import load_scenario
+from quadsim.status import Status
+
+MODELS = ["model1", "model2", "model3", "model4", "model5", "model6"]
+# RMSE bounds on the thesis flight (m, m, rad): tight on the design model, looser on rigid-body physics.
+# Measured (mujoco): x 0.5-2.3 mm, z 0.6-1.0 mm, phi 0.6-2.2 mrad; a sign error anywhere is metres or a crash.
+BOUNDS = {"linear": (0.004, 0.002, 0.004), "nonlinear": (0.005, 0.003, 0.005), "mujoco": (0.006, 0.004, 0.006)}
+
+
+@pytest.fixture(scope="module")
+def thesis():
+    return load_scenario("thesis")
+
+
+@pytest.mark.parametrize("plant", ["linear", "nonlinear", "mujoco"])
+@pytest.mark.parametrize("model", MODELS)
+def test_every_model_flies_the_thesis_flight_on_every_plant(thesis, model, plant):
+    run = flown(thesis, controller=model, plant=plant)
+    assert run.status is Status.COMPLETED, run.reason
+    assert run.flown_s == pytest.approx(100.0)
+    rmse = M.rmse(run)
+    bx, bz, bphi = BOUNDS[plant]
+    assert rmse["x"] < bx and rmse["z"] < bz and rmse["phi"] < bphi, rmse
+    assert abs(run.x[-1, S.X] - 5.0) < 0.01 and abs(run.x[-1, S.Z]) < 0.01  # landed at the end of the track
+    # the roll doublets move y (free) by about 0.6 m and back, as yddot = -g phi says
+    y = run.x[:, S.Y]
+    assert y[(run.t > 38) & (run.t < 49)].mean() == pytest.approx(-0.62, abs=0.1)
+    assert abs(y[-1]) < 0.1
+
+
+def test_kalman_filter_smooths_the_commands_and_estimates_below_the_noise():
+    """Model 5 against model 4 on raw measurements, both seeing the same four sensor channels (noisy.toml).
+
+    Measured: estimate error 0.037 m vs 0.085 m measured, rotor-command variation 3.4x smaller, tracking RMSE
+    about 13% larger - the estimator's gain is in estimation and smoothness, not in tracking (README).
+    """
+    sc = load_scenario("noisy")
+    raw = M.metrics(flown(sc, controller="model4", plant="mujoco"))
+    lqg = M.metrics(flown(sc, controller="model5", plant="mujoco",
+                          options={"measure": ["position", "velocity", "attitude", "rate"]}))
+    assert lqg["status"] == raw["status"] == "completed"
+    assert lqg["estimate_rmse"]["position"] < 0.6 * lqg["measurement_rmse"]["position"]
+    assert lqg["estimate_rmse"]["attitude"] < 0.6 * lqg["measurement_rmse"]["attitude"]
+    assert lqg["thrust_variation_N"] < 0.5 * raw["thrust_variation_N"]
+    assert lqg["rmse"]["position"] < 1.25 * raw["rmse"]["position"]
+
+
+@pytest.mark.parametrize("model", ["model1", "model3", "model4", "model6"])
+def test_mass_mismatch_leaves_the_steady_state_error_no_integral_action_implies(model):
+    """20% heavier (payload.toml): the missing weight must come from the height error, dT = K_zz * dz."""
+    from quadsim.flight import prepare_flight
+    from quadsim.sim import fly
+
+    flight = prepare_flight(load_scenario("payload"), controller=model, plant="mujoco")
+    run = fly(flight)
+    K = getattr(flight.controller, "K0", None)
+    K = flight.controller.K if K is None else K
+    missing_weight = 0.2 * flight.params.hover_thrust  # N
+    expected_sag = missing_weight / K[0, S.Z]  # m
+    sag = run.x_ref[-1, S.Z] - run.x[-1, S.Z]
+    assert expected_sag > 0.05
+    assert sag == pytest.approx(expected_sag, rel=0.05)
