@@ -78,12 +78,68 @@ def steady_state_kalman(Ad: np.ndarray, C: np.ndarray, W: np.ndarray, V: np.ndar
     return L, P
 
 
+class KalmanFilter:
+    """A steady-state Kalman filter on a discrete model, run on the controller's own commands.
+
+    ``correct(y)`` forms the posterior from a measurement (the yaw innovation wrapped into [-pi, pi)) and
+    ``predict(u)`` propagates it with the wrench that was applied: ``prior = A post + B (u - u_op)``. The state may
+    extend the 12-state (disturbance states appended); measurements index its first 12 entries.
+
+    Attributes:
+        A, B, u_op: the model; measured: measured state indices; L: (n, m) gain; P: prior covariance.
+        estimate: (n,) the latest posterior.
+    """
+
+    def __init__(self, A: np.ndarray, B: np.ndarray, u_op: np.ndarray, measured: np.ndarray,
+                 W: np.ndarray, V: np.ndarray):
+        self.A, self.B, self.u_op = A, B, u_op
+        self.measured = np.asarray(measured)
+        C = np.zeros((len(self.measured), A.shape[0]))
+        C[np.arange(len(self.measured)), self.measured] = 1.0
+        self.C, self.W, self.V = C, W, V
+        self.L, self.P = steady_state_kalman(A, C, W, V)
+        psi = np.flatnonzero(self.measured == S.PSI)
+        self._psi_row = int(psi[0]) if psi.size else None
+        self._all_measured = np.array_equal(self.measured, np.arange(S.NX))
+        self._c = -B @ u_op
+        self._prior = np.zeros(A.shape[0])
+        self.estimate = np.zeros(A.shape[0])
+
+    def reset(self, x0: np.ndarray) -> None:
+        self._prior = np.zeros(self.A.shape[0])
+        self._prior[: len(x0)] = x0
+        self.estimate = self._prior.copy()
+
+    def correct(self, y: np.ndarray) -> np.ndarray:
+        if self._all_measured:
+            innovation = y - self._prior[:S.NX]
+        else:
+            innovation = y[self.measured] - self._prior[self.measured]
+        if self._psi_row is not None:
+            r = self._psi_row
+            innovation[r] = (float(innovation[r]) + math.pi) % (2.0 * math.pi) - math.pi
+        self.estimate = self._prior + self.L @ innovation
+        return self.estimate
+
+    def predict(self, u: np.ndarray) -> None:
+        prior = self.A @ self.estimate
+        prior += self.B @ u
+        prior += self._c
+        self._prior = prior
+
+
+def measurement_model(ctx: DesignContext, channels, min_std: float) -> tuple[np.ndarray, np.ndarray]:
+    """(measured state indices, measurement covariance V) for sensor channels and the scenario's noise levels."""
+    measured = np.sort(np.concatenate([CHANNEL_STATES[c] for c in dict.fromkeys(channels)]))
+    std = np.maximum(ctx.noise.per_state()[measured], min_std)
+    return measured, np.diag(std**2)
+
+
 class KalmanLQR:
     """DLQR on the posterior estimate of a steady-state Kalman filter (thesis model 5).
 
     Attributes:
-        K: (4, 12) DLQR gain; L: (12, m) filter gain; C: (m, 12) measurement matrix.
-        estimate: (12,) the latest posterior estimate.
+        K: (4, 12) DLQR gain; kf: the filter.
     """
 
     preview = 0
@@ -94,31 +150,23 @@ class KalmanLQR:
         model = discretize(continuous, ctx.dt)
         Q, R = opts.matrices(model.states, model.inputs)
         self.K = dlqr(model.A, model.B, Q, R)[0]
-        measured = np.concatenate([CHANNEL_STATES[c] for c in dict.fromkeys(opts.measure)])
-        self.measured = np.sort(measured)
-        self.C = np.eye(S.NX)[self.measured]
-        std = np.maximum(ctx.noise.per_state()[self.measured], opts.min_noise_std)
-        self.V = np.diag(std**2)
-        self.W = process_noise(continuous.A, ctx.dt, opts.process_accel, opts.process_angular_accel)
-        self.L, self.P = steady_state_kalman(model.A, self.C, self.W, self.V)
-        self.Ad, self.Bd, self.u_op = model.A, model.B, model.u_op
-        self._psi_row = int(np.searchsorted(self.measured, S.PSI)) if S.PSI in self.measured else None
+        measured, V = measurement_model(ctx, opts.measure, opts.min_noise_std)
+        W = process_noise(continuous.A, ctx.dt, opts.process_accel, opts.process_angular_accel)
+        self.kf = KalmanFilter(model.A, model.B, model.u_op, measured, W, V)
         self.rate_hz = ctx.rate_hz
         self._free = ctx.free
-        self.estimate = np.zeros(S.NX)
-        self._prior = np.zeros(S.NX)
+
+    @property
+    def estimate(self) -> np.ndarray:
+        return self.kf.estimate
 
     def reset(self, x0: np.ndarray) -> None:
-        self._prior = np.array(x0, dtype=float)
-        self.estimate = self._prior.copy()
+        self.kf.reset(x0)
 
     def update(self, t: float, y: np.ndarray, ref: RefWindow) -> np.ndarray:
-        innovation = y[self.measured] - self._prior[self.measured]
-        if self._psi_row is not None:
-            innovation[self._psi_row] = (innovation[self._psi_row] + math.pi) % (2.0 * math.pi) - math.pi
-        self.estimate = self._prior + self.L @ innovation
-        u = ref.u[0] - self.K @ tracking_error(self.estimate, ref.x[0], self._free)
-        self._prior = self.Ad @ self.estimate + self.Bd @ (u - self.u_op)
+        x_hat = self.kf.correct(y)
+        u = ref.u[0] - self.K @ tracking_error(x_hat, ref.x[0], self._free)
+        self.kf.predict(u)
         return u
 
     def stats(self) -> dict[str, float]:

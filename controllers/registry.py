@@ -13,7 +13,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from controllers import cascade, kalman, lqr, rhc
+from controllers import cascade, kalman, lqr, mpc, rhc
 from controllers.base import Controller, DesignContext
 from controllers.design import BrysonWeights, DesignError
 from quadsim.errors import UserError
@@ -56,6 +56,8 @@ REGISTRY: tuple[ControllerEntry, ...] = (
                     "thesis model 5: discrete LQR on a steady-state Kalman filter's estimate", ("lqg", "dlqr-kalman")),
     ControllerEntry("model6", rhc.make_model6, rhc.RHCOptions, THESIS_TS_HZ,
                     "thesis model 6: receding-horizon Riccati recursion with reference preview", ("rhc",)),
+    ControllerEntry("mpc", mpc.make_mpc, mpc.MPCOptions, 100.0,
+                    "constrained, offset-free MPC on the rotor thrusts (DAQP by default)", ("constrained-mpc",)),
 )
 
 

@@ -21,6 +21,9 @@ import numpy as np
 
 from quadsim.params import VehicleParams
 
+SATURATION_TOLERANCE = 1e-9
+"""N: a request beyond the limits by less than this (round-off) is met at the limit without counting as clipped."""
+
 
 @dataclass(frozen=True)
 class Mixer:
@@ -70,22 +73,24 @@ class Mixer:
             wrench: [T, tau_x, tau_y, tau_z] in N and N m.
             out: optional array of 4 to write the thrusts into (no allocation on the hot path).
         Returns:
-            (thrusts in N, saturated) where saturated is True when the delivered wrench differs from the request.
+            (thrusts in N, saturated) where saturated is True when the delivered wrench differs from the request
+            by more than round-off (``SATURATION_TOLERANCE``).
         """
         T, tau_x, tau_y, tau_z = float(wrench[0]), float(wrench[1]), float(wrench[2]), float(wrench[3])
         lo, hi = self.thrust_min, self.thrust_max
         half_span = 0.5 * (hi - lo)
         saturated = False
+        tol = SATURATION_TOLERANCE
 
         # 1. roll and pitch: half-differences within each pair.
         a = tau_y / (2.0 * self.arm)  # pair (1, 3): T1 = h13 + a, T3 = h13 - a
         b = tau_x / (2.0 * self.arm)  # pair (2, 4): T2 = h24 + b, T4 = h24 - b
         if a > half_span or a < -half_span:
+            saturated = saturated or abs(a) > half_span + tol
             a = half_span if a > 0 else -half_span
-            saturated = True
         if b > half_span or b < -half_span:
+            saturated = saturated or abs(b) > half_span + tol
             b = half_span if b > 0 else -half_span
-            saturated = True
         abs_a, abs_b = abs(a), abs(b)
         lo13, hi13 = lo + abs_a, hi - abs_a  # range of the pair mean h13 that keeps both rotors in limits
         lo24, hi24 = lo + abs_b, hi - abs_b
@@ -93,9 +98,9 @@ class Mixer:
         # 2. collective thrust: T = 2 (h13 + h24).
         T_lo, T_hi = 2.0 * (lo13 + lo24), 2.0 * (hi13 + hi24)
         if T < T_lo:
-            T, saturated = T_lo, True
+            T, saturated = T_lo, saturated or T < T_lo - tol
         elif T > T_hi:
-            T, saturated = T_hi, True
+            T, saturated = T_hi, saturated or T > T_hi + tol
 
         # 3. yaw: h13 = T/4 - delta, h24 = T/4 + delta, tau_z = 4 Cd delta.
         quarter = 0.25 * T
@@ -103,9 +108,9 @@ class Mixer:
         delta_lo = max(quarter - hi13, lo24 - quarter)
         delta_hi = min(quarter - lo13, hi24 - quarter)
         if delta < delta_lo:
-            delta, saturated = delta_lo, True
+            delta, saturated = delta_lo, saturated or delta < delta_lo - tol
         elif delta > delta_hi:
-            delta, saturated = delta_hi, True
+            delta, saturated = delta_hi, saturated or delta > delta_hi + tol
 
         h13, h24 = quarter - delta, quarter + delta
         if out is None:

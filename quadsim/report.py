@@ -36,13 +36,13 @@ def run_summary(m: dict[str, Any]) -> str:
 
 
 def compare_table(rows: Sequence[dict[str, Any]], axes: Sequence[str]) -> str:
-    """Controllers x plants: RMSE per referenced axis, largest position error, energy, status."""
-    head = ["controller", "plant"] + [f"{a} RMSE [{UNITS[a]}]" for a in axes] + ["max pos err [m]", "energy [J]", "sat %",
-                                                                                "status"]
+    """Controllers x plants: RMSE per referenced axis, final and largest position error, energy, status."""
+    head = ["controller", "plant"] + [f"{a} RMSE [{UNITS[a]}]" for a in axes] + [
+        "final pos err [m]", "max pos err [m]", "energy [J]", "sat %", "status"]
     body = []
     for m in rows:
         body.append([m["controller"], m["plant"]] + [_num(m["rmse"].get(a)) for a in axes] + [
-            _num(m["max_abs_error"].get("position")), _num(m["energy_J"], 4),
+            _num(m["final_position_error_m"]), _num(m["max_abs_error"].get("position")), _num(m["energy_J"], 4),
             f"{100 * m['saturation_fraction']:.1f}", m["status"]])
     widths = [max(len(str(r[i])) for r in [head] + body) for i in range(len(head))]
     fmt = lambda r: "  ".join(str(c).ljust(w) if i < 2 else str(c).rjust(w) for i, (c, w) in enumerate(zip(r, widths)))

@@ -45,19 +45,25 @@ def test_model4_gain_equals_python_control_dlqr(params, weights, rate):
 
 def test_model5_filter_gain_equals_python_control_dlqe(params):
     noise = NoiseLevels(position=0.05, velocity=0.1, attitude=0.02, rate=0.05)
-    kf = KalmanLQR(ctx(params, 10.0, KalmanOptions(), noise))
+    c = KalmanLQR(ctx(params, 10.0, KalmanOptions(), noise))
+    kf = c.kf
     model = discretize(hover_model(params), 0.1)
     L_pred, P_ref, _ = control.dlqe(model.A, np.eye(12), kf.C, kf.W, kf.V)
     # python-control's L is the predictor gain A L_filter; both share the prior covariance P
     assert model.A @ kf.L == pytest.approx(np.asarray(L_pred), rel=1e-6, abs=1e-9)
     assert kf.P == pytest.approx(np.asarray(P_ref), rel=1e-6, abs=1e-12)
     assert np.abs(np.linalg.eigvals(model.A - model.A @ kf.L @ kf.C)).max() < 1.0  # estimator error decays
-    assert np.abs(np.linalg.eigvals(model.A - model.B @ kf.K)).max() < 1.0  # and so does the regulator's
+    assert np.abs(np.linalg.eigvals(model.A - model.B @ c.K)).max() < 1.0  # and so does the regulator's
 
 
 def test_every_registered_design_is_stable_on_its_design_model(params):
     for entry in registry.REGISTRY:
         c = entry.factory(ctx(params, entry.default_rate_hz, entry.options()))
+        if entry.name == "mpc":  # its unconstrained law: the preview law of its own QP data
+            p = c.problem
+            K = preview_gains(p.A, p.B, p.Q, p.R, p.P, p.N)[0]
+            assert np.abs(np.linalg.eigvals(p.A - p.B @ K)).max() < 1.0
+            continue
         K = getattr(c, "K0", None)
         if K is None:
             K = c.K

@@ -1,0 +1,146 @@
+"""Controller update time of the MPC for each solver and formulation, against the unconstrained law and CVXPY.
+
+Flies ``figure8_fast`` once with the default MPC on MuJoCo, recording the measurement and reference window of
+every control update, then replays that same sequence of updates through each controller configuration and
+times ``update()`` as the simulation loop does (estimator + QP + glue). Prints median, 99th percentile and
+maximum in microseconds, on this machine, in one run. Timing numbers only: nothing is asserted.
+
+    pip install -e ".[bench]" && python benchmarks/mpc_solvers.py [--scenario NAME] [--horizon N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+from controllers.base import RefWindow
+from controllers.mpc import ConstrainedMPC
+from quadsim.flight import prepare_flight
+from quadsim.scenario import load_scenario
+from quadsim.sim import fly
+
+
+def record_updates(scenario, horizon: int):
+    """The (t, y, reference window) of every update of an MPC flight."""
+    flight = prepare_flight(scenario, controller="mpc", plant="mujoco", options={"horizon": horizon})
+    inputs = []
+    update = flight.controller.update
+
+    def recording(t, y, ref):
+        inputs.append((t, y.copy(), RefWindow(ref.x.copy(), ref.u.copy())))
+        return update(t, y, ref)
+
+    flight.controller.update = recording
+    fly(flight)
+    return flight.x0, inputs
+
+
+def time_updates(controller, x0, inputs) -> np.ndarray:
+    controller.reset(x0.copy())
+    out = np.empty(len(inputs))
+    clock = time.perf_counter_ns
+    for i, (t, y, ref) in enumerate(inputs):
+        start = clock()
+        controller.update(t, y, RefWindow(ref.x[: controller.preview + 1], ref.u[: controller.preview + 1]))
+        out[i] = (clock() - start) * 1e-3
+    return out
+
+
+class CvxpyMPC(ConstrainedMPC):
+    """The same MPC with its QP written the way most users would: CVXPY variables, parameters, constraints."""
+
+    def __init__(self, ctx):
+        import cvxpy as cp
+
+        super().__init__(ctx)
+        p = self.problem
+        N, nx = p.N, p.nx
+        self._x0, self._d = cp.Parameter(nx), cp.Parameter(6)
+        self._Xr, self._Ur = cp.Parameter((N, nx)), cp.Parameter((N, 4))
+        x, f, s = cp.Variable((N + 1, nx)), cp.Variable((N, 4)), cp.Variable(nonneg=True)
+        c = -p.B @ p.u_op + p.E @ self._d
+        dx, du = p.shift[:nx] @ self._d, p.shift[nx:] @ self._d
+        cost, cons = p.slack_quadratic * cp.square(s) + p.slack_linear * s, [x[0] == self._x0]
+        # |v|_Q^2 as sum_squares(L' v) with Q = L L': the form CVXPY can keep parametrized (DPP)
+        LR = np.linalg.cholesky(p.R).T
+        for j, Qj in enumerate(p.stage_weights()):
+            LQ = np.linalg.cholesky(Qj).T
+            cons.append(x[j + 1] == p.A @ x[j] + p.B @ p.M @ f[j] + c)
+            cost += cp.sum_squares(LQ @ (x[j + 1] - self._Xr[j] - dx)) + cp.sum_squares(LR @ (p.M @ f[j] - self._Ur[j] - du))
+        cons += [f >= p.thrust_min, f <= p.thrust_max]
+        for i, limit in zip(p.soft_index, p.soft_limit):
+            cons.append(cp.abs(x[1:, i]) <= limit + s)
+        self._problem = cp.Problem(cp.Minimize(cost), cons)
+        self._f = f
+
+    def plan(self, x0, d, Xr, Ur):
+        self._x0.value, self._d.value, self._Xr.value, self._Ur.value = x0, d, Xr, Ur
+        self._problem.solve(warm_start=True)
+        return None if self._f.value is None else self._f.value
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="figure8_fast")
+    parser.add_argument("--horizon", type=int, default=20)
+    parser.add_argument("--updates", type=int, default=2000, help="updates replayed per configuration")
+    args = parser.parse_args()
+    scenario = load_scenario(args.scenario)
+    x0, inputs = record_updates(scenario, args.horizon)
+    inputs = inputs[: args.updates]
+    print(f"{len(inputs)} updates of {args.scenario} at 100 Hz, N = {args.horizon}; "
+          f"{platform.processor() or platform.machine()}, Python {platform.python_version()}")
+
+    def ctrl(name, **options):
+        return prepare_flight(scenario, controller=name, plant="mujoco", options=options).controller
+
+    configs = [
+        ("DLQR, no constraints (floor)", lambda: _dlqr(scenario)),
+        ("RHC preview law, no constraints (floor)", lambda: _rhc(scenario, args.horizon)),
+        ("mpc daqp condensed (default)", lambda: ctrl("mpc", horizon=args.horizon)),
+        ("mpc osqp sparse", lambda: ctrl("mpc", horizon=args.horizon, solver="osqp")),
+        ("mpc osqp condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="osqp", formulation="condensed")),
+        ("mpc qpsolvers:daqp condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="qpsolvers:daqp")),
+        ("mpc qpsolvers:osqp sparse", lambda: ctrl("mpc", horizon=args.horizon, solver="qpsolvers:osqp",
+                                                   formulation="sparse")),
+        ("mpc qpsolvers:quadprog condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="qpsolvers:quadprog")),
+        ("CVXPY, same problem (parameters, warm start)", lambda: _cvxpy(scenario, args.horizon)),
+    ]
+    print(f"{'configuration':<46} {'median us':>10} {'p99 us':>10} {'max us':>10} {'fallbacks':>10}")
+    for label, make in configs:
+        try:
+            controller = make()
+        except Exception as exc:  # a backend that is not installed here is reported, not fatal
+            print(f"{label:<46} {'unavailable: ' + str(exc)[:60]}")
+            continue
+        n = len(inputs) if "CVXPY" not in label and "qpsolvers" not in label else min(len(inputs), 500)
+        times = time_updates(controller, x0, inputs[:n])
+        fallbacks = controller.stats().get("mpc_fallbacks", 0.0)
+        print(f"{label:<46} {np.median(times):>10.1f} {np.percentile(times, 99):>10.1f} {times.max():>10.1f} "
+              f"{fallbacks:>10.0f}")
+
+
+def _dlqr(scenario):
+    return prepare_flight(scenario, controller="model4", plant="mujoco", rate_hz=100.0).controller
+
+
+def _rhc(scenario, horizon):
+    return prepare_flight(scenario, controller="model6", plant="mujoco", rate_hz=100.0,
+                          options={"horizon": horizon}).controller
+
+
+def _cvxpy(scenario, horizon):
+    from controllers.base import DesignContext, NoiseLevels
+    from controllers.mpc import MPCOptions
+
+    flight = prepare_flight(scenario, controller="mpc", plant="mujoco", options={"horizon": horizon})
+    ctx = DesignContext(params=flight.params, rate_hz=flight.rate_hz, free=flight.trajectory.free,
+                        noise=NoiseLevels(**scenario.noise.model_dump()), options=MPCOptions(horizon=horizon))
+    return CvxpyMPC(ctx)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,221 @@
+"""Constrained, offset-free linear MPC on the hover model: the controller a practitioner would fly.
+
+* **Constraints.** The decision variables are the four rotor thrusts over the horizon, bounded by the rotors'
+  [Tmin, Tmax] (hard); roll and pitch are kept within ``tilt_limit`` and, optionally, the Euler rates within
+  ``rate_limit`` as soft constraints with a heavily penalised slack, so the QP is always feasible
+  (``controllers.mpc_qp``). The commands therefore never need the mixer to clip.
+* **Tracking with preview.** The reference state and wrench over the whole horizon enter the cost; the terminal
+  weight is the DARE solution, so without active constraints the law is the DLQR/RHC preview law.
+* **Offset-free.** A Kalman filter estimates, beside the 12-state, six constant disturbances: a world-frame force
+  and a body torque, ``x+ = A x + B (u - u_op) + E d``, ``d+ = d`` (the disturbance-model approach of
+  Pannocchia and Rawlings, AIChE J. 49(2), 2003, and Maeder, Borrelli and Morari, Automatica 45(10), 2009). The
+  estimate enters the prediction, and the reference is shifted by the steady state that cancels it
+  (``target_shift``): a heavier vehicle, weaker rotors or a steady wind leave no steady-state error.
+* **Never crashes the flight.** A solve that fails or takes longer than its time budget is replaced by the
+  previous plan, shifted by the steps since it was made, and when that runs out by a DLQR fallback (its wrench is
+  then saturated by the mixer). Both are counted (``mpc_fallbacks``, ``mpc_lqr_fallbacks``).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from controllers.base import DesignContext, RefWindow, tracking_error
+from controllers.design import BrysonWeights, DesignError, Positive, dlqr
+from controllers.kalman import Channel, KalmanFilter, measurement_model, process_noise
+from controllers.mpc_qp import FORMULATIONS, MPCProblem
+from controllers.qp_backends import make_backend
+from quadsim import state as S
+from quadsim.linear import hover_model, zoh_matrices
+from quadsim.mixer import Mixer
+
+
+class MPCOptions(BrysonWeights):
+    """The MPC's options: stage weights by Bryson's rule (as the thesis models), plus these."""
+
+    horizon: Annotated[int, Field(ge=1, le=500)] = 20
+    """N, prediction steps (at the default 100 Hz: 0.2 s, with the DARE terminal cost beyond)"""
+    solver: str = "daqp"
+    """'daqp', 'osqp' or 'qpsolvers:NAME' (any solver qpsolvers has here)"""
+    formulation: Literal["condensed", "sparse"] | None = None
+    """None picks the solver's natural one: condensed for daqp and qpsolvers, sparse for osqp"""
+    tilt_limit: Positive = 0.5
+    """rad, soft limit on |phi| and |theta| over the horizon"""
+    rate_limit: Positive | None = None
+    """rad/s, optional soft limit on the Euler rates"""
+    slack_quadratic: Positive = 1.0e4
+    slack_linear: Positive = 1.0e3
+    """penalty rho_q s^2 + rho_l s on the soft constraints' slack (s in rad or rad/s)"""
+    time_budget: Positive | None = None
+    """s; a solve that takes longer counts as failed (default: half the control period)"""
+    offset_free: bool = True
+    """estimate force and torque disturbances and remove their steady-state effect"""
+    measure: Annotated[list[Channel], Field(min_length=1)] = ["position", "velocity", "attitude", "rate"]
+    min_noise_std: Positive = 1e-3
+    process_accel: Positive = 0.1
+    process_angular_accel: Positive = 0.5
+    disturbance_force: Positive = 0.5
+    """N per sqrt(s): how fast the filter lets the force disturbance wander"""
+    disturbance_torque: Positive = 0.01
+    """N m per sqrt(s), the same for the torque disturbance"""
+
+    @field_validator("solver")
+    @classmethod
+    def _known_solver(cls, value: str) -> str:
+        if value not in ("daqp", "osqp") and not (value.startswith("qpsolvers:") and len(value) > 10):
+            raise ValueError(f"solver must be 'daqp', 'osqp' or 'qpsolvers:NAME', got {value!r}")
+        return value
+
+
+def disturbance_model(params, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, E): ZOH hover model with wrench inputs B and disturbance inputs E for d = [F_W (N), tau_B (N m)]."""
+    model = hover_model(params)
+    Ec = np.zeros((S.NX, 6))
+    Ec[S.VELOCITY, np.arange(3)] = 1.0 / params.mass
+    Ec[S.RATE, np.arange(3, 6)] = 1.0 / np.asarray(params.inertia)
+    Ad, BE = zoh_matrices(model.A, np.hstack([model.B, Ec]), dt)
+    return Ad, BE[:, :4], BE[:, 4:]
+
+
+def target_shift(A: np.ndarray, B: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """T (16, 6): the steady state (dx_s, du_s) = T d that cancels a disturbance with x, y, z and psi unchanged.
+
+    Solves ``(I - A) dx - B du = E d`` and ``Cr dx = 0`` (Cr picks x, y, z, psi): a force is held by tilt and
+    thrust, a torque by torque.
+    """
+    nx, nu = B.shape
+    Cr = np.zeros((4, nx))
+    Cr[np.arange(4), [S.X, S.Y, S.Z, S.PSI]] = 1.0
+    K = np.block([[np.eye(nx) - A, -B], [Cr, np.zeros((4, nu))]])
+    rhs = np.vstack([E, np.zeros((4, E.shape[1]))])
+    return np.linalg.solve(K, rhs)
+
+
+class ConstrainedMPC:
+    """Offset-free MPC with rotor-thrust and tilt constraints (module docstring).
+
+    Attributes:
+        problem: the QP data; qp: its formulation; backend: the solver; kf: the augmented Kalman filter.
+        estimate: (12,) the state estimate; disturbance: (6,) the force/torque disturbance estimate.
+    """
+
+    def __init__(self, ctx: DesignContext):
+        opts: MPCOptions = ctx.options
+        params = ctx.params
+        A, B, E = disturbance_model(params, ctx.dt)
+        states = S.STATE_NAMES
+        Q, R = opts.matrices(states, S.INPUT_NAMES)
+        K_lqr, P = dlqr(A, B, Q, R)
+        mixer = Mixer.from_params(params)
+        soft = [S.PHI, S.THETA]
+        limits = [opts.tilt_limit, opts.tilt_limit]
+        if opts.rate_limit is not None:
+            soft += list(S.RATE)
+            limits += [opts.rate_limit] * 3
+        u_op = np.array([params.hover_thrust, 0.0, 0.0, 0.0])
+        shift = target_shift(A, B, E) if opts.offset_free else np.zeros((S.NX + 4, 6))
+        self.problem = MPCProblem(A=A, B=B, M=mixer.matrix, u_op=u_op, E=E, shift=shift, Q=Q, R=R, P=P,
+                                  N=opts.horizon, thrust_min=params.thrust_min, thrust_max=params.thrust_max,
+                                  soft_index=np.array(soft), soft_limit=np.array(limits),
+                                  slack_quadratic=opts.slack_quadratic, slack_linear=opts.slack_linear)
+        formulation = opts.formulation or ("sparse" if opts.solver == "osqp" else "condensed")
+        self.qp = FORMULATIONS[formulation](self.problem)
+        self.time_budget = opts.time_budget or 0.5 * ctx.dt
+        try:
+            self.backend = make_backend(opts.solver, self.qp, self.time_budget)
+        except (ValueError, ImportError) as exc:
+            raise DesignError(str(exc)) from None
+
+        self._u_op = u_op
+        self._shift = shift
+        self._K_lqr = K_lqr
+        self._M = mixer.matrix
+        self._tmin, self._tmax = params.thrust_min, params.thrust_max
+
+        measured, V = measurement_model(ctx, opts.measure, opts.min_noise_std)
+        n = S.NX + 6
+        A_aug = np.eye(n)
+        A_aug[:S.NX, :S.NX] = A
+        A_aug[:S.NX, S.NX:] = E
+        B_aug = np.vstack([B, np.zeros((6, 4))])
+        W = np.zeros((n, n))
+        W[:S.NX, :S.NX] = process_noise(hover_model(params).A, ctx.dt, opts.process_accel, opts.process_angular_accel)
+        if opts.offset_free:
+            W[S.NX:S.NX + 3, S.NX:S.NX + 3] = np.eye(3) * opts.disturbance_force**2 * ctx.dt
+            W[S.NX + 3:, S.NX + 3:] = np.eye(3) * opts.disturbance_torque**2 * ctx.dt
+        else:
+            W[S.NX:, S.NX:] = np.eye(6) * 1e-12  # disturbances pinned at zero
+        self.kf = KalmanFilter(A_aug, B_aug, self._u_op, measured, W, V)
+
+        self.rate_hz = ctx.rate_hz
+        self.preview = opts.horizon
+        self._free = ctx.free
+        self._plan = None
+        self._plan_age = 0
+        self.fallbacks = 0
+        self.lqr_fallbacks = 0
+        self.last_solve_ok = True
+
+    @property
+    def estimate(self) -> np.ndarray:
+        return self.kf.estimate[:S.NX]
+
+    @property
+    def disturbance(self) -> np.ndarray:
+        return self.kf.estimate[S.NX:]
+
+    def reset(self, x0: np.ndarray) -> None:
+        self.kf.reset(x0)
+        self._plan = None
+        self._plan_age = 0
+        self.fallbacks = self.lqr_fallbacks = 0
+
+    def update(self, t: float, y: np.ndarray, ref: RefWindow) -> np.ndarray:
+        est = self.kf.correct(y)
+        x_hat, d_hat = est[:S.NX], est[S.NX:]
+        N = self.preview
+        xr0 = ref.x[0]
+        # free entries sit on their reference, yaw within pi of it (positions and yaw do not enter the dynamics)
+        x0 = xr0 + tracking_error(x_hat, xr0, self._free)
+        start = time.perf_counter()
+        plan = self.plan(x0, d_hat, ref.x[1:N + 1], ref.u[:N])
+        late = time.perf_counter() - start > self.time_budget
+        if plan is not None and not late:
+            self._plan = plan
+            self._plan_age = 0
+            wrench = self._M @ plan[0].clip(self._tmin, self._tmax)
+            self.last_solve_ok = True
+        else:
+            self.last_solve_ok = False
+            self.fallbacks += 1
+            self._plan_age += 1
+            if self._plan is not None and self._plan_age < N:
+                wrench = self._M @ self._plan[self._plan_age].clip(self._tmin, self._tmax)
+            else:
+                self.lqr_fallbacks += 1
+                self._plan = None
+                shift = self._shift @ d_hat
+                wrench = (ref.u[0] + shift[S.NX:]) - self._K_lqr @ (x0 - xr0 - shift[:S.NX])
+        self.kf.predict(wrench)
+        return wrench
+
+    def plan(self, x0: np.ndarray, d: np.ndarray, Xr: np.ndarray, Ur: np.ndarray) -> np.ndarray | None:
+        """(N, 4) planned rotor thrusts from state x0, disturbance d and the references Xr (x_1..x_N), Ur
+        (u_0..u_{N-1}); None when the solver fails."""
+        z = self.solve(*self.qp.vectors(x0, d, Xr, Ur))
+        return None if z is None else self.qp.thrusts(z)
+
+    def solve(self, q, lower, upper):
+        """One QP solve (a seam for fault-injection tests); None when the solver fails."""
+        return self.backend.solve(q, lower, upper)
+
+    def stats(self) -> dict[str, float]:
+        return {"mpc_fallbacks": float(self.fallbacks), "mpc_lqr_fallbacks": float(self.lqr_fallbacks)}
+
+
+def make_mpc(ctx: DesignContext) -> ConstrainedMPC:
+    return ConstrainedMPC(ctx)
