@@ -81,6 +81,8 @@ class Controller(Protocol):
     """How many reference samples beyond the current one ``update`` reads."""
     estimate: np.ndarray | None
     """The controller's latest full-state estimate (12), or None if it uses the measurement as is."""
+    fallbacks: int
+    """How many of its updates so far used a fallback command (0 for controllers that have none)."""
 
     def reset(self, x0: np.ndarray) -> None:
         """Start of a flight at (believed) state x0."""

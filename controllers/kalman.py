@@ -143,6 +143,7 @@ class KalmanLQR:
     """
 
     preview = 0
+    fallbacks = 0
 
     def __init__(self, ctx: DesignContext):
         opts: KalmanOptions = ctx.options

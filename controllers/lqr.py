@@ -31,6 +31,7 @@ class StateFeedback:
 
     preview = 0
     estimate = None
+    fallbacks = 0
 
     def __init__(self, K: np.ndarray, ctx: DesignContext):
         self.K = np.ascontiguousarray(K)

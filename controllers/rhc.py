@@ -88,6 +88,8 @@ class RecedingHorizon:
         K0: (4, 12) feedback gain on the current state; Gx: (4, 12 (N+1)) and Gu: (4, 4 N) preview gains.
     """
 
+    fallbacks = 0
+
     def __init__(self, ctx: DesignContext):
         opts: RHCOptions = ctx.options
         model = discretize(hover_model(ctx.params), ctx.dt)

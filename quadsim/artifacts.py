@@ -14,13 +14,25 @@ from pathlib import Path
 from typing import Any
 
 
-def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp)`` to produce the file at a temporary path beside ``path``, then rename it into place."""
-    path = Path(path)
+def temporary_beside(path: Path) -> Path:
+    """A new, hidden, empty file in ``path``'s folder, with the permissions a plain new file would get."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
-    tmp = Path(tmp_name)
+    os.chmod(tmp_name, 0o666 & ~_umask())  # mkstemp creates 0600
+    return Path(tmp_name)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
+    """Call ``write(tmp)`` to produce the file at a temporary path beside ``path``, then rename it into place."""
+    path = Path(path)
+    tmp = temporary_beside(path)
     try:
         write(tmp)
         os.replace(tmp, path)

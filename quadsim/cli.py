@@ -117,19 +117,27 @@ def _progress_bar(total: int, desc: str):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from quadsim.artifacts import write_json
     from quadsim.flight import prepare_flight
-    from quadsim.metrics import metrics
+    from quadsim.outputs import RunOutputs
     from quadsim.report import run_summary
     from quadsim.scenario import load_scenario
     from quadsim.sim import fly
+    from quadsim.viewer import LiveViewer, has_display
 
     scenario = load_scenario(args.scenario)
     flight = prepare_flight(scenario, controller=args.controller, plant=args.plant, rate_hz=args.rate,
                             seed=args.seed, options=_options(args.option))
+    if args.viewer:
+        if flight.plant.kind != "mujoco":
+            raise UserError("--viewer shows MuJoCo's own viewer: it needs --plant mujoco")
+        if not has_display():
+            raise UserError("--viewer needs a display and this machine has none (DISPLAY and WAYLAND_DISPLAY are "
+                            "unset); watch the recording instead: quadsim replay DIR/recording.rrd")
     for warning in flight.warnings:
         print(f"quadsim: warning: {warning}", file=sys.stderr)
     out = _out_dir(args, f"{scenario.title}-{flight.controller_name}-{flight.plant.kind}")
+    outputs = RunOutputs(out, flight, record=not args.no_recording)
+    viewer = LiveViewer(flight.plant.model, flight.plant.data, flight.sample_dt) if args.viewer else None
     bar = _progress_bar(flight.n_samples, f"{flight.controller_name} on {flight.plant.kind}")
     last = [0]
 
@@ -137,12 +145,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         bar.update(done - last[0])
         last[0] = done
 
-    run = fly(flight, progress)
-    bar.close()
-    document = metrics(run)
-    write_json(out / "metrics.json", document)
+    try:
+        run = fly(flight, progress, on_block=outputs.on_block, on_sample=viewer.sample if viewer else None)
+    except BaseException:
+        outputs.abandon()
+        raise
+    finally:
+        bar.close()
+        if viewer is not None:
+            viewer.close()
+    document, written = outputs.finish(run)
     print(run_summary(document))
-    print(f"  wrote {out / 'metrics.json'}")
+    print(f"  wrote {', '.join(str(p) for p in written)}")
     return _exit_code([run])
 
 
@@ -168,9 +182,10 @@ def _names(text: str | None, known: Sequence[str], what: str) -> list[str] | Non
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from controllers import registry
-    from quadsim.artifacts import write_json
     from quadsim.compare import compare
+    from quadsim.flight import referenced_axes
     from quadsim.metrics import metrics
+    from quadsim.outputs import CompareOutputs
     from quadsim.plant import PLANT_KINDS
     from quadsim.report import compare_table
     from quadsim.scenario import load_scenario
@@ -190,13 +205,20 @@ def cmd_compare(args: argparse.Namespace) -> int:
         bar.set_postfix_str(f"{run.controller} on {run.plant}: {run.status}")
         bar.update(1)
 
+    outputs = CompareOutputs(_out_dir(args, f"compare-{scenario.title}"), scenario.title,
+                             referenced_axes(scenario.reference), record=not args.no_recording)
+
+    def on_run(run) -> None:
+        outputs.run_done(run)
+        bar.set_postfix_str(f"{run.controller} on {run.plant}: {run.status}")
+        bar.update(1)
+
     runs = compare(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed, options=_options(args.option),
-                   on_run=on_run)
+                   on_run=on_run, sink_for=outputs.sink_for)
     bar.close()
     rows = [metrics(r) for r in runs]
     document = {"scenario": scenario.title, "controllers": controllers, "plants": plants, "runs": rows}
-    out = _out_dir(args, f"compare-{scenario.title}")
-    write_json(out / "compare.json", document)
+    written = outputs.finish(runs, document)
     if args.json:
         import json
 
@@ -206,8 +228,29 @@ def cmd_compare(args: argparse.Namespace) -> int:
     else:
         axes = list(runs[0].referenced) if runs else []
         print(compare_table(rows, axes))
-        print(f"\nwrote {out / 'compare.json'}")
+        print(f"\nwrote {', '.join(str(p) for p in written)}")
     return _exit_code(runs)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    import subprocess
+
+    from quadsim.viewer import has_display
+
+    path = Path(args.file)
+    if not path.is_file():
+        raise UserError(f"{path}: no such recording")
+    if path.suffix != ".rrd":
+        raise UserError(f"{path}: not a rerun recording (expected a .rrd file)")
+    rerun = [sys.executable, "-m", "rerun"]
+    if args.web:
+        return subprocess.call(rerun + ["--web-viewer", str(path)])
+    if not has_display():
+        print(f"quadsim: no display on this machine; serve it to a browser with 'quadsim replay --web {path}' "
+              f"(or 'rerun --web-viewer {path}'), or list its contents with 'rerun rrd print {path}'",
+              file=sys.stderr)
+        return 1
+    return subprocess.call(rerun + [str(path)])
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -248,6 +291,7 @@ def build_parser() -> argparse.ArgumentParser:
     common.add_argument("--rate", type=_positive_float, help="control rate in Hz (default: scenario, else controller)")
     common.add_argument("--seed", type=_non_negative_int, help="random seed (default: the scenario's)")
     common.add_argument("--out", help="output folder (default: runs/<name>)")
+    common.add_argument("--no-recording", action="store_true", help="do not write the rerun recording")
     common.add_argument("--option", action="append", metavar="KEY=VALUE",
                         help="controller option, e.g. max_position=0.05 or model3.max_position=0.05 (repeatable)")
 
@@ -255,6 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", help="scenario file or shipped scenario name (see 'quadsim scenarios')")
     run.add_argument("--controller", help="controller name (default: the scenario's; see 'quadsim controllers')")
     run.add_argument("--plant", choices=("mujoco", "nonlinear", "linear"), help="plant (default: the scenario's)")
+    run.add_argument("--viewer", action="store_true", help="watch live in MuJoCo's viewer (needs a display)")
     run.set_defaults(func=cmd_run)
 
     cmp = sub.add_parser("compare", parents=[common], help="fly every controller on every plant, print a table")
@@ -263,6 +308,11 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--plants", help="comma-separated plants (default: linear,nonlinear,mujoco)")
     cmp.add_argument("--json", action="store_true", help="print compare.json to stdout instead of the table")
     cmp.set_defaults(func=cmd_compare)
+
+    rp = sub.add_parser("replay", help="open a recording in the rerun viewer")
+    rp.add_argument("file", help="a .rrd recording (e.g. runs/<name>/recording.rrd)")
+    rp.add_argument("--web", action="store_true", help="serve rerun's web viewer instead (works without a display)")
+    rp.set_defaults(func=cmd_replay)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenarios")
     sc.set_defaults(func=cmd_scenarios)

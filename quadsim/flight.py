@@ -23,7 +23,7 @@ from quadsim.params import VehicleModelError, VehicleParams
 from quadsim.plant import Plant, make_plant
 from quadsim.reference import FigureEight, KeyframeAxis, Reference, Trajectory
 from quadsim.scenario import ReferenceSpec, Scenario
-from quadsim.world import Mismatch, build_world, resolve_model
+from quadsim.world import Mismatch, build_world, ground_height, resolve_model
 
 SAMPLE_DT_TARGET = 0.01
 """s: rows of a Run are at most this far apart, whatever the controller's rate (a divisor of its period)."""
@@ -42,6 +42,8 @@ class Flight:
         physics_steps: physics steps per sample; n_samples: samples in the whole flight.
         trajectory: reference at sample_dt, padded beyond the end for the controller's preview.
         x0: initial state; noise: (updates, 12) measurement noise; wind: (n_samples, 3) force in N.
+        floor_height: world z of the ground, m.
+        warnings: physically doubtful settings, to be said before the flight.
     """
 
     scenario: Scenario
@@ -59,6 +61,7 @@ class Flight:
     x0: np.ndarray
     noise: np.ndarray
     wind: np.ndarray
+    floor_height: float
     warnings: tuple[str, ...] = field(default=())
 
 
@@ -79,6 +82,11 @@ def build_reference(spec: ReferenceSpec, params: VehicleParams) -> Reference:
         f = spec.figure_eight
         eight = FigureEight(f.start, f.period, f.cycles, (f.size[0], f.size[1]), f.ramp or f.period / 2)
     return Reference(axes=axes, figure_eight=eight, params=params)
+
+
+def referenced_axes(spec: ReferenceSpec) -> tuple[str, ...]:
+    """The axes a reference names, in state order (they do not depend on the vehicle)."""
+    return build_reference(spec, params=None).referenced  # type: ignore[arg-type]
 
 
 def wind_samples(scenario: Scenario, t: np.ndarray) -> np.ndarray:
@@ -206,7 +214,8 @@ def prepare_flight(
         scenario=scenario, controller_name=entry.name, plant=sim_plant, controller=ctrl,
         mixer=Mixer.from_params(params), params=params, rate_hz=rate, sample_dt=sample_dt,
         updates_every=updates_every, physics_steps=physics_steps, n_samples=n_samples, trajectory=trajectory,
-        x0=x0, noise=noise, wind=wind, warnings=tuple(feasibility_warnings(scenario, params, rate)),
+        x0=x0, noise=noise, wind=wind, floor_height=ground_height(nominal_world),
+        warnings=tuple(feasibility_warnings(scenario, params, rate)),
     )
 
 

@@ -67,7 +67,8 @@ def tilt_deg(run: Run) -> np.ndarray:
 
 def rotor_power(run: Run) -> np.ndarray:
     """(K,) total ideal rotor power from momentum theory, thesis Eq. 2.24 per rotor: T^1.5 / sqrt(2 rho A), W."""
-    return np.sum(np.clip(run.thrust, 0.0, None) ** 1.5, axis=1) / math.sqrt(2.0 * run.air_density * run.rotor_disc_area)
+    v = run.vehicle
+    return np.sum(np.clip(run.thrust, 0.0, None) ** 1.5, axis=1) / math.sqrt(2.0 * v.air_density * v.rotor_disc_area)
 
 
 def energy(run: Run) -> float:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from quadsim.params import VehicleParams
 from quadsim.status import Status
 
 
@@ -32,8 +33,9 @@ class Run:
         update_rows: (M,) row index of each control update.
         saturated: (M,) whether the mixer clipped at each control update.
         solve_time_s: (M,) wall time of each controller update, s.
-        thrust_limits: (min, max) rotor thrust, N.
-        rotor_disc_area: m^2 and air_density: kg/m^3, for the momentum-theory power.
+        fallbacks: (M,) the controller's cumulative count of fallback commands after each update (MPC).
+        vehicle: the nominal vehicle (thrust limits, rotor size and air density for the momentum-theory power).
+        floor_height: world z of the ground plane, m (drawn for every plant; only MuJoCo collides with it).
         status, reason: how the flight ended.
         wall_time_s: wall time of the loop itself.
         controller_stats: counters reported by the controller (e.g. mpc_fallbacks).
@@ -60,9 +62,9 @@ class Run:
     update_rows: np.ndarray
     saturated: np.ndarray
     solve_time_s: np.ndarray
-    thrust_limits: tuple[float, float]
-    rotor_disc_area: float
-    air_density: float
+    fallbacks: np.ndarray
+    vehicle: VehicleParams
+    floor_height: float
     status: Status
     reason: str
     wall_time_s: float
@@ -76,3 +78,13 @@ class Run:
     def flown_s(self) -> float:
         """Simulated time actually flown, s."""
         return self.samples * self.sample_dt
+
+    @property
+    def thrust_limits(self) -> tuple[float, float]:
+        """(min, max) rotor thrust, N."""
+        return self.vehicle.thrust_min, self.vehicle.thrust_max
+
+    @property
+    def label(self) -> str:
+        """``controller on plant``."""
+        return f"{self.controller} on {self.plant}"

@@ -7,7 +7,7 @@ the plant advances ``physics_steps`` physics steps with the sample's wind. Every
 allocated before take-off; the reference, the noise and the wind were computed before take-off too.
 
 A flight that fails is a result: a crash, a divergence or a Ctrl-C ends the loop early and the Run holds every
-complete sample up to then.
+complete sample up to then. Consumers that stream (the recording) get the Run so far every ``block_samples``.
 """
 
 from __future__ import annotations
@@ -28,32 +28,68 @@ RUNAWAY = 1.0e4
 """Any state entry beyond this magnitude (m, m/s, rad, rad/s) means the flight diverged."""
 
 Progress = Callable[[int, int], None]
+BlockSink = Callable[[Run, int], None]
+"""Called as ``sink(run_so_far, first_new_row)``: rows from ``first_new_row`` on are new since the last call."""
 
 
-def fly(flight: Flight, progress: Progress | None = None, progress_every: int = 0) -> Run:
+class _Buffers:
+    """The arrays a flight writes into, allocated before take-off."""
+
+    def __init__(self, flight: Flight):
+        n, n_updates = flight.n_samples, flight.noise.shape[0]
+        self.x = np.empty((n, S.NX))
+        self.y = np.empty((n, S.NX))
+        self.u = np.empty((n, S.NU))
+        self.thrust = np.empty((n, 4))
+        self.estimate = np.empty((n, S.NX)) if isinstance(getattr(flight.controller, "estimate", None), np.ndarray) else None
+        self.saturated = np.zeros(n_updates, dtype=bool)
+        self.solve = np.zeros(n_updates)
+        self.fallbacks = np.zeros(n_updates, dtype=np.int64)
+
+    def run(self, flight: Flight, rows: int, status: Status, reason: str, wall: float) -> Run:
+        """The Run of the first ``rows`` samples (views, not copies)."""
+        every = flight.updates_every
+        updates = (rows + every - 1) // every
+        traj = flight.trajectory
+        return Run(
+            scenario=flight.scenario.title, controller=flight.controller_name, plant=flight.plant.kind,
+            seed=flight.scenario.seed, duration_s=flight.scenario.duration, physics_dt=flight.plant.physics_dt,
+            control_rate_hz=flight.rate_hz, sample_dt=flight.sample_dt,
+            t=traj.t[:rows], x=self.x[:rows], x_ref=traj.x[:rows], referenced=traj.referenced, free=traj.free,
+            y=self.y[:rows], estimate=None if self.estimate is None else self.estimate[:rows], u=self.u[:rows],
+            thrust=self.thrust[:rows], wind=flight.wind[:rows], update_rows=np.arange(updates) * every,
+            saturated=self.saturated[:updates], solve_time_s=self.solve[:updates],
+            fallbacks=self.fallbacks[:updates], vehicle=flight.params, floor_height=flight.floor_height,
+            status=status, reason=reason, wall_time_s=wall, controller_stats=dict(flight.controller.stats()),
+        )
+
+
+def fly(
+    flight: Flight,
+    progress: Progress | None = None,
+    progress_every: int = 0,
+    on_block: BlockSink | None = None,
+    block_samples: int = 1000,
+    on_sample: Callable[[int], None] | None = None,
+) -> Run:
     """Fly a prepared flight to its end (or until it fails) and return the Run.
 
     Args:
         flight: from ``quadsim.flight.prepare_flight``.
         progress: called as ``progress(samples_done, samples_total)`` every ``progress_every`` samples.
         progress_every: samples between progress calls (default: about 1% of the flight).
+        on_block: called with the Run so far every ``block_samples`` samples and once at the end.
+        on_sample: called with the sample index after every sample (a live viewer); None on the fast path.
     """
     n, every, steps = flight.n_samples, flight.updates_every, flight.physics_steps
     plant, controller, mixer = flight.plant, flight.controller, flight.mixer
     horizon = controller.preview + 1
     ref_x = np.ascontiguousarray(flight.trajectory.x[::every])
     ref_u = np.ascontiguousarray(flight.trajectory.u[::every])
-    n_updates = flight.noise.shape[0]
     has_noise = bool(np.any(flight.noise))
     progress_every = progress_every or max(1, n // 100)
-
-    X = np.empty((n, S.NX))
-    Y = np.empty((n, S.NX))
-    U = np.empty((n, S.NU))
-    TH = np.empty((n, 4))
-    E = np.empty((n, S.NX)) if hasattr(controller, "estimate") and _estimates(controller) else None
-    saturated = np.zeros(n_updates, dtype=bool)
-    solve = np.zeros(n_updates)
+    b = _Buffers(flight)
+    X, Y, U, TH, E = b.x, b.y, b.u, b.thrust, b.estimate
 
     hover = np.full(4, flight.params.hover_rotor_thrust)
     plant.reset(flight.x0, hover)
@@ -65,6 +101,7 @@ def fly(flight: Flight, progress: Progress | None = None, progress_every: int = 
     wind, noise, dt = flight.wind, flight.noise, flight.sample_dt
     status, reason = Status.COMPLETED, ""
     rows = 0
+    block_start = 0
     clock = time.perf_counter_ns
     start = time.perf_counter()
     try:
@@ -90,11 +127,12 @@ def fly(flight: Flight, progress: Progress | None = None, progress_every: int = 
                     y[:] = x
                 t0 = clock()
                 u = controller.update(k * dt, y, RefWindow(ref_x[j:j + horizon], ref_u[j:j + horizon]))
-                solve[j] = (clock() - t0) * 1e-9
-                if not (np.isfinite(u).all()):
+                b.solve[j] = (clock() - t0) * 1e-9
+                b.fallbacks[j] = controller.fallbacks
+                if not np.isfinite(u).all():
                     status, reason = Status.DIVERGED, f"controller returned a non-finite command at t = {k * dt:.3f} s"
                     break
-                _, saturated[j] = mixer.allocate(u, out=thrusts)
+                _, b.saturated[j] = mixer.allocate(u, out=thrusts)
             Y[k] = y
             U[k] = u
             TH[k] = thrusts
@@ -102,8 +140,13 @@ def fly(flight: Flight, progress: Progress | None = None, progress_every: int = 
                 E[k] = controller.estimate
             rows = k + 1
             plant.advance(thrusts, wind[k], steps)
-            if progress is not None and rows % progress_every == 0:
+            if on_sample is not None:
+                on_sample(k)
+            if rows % progress_every == 0 and progress is not None:
                 progress(rows, n)
+            if on_block is not None and rows - block_start >= block_samples:
+                on_block(b.run(flight, rows, Status.COMPLETED, "", time.perf_counter() - start), block_start)
+                block_start = rows
     except PlantFault as fault:
         status, reason = fault.status, f"{fault.reason} at t = {rows * dt:.3f} s"
     except KeyboardInterrupt:
@@ -111,22 +154,7 @@ def fly(flight: Flight, progress: Progress | None = None, progress_every: int = 
     wall = time.perf_counter() - start
     if progress is not None:
         progress(rows, n)
-
-    updates = (rows + every - 1) // every
-    traj = flight.trajectory
-    return Run(
-        scenario=flight.scenario.title, controller=flight.controller_name, plant=plant.kind,
-        seed=flight.scenario.seed, duration_s=flight.scenario.duration, physics_dt=plant.physics_dt,
-        control_rate_hz=flight.rate_hz, sample_dt=dt,
-        t=traj.t[:rows].copy(), x=X[:rows], x_ref=traj.x[:rows].copy(), referenced=traj.referenced, free=traj.free,
-        y=Y[:rows], estimate=None if E is None else E[:rows], u=U[:rows], thrust=TH[:rows], wind=wind[:rows].copy(),
-        update_rows=np.arange(updates) * every, saturated=saturated[:updates], solve_time_s=solve[:updates],
-        thrust_limits=(mixer.thrust_min, mixer.thrust_max), rotor_disc_area=flight.params.rotor_disc_area,
-        air_density=flight.params.air_density, status=status, reason=reason, wall_time_s=wall,
-        controller_stats=dict(controller.stats()),
-    )
-
-
-def _estimates(controller) -> bool:
-    """Whether a controller keeps a state estimate (its ``estimate`` attribute is an array)."""
-    return isinstance(getattr(controller, "estimate", None), np.ndarray)
+    run = b.run(flight, rows, status, reason, wall)
+    if on_block is not None:
+        on_block(run, block_start)
+    return run

@@ -75,6 +75,14 @@ def floor_height(model: mujoco.MjModel) -> float:
     return float(lowest)
 
 
+def ground_height(model: mujoco.MjModel) -> float:
+    """World z of the model's ground plane, m (the first plane geom of the world body)."""
+    for g in range(model.ngeom):
+        if model.geom_bodyid[g] == 0 and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE:
+            return float(model.geom_pos[g][2])
+    raise ValueError("the world has no ground plane")
+
+
 def geom_bottom(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> float:
     """Lowest world z of a geom (exact for spheres, capsules and boxes; bounding sphere otherwise)."""
     z = data.geom_xpos[g][2]

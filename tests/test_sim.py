@@ -61,8 +61,8 @@ def test_metrics_follow_from_the_arrays():
     assert set(m["rmse"]) == {"x", "y", "z", "psi", "position"} and run.referenced == ("x", "y", "z", "psi")
     assert m["saturation_fraction"] == 0.0 and m["status"] == "completed" and m["duration_s"] == pytest.approx(10.0)
     # hovering at the trim thrust, momentum theory gives 4 (mg/4)^1.5 / sqrt(2 rho A) watts (Eq. 2.24)
-    p = run.rotor_disc_area, run.air_density
-    hover_power = 4 * (0.68 * 9.81 / 4) ** 1.5 / math.sqrt(2 * p[1] * p[0])
+    v = run.vehicle
+    hover_power = 4 * (0.68 * 9.81 / 4) ** 1.5 / math.sqrt(2 * v.air_density * v.rotor_disc_area)
     assert m["energy_J"] == pytest.approx(hover_power * 10.0, rel=0.01)
     for key in ("scenario", "controller", "plant", "seed", "physics_dt", "control_rate", "final_position_error_m",
                 "max_tilt_deg", "rotor_thrust_min_N", "rotor_thrust_max_N", "thrust_variation_N", "estimate_rmse",

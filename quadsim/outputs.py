@@ -1,0 +1,125 @@
+"""The files a run or a comparison leaves in its output folder, written so that none is ever half-written.
+
+``quadsim run``: ``metrics.json``, ``tracking.png`` and (unless ``--no-recording``) ``recording.rrd``.
+``quadsim compare``: ``compare.json``, ``compare.png`` and ``compare.rrd`` (one entity tree per run).
+The recording streams into a hidden temporary file beside its final name while the vehicle flies and is renamed
+into place when the flight has ended, however it ended; a failed or killed run never replaces what was there.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from quadsim.artifacts import temporary_beside, write_json
+from quadsim.flight import Flight
+from quadsim.metrics import metrics
+from quadsim.run import Run
+
+
+class _StreamedRecording:
+    """A recording written to a temporary name and renamed into place by ``commit``."""
+
+    def __init__(self, path: Path, name: str, blueprint):
+        from quadsim.record import Recording  # rerun is imported only when recording
+
+        self.path, self._tmp = path, temporary_beside(path)
+        self.rec = Recording(self._tmp, name, blueprint)
+
+    def commit(self) -> Path:
+        self.rec.close()
+        os.replace(self._tmp, self.path)
+        return self.path
+
+    def abandon(self) -> None:
+        self.rec.close()
+        self._tmp.unlink(missing_ok=True)
+
+
+class RunOutputs:
+    """Artifacts of one flight in ``out_dir``; ``on_block`` streams the recording during the flight."""
+
+    def __init__(self, out_dir: Path, flight: Flight, record: bool = True):
+        self.out_dir = Path(out_dir)
+        self._recording = None
+        if record:
+            from quadsim.record import single_run_blueprint
+
+            n, traj = flight.n_samples, flight.trajectory
+            self._recording = _StreamedRecording(self.out_dir / "recording.rrd",
+                                                 f"{flight.scenario.title}: {flight.controller_name} on "
+                                                 f"{flight.plant.kind}", single_run_blueprint(traj.referenced))
+            self._recording.rec.log_scene(flight.params, flight.floor_height, traj.t[:n], traj.x[:n], traj.referenced)
+
+    @property
+    def on_block(self):
+        return None if self._recording is None else self._recording.rec.log_block
+
+    def finish(self, run: Run) -> tuple[dict[str, Any], list[Path]]:
+        """Write metrics.json and tracking.png, and put the recording in place; returns (metrics, paths)."""
+        from quadsim.plots import save_png, tracking_figure
+
+        document = metrics(run)
+        written = [write_json(self.out_dir / "metrics.json", document),
+                   save_png(tracking_figure(run), self.out_dir / "tracking.png")]
+        if self._recording is not None:
+            self._recording.rec.finish(run)
+            written.append(self._recording.commit())
+        return document, written
+
+    def abandon(self) -> None:
+        """Drop a recording whose flight never produced a Run (an error in our own code)."""
+        if self._recording is not None:
+            self._recording.abandon()
+
+
+class CompareOutputs:
+    """Artifacts of a comparison in ``out_dir``: one recording with an entity tree per run."""
+
+    def __init__(self, out_dir: Path, title: str, referenced: Sequence[str], record: bool = True):
+        self.out_dir = Path(out_dir)
+        self._title = title
+        self._recording = None
+        self._scene_logged = False
+        if record:
+            from quadsim.record import compare_blueprint
+
+            self._recording = _StreamedRecording(self.out_dir / "compare.rrd", f"compare {title}",
+                                                 compare_blueprint(referenced))
+
+    def sink_for(self, flight: Flight):
+        """The block sink of one flight of the comparison (None without recording)."""
+        if self._recording is None:
+            return None
+        from quadsim.record import run_prefix
+
+        rec = self._recording.rec
+        if not self._scene_logged:
+            n, traj = flight.n_samples, flight.trajectory
+            rec.log_scene(flight.params, flight.floor_height, traj.t[:n], traj.x[:n], traj.referenced)
+            self._scene_logged = True
+
+        def sink(run: Run, start: int) -> None:
+            rec.log_block(run, start, run_prefix(run, compare=True))
+
+        return sink
+
+    def run_done(self, run: Run) -> None:
+        """Close one run's part of the recording (its flown path and outcome)."""
+        if self._recording is not None:
+            from quadsim.record import run_prefix
+
+            self._recording.rec.finish(run, run_prefix(run, compare=True))
+
+    def finish(self, runs: Sequence[Run], document: dict[str, Any]) -> list[Path]:
+        from quadsim.plots import compare_figure, save_png
+
+        written = [write_json(self.out_dir / "compare.json", document)]
+        if runs:
+            written.append(save_png(compare_figure(runs, f"{self._title}: every controller on every plant"),
+                                    self.out_dir / "compare.png"))
+        if self._recording is not None:
+            written.append(self._recording.commit())
+        return written

@@ -1,0 +1,138 @@
+"""Recordings, plots and replay: read the files back and check them against the run that made them."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from helpers import quadsim, scenario_file
+from quadsim import state as S
+from rrd import blueprints, read_recording, series
+
+
+@pytest.fixture(scope="module")
+def step_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("step")
+    proc = quadsim("run", "step", "--controller", "model5", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    return out, json.loads((out / "metrics.json").read_text()), read_recording(out / "recording.rrd")
+
+
+def test_recording_has_the_documented_entities_and_timelines(step_run):
+    out, m, rec = step_run
+    expected = {"/world/quad", "/world/quad/thrust", "/world/quad/rotors", "/world/quad/arms", "/world/path",
+                "/world/reference", "/world/floor", "/wind/force", "/controller/solve_time_ms",
+                "/controller/saturated", "/controller/fallbacks"}
+    expected |= {f"/state/{n}" for n in S.STATE_NAMES} | {f"/estimate/{n}" for n in S.STATE_NAMES}
+    expected |= {f"/control/{n}" for n in S.INPUT_NAMES} | {f"/rotor/thrust/{i}" for i in range(1, 5)}
+    expected |= {f"/reference/{a}" for a in m["referenced"]}
+    assert expected <= set(rec)
+    assert {"sim_time", "step"} <= set(rec["/state/x"])
+    assert "Transform3D:quaternion" in rec["/world/quad"] and "Transform3D:translation" in rec["/world/quad"]
+    assert blueprints(out / "recording.rrd")  # a default layout is stored in the file
+
+
+def test_recorded_series_reproduce_the_metrics(step_run):
+    _, m, rec = step_run
+    t, x = series(rec, "/state/x")
+    t_ref, x_ref = series(rec, "/reference/x")
+    assert len(t) == round(12.0 / 0.01) and np.array_equal(t, t_ref)
+    assert np.sqrt(np.mean((x - x_ref) ** 2)) == pytest.approx(m["rmse"]["x"], rel=1e-9)
+    assert np.abs(x - x_ref).max() == pytest.approx(m["max_abs_error"]["x"], rel=1e-9)
+    _, thrust = series(rec, "/rotor/thrust/1")
+    assert thrust.min() == pytest.approx(m["rotor_thrust_min_N"], abs=0.5) or thrust.min() >= m["rotor_thrust_min_N"]
+    _, wind = series(rec, "/wind/force")
+    assert wind.shape == (len(t), 3)
+
+
+def test_quaternions_are_xyzw_and_match_the_attitude(step_run):
+    _, _, rec = step_run
+    quats = np.array([q for c in rec["/world/quad"]["Transform3D:quaternion"] for q in c.to_pylist()]).reshape(-1, 4)
+    _, theta = series(rec, "/state/theta")
+    # pure pitch: (x, y, z, w) = (0, sin(theta/2), 0, cos(theta/2)) up to the small roll and yaw of the flight
+    k = int(np.argmax(np.abs(theta)))
+    assert abs(theta[k]) > 0.1
+    assert quats[k, 1] == pytest.approx(np.sin(theta[k] / 2), abs=0.02)
+    assert quats[k, 3] == pytest.approx(np.cos(theta[k] / 2), abs=0.02)
+
+
+def test_plot_images_have_the_expected_size(step_run, tmp_path):
+    out, m, _ = step_run
+    img = imread(out / "tracking.png")
+    panels = len(m["referenced"]) + 1  # one per referenced axis, plus rotor thrusts
+    assert img.shape[:2] == (260 * panels, 1200)
+    assert img[..., :3].std() > 0.05  # not a blank canvas
+    proc = quadsim("compare", "hover", "--controllers", "model3,mpc", "--plants", "linear,mujoco", "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    img = imread(tmp_path / "compare.png")
+    assert img.shape[:2] == (260 * 4, 1200) and img[..., :3].std() > 0.05  # x, y, z, psi
+    rec = read_recording(tmp_path / "compare.rrd")
+    for c in ("model3", "mpc"):
+        for p in ("linear", "mujoco"):
+            assert f"/runs/{c}/{p}/state/z" in rec and f"/runs/{c}/{p}/world/quad" in rec
+    t, z = series(rec, "/runs/mpc/mujoco/state/z")
+    assert z[-1] == pytest.approx(1.0, abs=1e-3) and t[-1] == pytest.approx(9.99)
+
+
+def test_a_crashed_run_leaves_a_recording_that_loads(tmp_path):
+    path = scenario_file(tmp_path, """
+        duration = 5.0
+        [plant]
+        thrust_scale = 0.2
+        [reference]
+        waypoints = [ { t = 0.0, z = 3.0 } ]
+        """)
+    proc = quadsim("run", path, "--out", tmp_path / "out")
+    assert proc.returncode == 3
+    rec = read_recording(tmp_path / "out" / "recording.rrd")
+    t, z = series(rec, "/state/z")
+    assert 0.5 < t[-1] < 1.5 and z[0] == pytest.approx(3.0)
+    assert "/outcome" in rec
+
+
+def test_an_interrupted_run_stops_writes_and_loads(tmp_path):
+    path = scenario_file(tmp_path, """
+        duration = 3600.0
+        [reference]
+        waypoints = [ { t = 0.0, x = 0.0, z = 0.0 }, { t = 10.0, z = 1.0 } ]
+        """)
+    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "run", str(path), "--out", str(tmp_path / "out")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6.0)  # start-up, then a few seconds of flight
+    proc.send_signal(signal.SIGINT)
+    stopped = time.monotonic()
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert time.monotonic() - stopped < 10.0  # the flight stops at once; the rest is writing the artifacts
+    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert m["status"] == "interrupted" and 0 < m["duration_s"] < 3600
+    t, _ = series(read_recording(tmp_path / "out" / "recording.rrd"), "/state/x")
+    assert t[-1] == pytest.approx(m["duration_s"] - 0.01, abs=0.02)
+    assert not [p for p in os.listdir(tmp_path / "out") if p.endswith(".tmp")]
+
+
+def test_replay_without_a_display_says_what_works(tmp_path, step_run):
+    out, _, _ = step_run
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run([sys.executable, "-m", "quadsim", "replay", str(out / "recording.rrd")], capture_output=True,
+                          text=True, env=env, timeout=60)
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1
+    assert "no display" in proc.stderr and "--web" in proc.stderr and "rrd print" in proc.stderr
+    proc = quadsim("replay", tmp_path / "missing.rrd")
+    assert proc.returncode == 2 and "no such recording" in proc.stderr
+
+
+def test_live_viewer_is_refused_without_a_display(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run([sys.executable, "-m", "quadsim", "run", "hover", "--viewer", "--out", str(tmp_path)],
+                          capture_output=True, text=True, env=env, timeout=60)
+    assert proc.returncode == 2 and "--viewer needs a display" in proc.stderr
+    assert not (tmp_path / "metrics.json").exists()
