@@ -16,7 +16,6 @@ import time
 
 import numpy as np
 
-from controllers.base import RefWindow
 from controllers.mpc import ConstrainedMPC
 from quadsim.flight import prepare_flight
 from quadsim.scenario import load_scenario
@@ -24,27 +23,32 @@ from quadsim.sim import fly
 
 
 def record_updates(scenario, horizon: int):
-    """The (t, y, reference window) of every update of an MPC flight."""
+    """(x0, reference, [(j, t, y) of every update]) of an MPC flight."""
     flight = prepare_flight(scenario, controller="mpc", plant="mujoco", options={"horizon": horizon})
     inputs = []
-    update = flight.controller.update
+    update, reset = flight.controller.update, flight.controller.reset
+    seen = {}
 
-    def recording(t, y, ref):
-        inputs.append((t, y.copy(), RefWindow(ref.x.copy(), ref.u.copy())))
-        return update(t, y, ref)
+    def recording_reset(x0, reference):
+        seen["reference"] = reference
+        reset(x0, reference)
 
-    flight.controller.update = recording
+    def recording(j, t, y):
+        inputs.append((j, t, y.copy()))
+        return update(j, t, y)
+
+    flight.controller.reset, flight.controller.update = recording_reset, recording
     fly(flight)
-    return flight.x0, inputs
+    return flight.x0, seen["reference"], inputs
 
 
-def time_updates(controller, x0, inputs) -> np.ndarray:
-    controller.reset(x0.copy())
+def time_updates(controller, x0, reference, inputs) -> np.ndarray:
+    controller.reset(x0.copy(), reference)
     out = np.empty(len(inputs))
     clock = time.perf_counter_ns
-    for i, (t, y, ref) in enumerate(inputs):
+    for i, (j, t, y) in enumerate(inputs):
         start = clock()
-        controller.update(t, y, RefWindow(ref.x[: controller.preview + 1], ref.u[: controller.preview + 1]))
+        controller.update(j, t, y)
         out[i] = (clock() - start) * 1e-3
     return out
 
@@ -89,7 +93,7 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=2000, help="updates replayed per configuration")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
-    x0, inputs = record_updates(scenario, args.horizon)
+    x0, reference, inputs = record_updates(scenario, args.horizon)
     inputs = inputs[: args.updates]
     print(f"{len(inputs)} updates of {args.scenario} at 100 Hz, N = {args.horizon}; "
           f"{platform.processor() or platform.machine()}, Python {platform.python_version()}")
@@ -117,7 +121,7 @@ def main() -> None:
             print(f"{label:<46} {'unavailable: ' + str(exc)[:60]}")
             continue
         n = len(inputs) if "CVXPY" not in label and "qpsolvers" not in label else min(len(inputs), 500)
-        times = time_updates(controller, x0, inputs[:n])
+        times = time_updates(controller, x0, reference, inputs[:n])
         fallbacks = controller.stats().get("mpc_fallbacks", 0.0)
         print(f"{label:<46} {np.median(times):>10.1f} {np.percentile(times, 99):>10.1f} {times.max():>10.1f} "
               f"{fallbacks:>10.0f}")

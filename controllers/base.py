@@ -4,9 +4,11 @@ A controller is designed once, at construction, from a ``DesignContext``: the no
 which it derives its design model with ``quadsim.linear``), its update rate, which state entries are free, the
 scenario's measurement-noise levels and its own options. It never sees MuJoCo.
 
-At every control update the loop calls ``update(t, y, ref)`` with the (noisy) measured 12-state and a window of
-the reference starting now (row 0) and reaching ``preview`` samples ahead at the controller's own period, and
-gets back the body wrench [T, tau_x, tau_y, tau_z] (N, N m). The mixer turns it into rotor thrusts.
+The reference of a flight is known before take-off, so a controller is given all of it, sampled at its own
+period, in ``reset(x0, reference)``: it may precompute whatever depends only on the reference (the static laws
+fold their feed-forward into one vector per update). At the j-th control update the loop calls
+``update(j, t, y)`` with the (noisy) measured 12-state; rows j .. j + preview of the reference are "now" and the
+preview. It returns the body wrench [T, tau_x, tau_y, tau_z] (N, N m); the mixer turns it into rotor thrusts.
 """
 
 from __future__ import annotations
@@ -21,12 +23,12 @@ from quadsim import state as S
 from quadsim.params import VehicleParams
 
 
-class RefWindow(NamedTuple):
-    """Reference samples at the controller's period from now on.
+class ReferenceSamples(NamedTuple):
+    """A flight's reference at the controller's period: row j is the j-th control update.
 
     Attributes:
-        x: (H, 12) reference states (thesis order); row 0 is now.
-        u: (H, 4) reference wrenches (N, N m), hover trim and feed-forward included.
+        x: (M + preview, 12) reference states (thesis order), held at the end so the last preview is defined.
+        u: (M + preview, 4) reference wrenches (N, N m), hover trim and feed-forward included.
     """
 
     x: np.ndarray
@@ -81,22 +83,61 @@ class Controller(Protocol):
     """How many reference samples beyond the current one ``update`` reads."""
     estimate: np.ndarray | None
     """The controller's latest full-state estimate (12), or None if it uses the measurement as is."""
-    fallbacks: int
-    """How many of its updates so far used a fallback command (0 for controllers that have none)."""
+    # optional: ``fallbacks: int``, how many of its updates so far used a fallback command (the MPC)
 
-    def reset(self, x0: np.ndarray) -> None:
-        """Start of a flight at (believed) state x0."""
+    def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
+        """Start of a flight at (believed) state x0, with the whole reference."""
 
-    def update(self, t: float, y: np.ndarray, ref: RefWindow) -> np.ndarray:
-        """The wrench to hold until the next update, from the measurement y (12) at time t (s)."""
+    def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
+        """The wrench to hold until the next update, from the measurement y (12, read only) at time t (s)."""
 
     def stats(self) -> dict[str, float]:
         """Counters for metrics (e.g. ``mpc_fallbacks``); empty for most controllers."""
 
 
+class AffineLaw:
+    """A controller whose law is ``u_j = c_j - K y``: its reference terms folded into one vector per update.
+
+    For a law ``u = u_ff_j - K (y - x_ref_j)`` that ignores the free entries and wraps the yaw error, ``c_j`` is
+    ``u_ff_j + K x_ref_j`` with K's free columns zeroed, computed for the whole flight when it is bound
+    (``bind``, from ``reset``); an update is then one matrix-vector product and a yaw check (a yaw error beyond pi
+    is wrapped by a rank-one correction). Subclasses say what ``u_ff`` is.
+
+    Args:
+        K: (4, 12) gain; free: state indices the law ignores.
+    """
+
+    preview = 0
+    estimate = None
+
+    def __init__(self, K: np.ndarray, free: np.ndarray):
+        self.K_tracking = np.ascontiguousarray(K, dtype=float).copy()
+        self.K_tracking[:, free] = 0.0
+        self._k_psi = self.K_tracking[:, S.PSI].copy()
+        self._c = np.zeros((0, 4))
+        self._psi_ref: list[float] = []
+
+    def bind(self, u_ff: np.ndarray, x_ref: np.ndarray) -> None:
+        """Fold the feed-forward u_ff (M, 4) and the reference states x_ref (M, 12) into c (M, 4)."""
+        self._c = u_ff + x_ref @ self.K_tracking.T
+        self._psi_ref = x_ref[:, S.PSI].tolist()
+
+    def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
+        u = self._c[j] - self.K_tracking @ y
+        e = y.item(S.PSI) - self._psi_ref[j]
+        if not -math.pi <= e < math.pi:
+            u += self._k_psi * (e - ((e + math.pi) % (2.0 * math.pi) - math.pi))
+        return u
+
+    def stats(self) -> dict[str, float]:
+        return {}
+
+
 def tracking_error(y: np.ndarray, x_ref: np.ndarray, free: np.ndarray) -> np.ndarray:
     """State error ``y - x_ref`` with free entries zeroed and the yaw error wrapped into [-pi, pi)."""
     e = y - x_ref
-    e[free] = 0.0
-    e[S.PSI] = (e[S.PSI] + math.pi) % (2.0 * math.pi) - math.pi
+    if free.size:
+        e[free] = 0.0
+    if not -math.pi <= e[S.PSI] < math.pi:
+        e[S.PSI] = (e[S.PSI] + math.pi) % (2.0 * math.pi) - math.pi
     return e

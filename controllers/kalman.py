@@ -9,7 +9,7 @@ disturbances on the translational and rotational channels, discretized exactly (
 The filter runs on the controller's own commands, each period::
 
     x_post  = x_prior + L (y - C x_prior)          (innovation with the yaw difference wrapped)
-    u       = u_ref - K (x_post - x_ref)
+    u       = u_ref - K (x_post - x_ref)           (model 4's law, controllers.lqr.StateFeedback)
     x_prior = Ad x_post + Bd (u - u_op)
 
 with L the steady-state gain of the Riccati equation of the filter (thesis Eq. 2.60-2.62), computed once.
@@ -24,7 +24,8 @@ import numpy as np
 import scipy.linalg
 from pydantic import Field
 
-from controllers.base import DesignContext, RefWindow, tracking_error
+from controllers.base import DesignContext, ReferenceSamples
+from controllers.lqr import StateFeedback
 from controllers.design import BrysonWeights, DesignError, Positive, dlqr
 from quadsim import state as S
 from quadsim.linear import discretize, hover_model
@@ -143,7 +144,6 @@ class KalmanLQR:
     """
 
     preview = 0
-    fallbacks = 0
 
     def __init__(self, ctx: DesignContext):
         opts: KalmanOptions = ctx.options
@@ -151,22 +151,22 @@ class KalmanLQR:
         model = discretize(continuous, ctx.dt)
         Q, R = opts.matrices(model.states, model.inputs)
         self.K = dlqr(model.A, model.B, Q, R)[0]
+        self.law = StateFeedback(self.K, ctx)  # model 4's law, on the estimate
         measured, V = measurement_model(ctx, opts.measure, opts.min_noise_std)
         W = process_noise(continuous.A, ctx.dt, opts.process_accel, opts.process_angular_accel)
         self.kf = KalmanFilter(model.A, model.B, model.u_op, measured, W, V)
         self.rate_hz = ctx.rate_hz
-        self._free = ctx.free
 
     @property
     def estimate(self) -> np.ndarray:
         return self.kf.estimate
 
-    def reset(self, x0: np.ndarray) -> None:
+    def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
         self.kf.reset(x0)
+        self.law.reset(x0, reference)
 
-    def update(self, t: float, y: np.ndarray, ref: RefWindow) -> np.ndarray:
-        x_hat = self.kf.correct(y)
-        u = ref.u[0] - self.K @ tracking_error(x_hat, ref.x[0], self._free)
+    def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
+        u = self.law.update(j, t, self.kf.correct(y)[:S.NX])
         self.kf.predict(u)
         return u
 

@@ -16,36 +16,26 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.base import DesignContext, RefWindow, tracking_error
+from controllers.base import AffineLaw, DesignContext, ReferenceSamples
 from controllers.design import BrysonWeights, dlqr, lqr
 from quadsim.linear import discretize, hover_model
 
 
-class StateFeedback:
-    """``u = u_ref - K e`` with e the tracking error (free entries zeroed, yaw wrapped).
+class StateFeedback(AffineLaw):
+    """``u = u_ref - K e`` with e the tracking error (free entries ignored, yaw wrapped).
 
     Attributes:
         K: (4, 12) gain on the thesis state error, wrench units (N, N m) per state unit.
         rate_hz: update rate.
     """
 
-    preview = 0
-    estimate = None
-    fallbacks = 0
-
     def __init__(self, K: np.ndarray, ctx: DesignContext):
+        super().__init__(K, ctx.free)
         self.K = np.ascontiguousarray(K)
         self.rate_hz = ctx.rate_hz
-        self._free = ctx.free
 
-    def reset(self, x0: np.ndarray) -> None:
-        pass
-
-    def update(self, t: float, y: np.ndarray, ref: RefWindow) -> np.ndarray:
-        return ref.u[0] - self.K @ tracking_error(y, ref.x[0], self._free)
-
-    def stats(self) -> dict[str, float]:
-        return {}
+    def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
+        self.bind(reference.u, reference.x)
 
 
 def full_state_lqr_gain(ctx: DesignContext, weights: BrysonWeights) -> np.ndarray:

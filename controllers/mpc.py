@@ -24,7 +24,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, field_validator
 
-from controllers.base import DesignContext, RefWindow, tracking_error
+from controllers.base import DesignContext, ReferenceSamples, tracking_error
 from controllers.design import BrysonWeights, DesignError, Positive, dlqr
 from controllers.kalman import Channel, KalmanFilter, measurement_model, process_noise
 from controllers.mpc_qp import FORMULATIONS, MPCProblem
@@ -168,21 +168,22 @@ class ConstrainedMPC:
     def disturbance(self) -> np.ndarray:
         return self.kf.estimate[S.NX:]
 
-    def reset(self, x0: np.ndarray) -> None:
+    def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
         self.kf.reset(x0)
+        self._ref_x, self._ref_u = reference.x, reference.u
         self._plan = None
         self._plan_age = 0
         self.fallbacks = self.lqr_fallbacks = 0
 
-    def update(self, t: float, y: np.ndarray, ref: RefWindow) -> np.ndarray:
+    def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
         est = self.kf.correct(y)
         x_hat, d_hat = est[:S.NX], est[S.NX:]
         N = self.preview
-        xr0 = ref.x[0]
+        xr0 = self._ref_x[j]
         # free entries sit on their reference, yaw within pi of it (positions and yaw do not enter the dynamics)
         x0 = xr0 + tracking_error(x_hat, xr0, self._free)
         start = time.perf_counter()
-        plan = self.plan(x0, d_hat, ref.x[1:N + 1], ref.u[:N])
+        plan = self.plan(x0, d_hat, self._ref_x[j + 1:j + N + 1], self._ref_u[j:j + N])
         late = time.perf_counter() - start > self.time_budget
         if plan is not None and not late:
             self._plan = plan
@@ -199,7 +200,7 @@ class ConstrainedMPC:
                 self.lqr_fallbacks += 1
                 self._plan = None
                 shift = self._shift @ d_hat
-                wrench = (ref.u[0] + shift[S.NX:]) - self._K_lqr @ (x0 - xr0 - shift[:S.NX])
+                wrench = (self._ref_u[j] + shift[S.NX:]) - self._K_lqr @ (x0 - xr0 - shift[:S.NX])
         self.kf.predict(wrench)
         return wrench
 

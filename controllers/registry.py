@@ -30,6 +30,7 @@ class ControllerEntry:
         default_rate_hz: update rate when neither the scenario nor the command line sets one.
         summary: one line for listings.
         aliases: other accepted names.
+        continuous: designed in continuous time (its rate must be fast against its closed-loop modes).
     """
 
     name: str
@@ -38,6 +39,7 @@ class ControllerEntry:
     default_rate_hz: float
     summary: str
     aliases: tuple[str, ...] = ()
+    continuous: bool = False
 
 
 THESIS_TS_HZ = 10.0
@@ -45,11 +47,11 @@ THESIS_TS_HZ = 10.0
 
 REGISTRY: tuple[ControllerEntry, ...] = (
     ControllerEntry("model1", cascade.make_model1, BrysonWeights, 100.0,
-                    "thesis model 1: continuous LQR on x-y, z and attitude, cascaded", ("cascade-3",)),
+                    "thesis model 1: continuous LQR on x-y, z and attitude, cascaded", ("cascade-3",), True),
     ControllerEntry("model2", cascade.make_model2, BrysonWeights, 100.0,
-                    "thesis model 2: continuous LQR on translation and rotation, cascaded", ("cascade-2",)),
+                    "thesis model 2: continuous LQR on translation and rotation, cascaded", ("cascade-2",), True),
     ControllerEntry("model3", lqr.make_model3, BrysonWeights, 100.0,
-                    "thesis model 3: continuous LQR on all twelve states", ("lqr", "full-lqr")),
+                    "thesis model 3: continuous LQR on all twelve states", ("lqr", "full-lqr"), True),
     ControllerEntry("model4", lqr.make_model4, BrysonWeights, THESIS_TS_HZ,
                     "thesis model 4: discrete LQR on the ZOH model at the control period", ("dlqr",)),
     ControllerEntry("model5", kalman.make_model5, kalman.KalmanOptions, THESIS_TS_HZ,

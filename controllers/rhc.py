@@ -11,7 +11,9 @@ makes the first input a fixed linear function of the current state and the previ
 
     u_0 = u_op - K_0 x_0 + sum_{j=1..N} Gx_j xr_j + sum_{j=0..N-1} Gu_j (ur_j - u_op)
 
-so an update is one matrix-vector product over the stacked preview (no Riccati solve in the loop).
+and since the whole reference is known before the flight, the preview terms are evaluated for every update at
+``reset``: an update is then one 4x12 matrix-vector product (``controllers.base.AffineLaw``), no Riccati solve
+and no preview sum in the loop.
 
 The thesis's own version (section 2.3.3, appendix "MPC codes") is reproduced by ``thesis_rhc_gain`` for analysis;
 docs/model6.md explains why it only worked for x and what this implementation changes.
@@ -24,7 +26,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field
 
-from controllers.base import DesignContext, RefWindow, tracking_error
+from controllers.base import AffineLaw, DesignContext, ReferenceSamples
 from controllers.design import BrysonWeights, DesignError, dlqr
 from quadsim.linear import discretize, hover_model
 
@@ -81,14 +83,12 @@ def preview_gains(A, B, Q, R, P_N, N):
     return K[0], Gx, Gu
 
 
-class RecedingHorizon:
+class RecedingHorizon(AffineLaw):
     """Receding-horizon tracking with preview (thesis model 6), precomputed.
 
     Attributes:
         K0: (4, 12) feedback gain on the current state; Gx: (4, 12 (N+1)) and Gu: (4, 4 N) preview gains.
     """
-
-    fallbacks = 0
 
     def __init__(self, ctx: DesignContext):
         opts: RHCOptions = ctx.options
@@ -115,23 +115,29 @@ class RecedingHorizon:
         self.u_op = model.u_op
         self.preview = N
         self.rate_hz = ctx.rate_hz
-        self._free = ctx.free
-        self.estimate = None
+        super().__init__(K0, ctx.free)
 
-    def reset(self, x0: np.ndarray) -> None:
-        pass
+    def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
+        self.bind(self.feedforward(reference), reference.x[: len(reference.x) - self.preview])
 
-    def update(self, t: float, y: np.ndarray, ref: RefWindow) -> np.ndarray:
-        # the law is invariant to shifting positions and yaw together with their references, so the current state
-        # is taken as reference + tracking error (free entries on their reference, yaw error wrapped)
-        x0 = ref.x[0] + tracking_error(y, ref.x[0], self._free)
-        N = self.preview
-        du = ref.u[: max(N, 1)] - self.u_op
-        return self.u_op - self.K0 @ x0 + self.Gx @ ref.x[: N + 1].reshape(-1) + self.Gu @ du.reshape(-1)
+    def feedforward(self, reference: ReferenceSamples, chunk: int = 4096) -> np.ndarray:
+        """(M, 4) ``u_op - K0 xr_j + Gx [xr_j .. xr_j+N] + Gu [ur_j .. ur_j+N-1] - u_op`` for every update j.
 
-    def stats(self) -> dict[str, float]:
-        return {}
-
+        The law is invariant to shifting positions and yaw together with their references (they do not enter
+        the dynamics), which is how the free entries and the yaw wrap are handled (AffineLaw).
+        """
+        N, X = self.preview, reference.x
+        dU = reference.u - self.u_op
+        M = len(X) - N
+        nu_win = max(N, 1)
+        windows_x = np.lib.stride_tricks.sliding_window_view(X, (N + 1, X.shape[1]))[:, 0]
+        windows_u = np.lib.stride_tricks.sliding_window_view(dU, (nu_win, dU.shape[1]))[:, 0]
+        out = np.empty((M, 4))
+        for a in range(0, M, chunk):  # in chunks: the stacked windows of a long flight would not fit in memory
+            b = min(M, a + chunk)
+            out[a:b] = (self.u_op + windows_x[a:b].reshape(b - a, -1) @ self.Gx.T
+                        + windows_u[a:b].reshape(b - a, -1) @ self.Gu.T - X[a:b] @ self.K0.T)
+        return out
 
 def make_model6(ctx: DesignContext) -> RecedingHorizon:
     return RecedingHorizon(ctx)

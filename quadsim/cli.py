@@ -213,9 +213,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
         bar.set_postfix_str(f"{run.controller} on {run.plant}: {run.status}")
         bar.update(1)
 
-    runs = compare(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed, options=_options(args.option),
-                   on_run=on_run, sink_for=outputs.sink_for)
-    bar.close()
+    try:
+        runs = compare(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed,
+                       options=_options(args.option), on_run=on_run, sink_for=outputs.sink_for)
+    except BaseException:
+        outputs.abandon()
+        raise
+    finally:
+        bar.close()
     rows = [metrics(r) for r in runs]
     document = {"scenario": scenario.title, "controllers": controllers, "plants": plants, "runs": rows}
     written = outputs.finish(runs, document)
@@ -335,6 +340,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UserError as exc:
         print(f"quadsim: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # before or after a flight (a flight itself ends as "interrupted" and is written)
+        print("quadsim: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # output piped into a command that stopped reading (e.g. head)
         sys.stdout = open(os.devnull, "w")
         return 0

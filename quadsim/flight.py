@@ -215,8 +215,30 @@ def prepare_flight(
         mixer=Mixer.from_params(params), params=params, rate_hz=rate, sample_dt=sample_dt,
         updates_every=updates_every, physics_steps=physics_steps, n_samples=n_samples, trajectory=trajectory,
         x0=x0, noise=noise, wind=wind, floor_height=ground_height(nominal_world),
-        warnings=tuple(feasibility_warnings(scenario, params, rate)),
+        warnings=tuple(feasibility_warnings(scenario, params, rate) + rate_warnings(entry, ctrl, params, rate)),
     )
+
+
+SAMPLES_PER_MODE = 5.0
+"""A continuous design sampled at fewer than this many times its fastest closed-loop mode gets a warning."""
+
+
+def rate_warnings(entry: registry.ControllerEntry, controller: Controller, params: VehicleParams,
+                  rate_hz: float) -> list[str]:
+    """A continuous design run too slowly for its own closed loop is said before the flight (it still flies)."""
+    K = getattr(controller, "K", None)
+    if not entry.continuous or K is None:
+        return []
+    from quadsim.linear import hover_model
+
+    model = hover_model(params)
+    fastest = float(np.abs(np.linalg.eigvals(model.A - model.B @ K)).max())  # rad/s
+    needed = SAMPLES_PER_MODE * fastest / (2.0 * math.pi)
+    if rate_hz >= needed:
+        return []
+    return [f"{entry.name} is a continuous design whose fastest closed-loop mode is {fastest:.3g} rad/s; at "
+            f"{rate_hz:g} Hz it is sampled too slowly to behave as designed (use at least {needed:.3g} Hz, or a "
+            f"discrete design such as model4)"]
 
 
 def feasibility_warnings(scenario: Scenario, params: VehicleParams, rate_hz: float) -> list[str]:

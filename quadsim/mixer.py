@@ -15,6 +15,7 @@ vehicle), then collective thrust, and yaw torque is given up first.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +64,9 @@ class Mixer:
         """Rotor thrusts (N) that produce a wrench exactly, ignoring limits; shape (..., 4)."""
         return np.asarray(wrench) @ np.linalg.inv(self.matrix).T
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_inverse", np.linalg.inv(self.matrix))
+
     def allocate(self, wrench: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
         """Rotor thrusts within [thrust_min, thrust_max] for a wrench, and whether it had to clip.
 
@@ -75,8 +79,24 @@ class Mixer:
         Returns:
             (thrusts in N, saturated) where saturated is True when the delivered wrench differs from the request
             by more than round-off (``SATURATION_TOLERANCE``).
+        Raises:
+            ValueError: for a non-finite wrench (there is no meaningful allocation).
         """
-        T, tau_x, tau_y, tau_z = float(wrench[0]), float(wrench[1]), float(wrench[2]), float(wrench[3])
+        if out is None:
+            out = np.empty(4)
+        # fast path: the exact thrusts, when all are within the limits (NaN fails the test)
+        np.dot(self._inverse, wrench, out=out)
+        t1, t2, t3, t4 = out.tolist()
+        lo, hi = self.thrust_min, self.thrust_max
+        if lo <= t1 <= hi and lo <= t2 <= hi and lo <= t3 <= hi and lo <= t4 <= hi:
+            return out, False
+        return self._saturate(wrench, out)
+
+    def _saturate(self, wrench: np.ndarray, out: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The prioritized allocation of a wrench that the rotors cannot deliver exactly (see ``allocate``)."""
+        T, tau_x, tau_y, tau_z = wrench.tolist() if isinstance(wrench, np.ndarray) else map(float, wrench)
+        if not math.isfinite(T + tau_x + tau_y + tau_z):
+            raise ValueError(f"non-finite wrench {[T, tau_x, tau_y, tau_z]}")
         lo, hi = self.thrust_min, self.thrust_max
         half_span = 0.5 * (hi - lo)
         saturated = False
@@ -113,12 +133,7 @@ class Mixer:
             delta, saturated = delta_hi, saturated or delta > delta_hi + tol
 
         h13, h24 = quarter - delta, quarter + delta
-        if out is None:
-            out = np.empty(4)
-        out[0] = h13 + a
-        out[1] = h24 + b
-        out[2] = h13 - a
-        out[3] = h24 - b
+        out[:] = (h13 + a, h24 + b, h13 - a, h24 - b)
         return out, saturated
 
 

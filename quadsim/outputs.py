@@ -34,8 +34,10 @@ class _StreamedRecording:
         return self.path
 
     def abandon(self) -> None:
-        self.rec.close()
-        self._tmp.unlink(missing_ok=True)
+        try:
+            self.rec.close()
+        finally:
+            self._tmp.unlink(missing_ok=True)
 
 
 class RunOutputs:
@@ -61,12 +63,16 @@ class RunOutputs:
         """Write metrics.json and tracking.png, and put the recording in place; returns (metrics, paths)."""
         from quadsim.plots import save_png, tracking_figure
 
-        document = metrics(run)
-        written = [write_json(self.out_dir / "metrics.json", document),
-                   save_png(tracking_figure(run), self.out_dir / "tracking.png")]
-        if self._recording is not None:
-            self._recording.rec.finish(run)
-            written.append(self._recording.commit())
+        try:
+            document = metrics(run)
+            written = [write_json(self.out_dir / "metrics.json", document),
+                       save_png(tracking_figure(run), self.out_dir / "tracking.png")]
+            if self._recording is not None:
+                self._recording.rec.finish(run)
+                written.append(self._recording.commit())
+        except BaseException:
+            self.abandon()
+            raise
         return document, written
 
     def abandon(self) -> None:
@@ -116,10 +122,19 @@ class CompareOutputs:
     def finish(self, runs: Sequence[Run], document: dict[str, Any]) -> list[Path]:
         from quadsim.plots import compare_figure, save_png
 
-        written = [write_json(self.out_dir / "compare.json", document)]
-        if runs:
-            written.append(save_png(compare_figure(runs, f"{self._title}: every controller on every plant"),
-                                    self.out_dir / "compare.png"))
-        if self._recording is not None:
-            written.append(self._recording.commit())
+        try:
+            written = [write_json(self.out_dir / "compare.json", document)]
+            if runs:
+                written.append(save_png(compare_figure(runs, f"{self._title}: every controller on every plant"),
+                                        self.out_dir / "compare.png"))
+            if self._recording is not None:
+                written.append(self._recording.commit())
+        except BaseException:
+            self.abandon()
+            raise
         return written
+
+    def abandon(self) -> None:
+        """Drop the recording of a comparison that did not finish writing."""
+        if self._recording is not None:
+            self._recording.abandon()

@@ -1,7 +1,7 @@
 """Three plants behind one interface: MuJoCo rigid-body physics, the thesis's nonlinear ODE, and the linear model.
 
 Every plant takes the four rotor thrust commands (N), holds them for a number of physics steps, and reports the
-thesis 12-state. The plant, not the controller, owns model mismatch (``quadsim.world.Mismatch``): the simulated
+thesis 12-state; a world-frame wind force is set separately, when it changes. The plant, not the controller, owns model mismatch (``quadsim.world.Mismatch``): the simulated
 vehicle may be heavier, have more inertia, weaker rotors or a rotor lag, while controllers keep the nominal model.
 All three take a world-frame wind force on the centre of mass. Only the MuJoCo plant has a ground.
 
@@ -42,11 +42,15 @@ class Plant(Protocol):
     def reset(self, x0: np.ndarray, thrusts: np.ndarray) -> None:
         """Place the vehicle at thesis state x0 with rotors delivering ``thrusts`` (N)."""
 
-    def advance(self, thrusts: np.ndarray, force_W: np.ndarray, nsteps: int) -> None:
-        """Hold rotor thrust commands (N) and a world-frame force (N) for nsteps physics steps."""
+    def set_wind(self, force_W: np.ndarray) -> None:
+        """The world-frame force on the centre of mass (N) from now on."""
 
-    def read_state(self, out: np.ndarray) -> np.ndarray:
-        """Write the thesis 12-state into ``out`` and return it."""
+    def advance(self, thrusts: np.ndarray, nsteps: int) -> None:
+        """Hold rotor thrust commands (N) for nsteps physics steps."""
+
+    def read_state(self, out: np.ndarray) -> float:
+        """Write the thesis 12-state into ``out``; return cos(tilt) = cos(phi) cos(theta), the world-z component
+        of the body z axis (negative: tilted past 90 degrees; not finite: the state is not finite)."""
 
 
 class MujocoPlant:
@@ -82,8 +86,9 @@ class MujocoPlant:
         self._qpos = d.qpos[self._qadr:self._qadr + 7]
         self._qvel = d.qvel[self._vadr:self._vadr + 6]
         self._warning_counts = d.warning.number
-        self._unstable = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
-                                            mujoco.mjtWarning.mjWARN_BADQVEL)]
+        self._bad_qacc, self._bad_qpos, self._bad_qvel = (
+            int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                             mujoco.mjtWarning.mjWARN_BADQVEL))
 
     def _landing_geoms(self) -> set[int]:
         """Collision geoms whose bottom touches the floor when the vehicle stands level (its landing gear)."""
@@ -108,18 +113,20 @@ class MujocoPlant:
         mujoco.mj_forward(m, d)
         self._zdot = vz
 
-    def advance(self, thrusts: np.ndarray, force_W: np.ndarray, nsteps: int) -> None:
+    def set_wind(self, force_W: np.ndarray) -> None:
+        self._force[:] = force_W
+
+    def advance(self, thrusts: np.ndarray, nsteps: int) -> None:
         d = self.data
         self._ctrl[:] = thrusts
-        self._force[:] = force_W
+        self._zdot = self._qvel.item(2)  # the descent speed before any touchdown in this step
         mujoco.mj_step(self.model, d, nsteps)
         counts = self._warning_counts
-        for w in self._unstable:
-            if counts[w]:
-                raise PlantFault(Status.DIVERGED, f"MuJoCo reported {mujoco.mjtWarning(w).name} (unstable simulation)")
+        if counts[self._bad_qacc] or counts[self._bad_qpos] or counts[self._bad_qvel]:
+            names = [mujoco.mjtWarning(w).name for w in (self._bad_qacc, self._bad_qpos, self._bad_qvel) if counts[w]]
+            raise PlantFault(Status.DIVERGED, f"MuJoCo reported {', '.join(names)} (unstable simulation)")
         if d.ncon:
             self._check_contacts()
-        self._zdot = float(self._qvel[2])
 
     def _check_contacts(self) -> None:
         for i in range(self.data.ncon):
@@ -133,13 +140,13 @@ class MujocoPlant:
                 if self._zdot < -CRASH_SPEED:
                     raise PlantFault(Status.CRASHED, f"touched down at {-self._zdot:.1f} m/s (limit {CRASH_SPEED} m/s)")
 
-    def read_state(self, out: np.ndarray) -> np.ndarray:
+    def read_state(self, out: np.ndarray) -> float:
         px, py, pz, qw, qx, qy, qz = self._qpos.tolist()
         vx, vy, vz, p, q, r = self._qvel.tolist()
         phi, theta, psi = S.quat_to_euler(qw, qx, qy, qz)
         phidot, thetadot, psidot = S.body_rates_to_euler_rates(phi, theta, p, q, r)
         out[:] = (px, vx, py, vy, pz, vz, phi, phidot, theta, thetadot, psi, psidot)
-        return out
+        return 1.0 - 2.0 * (qx * qx + qy * qy)
 
 
 class NonlinearPlant:
@@ -160,14 +167,19 @@ class NonlinearPlant:
         self._lag_full = math.exp(-physics_dt / tau) if tau > 0 else 0.0
         self._s: list[float] = [0.0] * 12
         self._f: list[float] = [0.0] * 4
+        self._wind = [0.0, 0.0, 0.0]
 
     def reset(self, x0: np.ndarray, thrusts: np.ndarray) -> None:
         self._s = rigid_state(x0)
         self._f = [float(v) for v in thrusts]
+        self._wind = [0.0, 0.0, 0.0]
 
-    def advance(self, thrusts: np.ndarray, force_W: np.ndarray, nsteps: int) -> None:
-        cmd = [float(v) for v in thrusts]
-        force = [float(v) for v in force_W]
+    def set_wind(self, force_W: np.ndarray) -> None:
+        self._wind = [float(v) for v in force_W]
+
+    def advance(self, thrusts: np.ndarray, nsteps: int) -> None:
+        cmd = thrusts.tolist()
+        force = self._wind
         arm, cd, k, params, h = self.params.arm, self.params.yaw_coeff, self._scale, self.params, self.physics_dt
         s, f = self._s, self._f
         if self.mismatch.motor_tau > 0.0:
@@ -187,8 +199,9 @@ class NonlinearPlant:
             f = cmd
         self._s, self._f = s, f
 
-    def read_state(self, out: np.ndarray) -> np.ndarray:
-        return thesis_state(self._s, out)
+    def read_state(self, out: np.ndarray) -> float:
+        thesis_state(self._s, out)
+        return math.cos(self._s[6]) * math.cos(self._s[7])
 
 
 class LinearPlant:
@@ -237,16 +250,19 @@ class LinearPlant:
         self._xi[:S.NX] = x0
         if self._lag:
             self._xi[S.NX:] = thrusts
+        self._v[4:7] = 0.0
 
-    def advance(self, thrusts: np.ndarray, force_W: np.ndarray, nsteps: int) -> None:
+    def set_wind(self, force_W: np.ndarray) -> None:
+        self._v[4:7] = force_W
+
+    def advance(self, thrusts: np.ndarray, nsteps: int) -> None:
         Ad, Bd = self._transition(nsteps)
         self._v[:4] = thrusts
-        self._v[4:7] = force_W
         self._xi = Ad @ self._xi + Bd @ self._v
 
-    def read_state(self, out: np.ndarray) -> np.ndarray:
+    def read_state(self, out: np.ndarray) -> float:
         out[:] = self._xi[:S.NX]
-        return out
+        return math.cos(out.item(S.PHI)) * math.cos(out.item(S.THETA))
 
 
 def make_plant(kind: str, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None) -> Plant:

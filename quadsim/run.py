@@ -33,7 +33,8 @@ class Run:
         update_rows: (M,) row index of each control update.
         saturated: (M,) whether the mixer clipped at each control update.
         solve_time_s: (M,) wall time of each controller update, s.
-        fallbacks: (M,) the controller's cumulative count of fallback commands after each update (MPC).
+        fallbacks: (M,) the controller's cumulative count of fallback commands after each update (zeros for
+            controllers without fallbacks; the MPC has them).
         vehicle: the nominal vehicle (thrust limits, rotor size and air density for the momentum-theory power).
         floor_height: world z of the ground plane, m (drawn for every plant; only MuJoCo collides with it).
         status, reason: how the flight ended.

@@ -19,9 +19,21 @@ from quadsim.resources import scenarios_dir
 
 _STRICT = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
 
+# Bounds that no real flight approaches but that keep a run within memory and time (a flight's arrays are
+# allocated before take-off: 10 hours at 100 Hz is about 2 GB).
+MAX_DURATION = 36000.0
+"""s (10 hours)"""
+MAX_COORDINATE = 1.0e4
+"""m or rad, for waypoint targets and offsets"""
+
 Positive = Annotated[float, Field(gt=0.0)]
-NonNegative = Annotated[float, Field(ge=0.0)]
-Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Scale = Annotated[float, Field(gt=0.0, le=100.0)]
+Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
+Time = Annotated[float, Field(ge=0.0, le=MAX_DURATION)]
+Force = Annotated[float, Field(ge=-1.0e6, le=1.0e6)]
+Vector3 = Annotated[list[Coordinate], Field(min_length=3, max_length=3)]
+ForceVector = Annotated[list[Force], Field(min_length=3, max_length=3)]
+NoiseStd = Annotated[float, Field(ge=0.0, le=1.0e3)]
 
 
 class VehicleSpec(BaseModel):
@@ -37,12 +49,12 @@ class PlantSpec(BaseModel):
 
     model_config = _STRICT
     kind: Literal["mujoco", "nonlinear", "linear"] = "mujoco"
-    mass_scale: Positive = 1.0
-    inertia_scale: Positive = 1.0
-    thrust_scale: Positive = 1.0
-    motor_tau: NonNegative = 0.0
+    mass_scale: Scale = 1.0
+    inertia_scale: Scale = 1.0
+    thrust_scale: Scale = 1.0
+    motor_tau: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
     """s, time constant of a first-order lag from commanded to delivered rotor thrust."""
-    physics_dt: Annotated[float, Field(gt=0.0, le=0.05)] = 0.002
+    physics_dt: Annotated[float, Field(ge=1.0e-5, le=0.05)] = 0.002
     """s, physics step."""
     integrator: Literal["euler", "implicitfast", "rk4"] = "euler"
     """MuJoCo's integrator (the mujoco plant only)."""
@@ -57,7 +69,7 @@ class ControllerSpec(BaseModel):
 
     model_config = ConfigDict(strict=True, extra="allow", frozen=True, allow_inf_nan=False)
     name: str = "model3"
-    rate: Positive | None = None
+    rate: Annotated[float, Field(ge=0.1, le=10000.0)] | None = None
     """Hz; None means each controller's own default (the thesis's 10 Hz for the discrete models)."""
 
     @model_validator(mode="after")
@@ -80,27 +92,27 @@ class Waypoint(BaseModel):
     """One keyframe: a time and targets for some axes (m, rad)."""
 
     model_config = _STRICT
-    t: NonNegative
-    x: float | None = None
-    y: float | None = None
-    z: float | None = None
-    phi: float | None = None
-    theta: float | None = None
-    psi: float | None = None
+    t: Time
+    x: Coordinate | None = None
+    y: Coordinate | None = None
+    z: Coordinate | None = None
+    phi: Coordinate | None = None
+    theta: Coordinate | None = None
+    psi: Coordinate | None = None
 
 
 class FigureEightSpec(BaseModel):
     """``[reference.figure_eight]``: a horizontal figure-eight added to x and y."""
 
     model_config = _STRICT
-    start: NonNegative = 0.0
+    start: Time = 0.0
     """s, when the vehicle starts moving."""
-    period: Positive = 12.0
+    period: Annotated[float, Field(ge=0.1, le=MAX_DURATION)] = 12.0
     """s per loop."""
-    cycles: Positive = 1.0
-    size: Annotated[list[NonNegative], Field(min_length=2, max_length=2)] = [1.5, 0.75]
+    cycles: Annotated[float, Field(gt=0.0, le=1.0e5)] = 1.0
+    size: Annotated[list[Annotated[float, Field(ge=0.0, le=MAX_COORDINATE)]], Field(min_length=2, max_length=2)] = [1.5, 0.75]
     """(Lx, Ly), full extents in m."""
-    ramp: Positive | None = None
+    ramp: Annotated[float, Field(gt=0.0, le=MAX_DURATION)] | None = None
     """s to speed up and to slow down; default half a period."""
 
 
@@ -127,16 +139,16 @@ class Gust(BaseModel):
     """A wind gust: an extra world-frame force (N) from ``t`` for ``duration`` seconds."""
 
     model_config = _STRICT
-    t: NonNegative
-    duration: Positive
-    force: Vector3
+    t: Time
+    duration: Annotated[float, Field(gt=0.0, le=MAX_DURATION)]
+    force: ForceVector
 
 
 class WindSpec(BaseModel):
     """``[wind]``: a constant world-frame force on the body (N), plus gusts."""
 
     model_config = _STRICT
-    force: Vector3 = [0.0, 0.0, 0.0]
+    force: ForceVector = [0.0, 0.0, 0.0]
     gusts: list[Gust] = []
 
 
@@ -144,13 +156,13 @@ class NoiseSpec(BaseModel):
     """``[noise]``: standard deviations of zero-mean Gaussian measurement noise on the 12-state."""
 
     model_config = _STRICT
-    position: NonNegative = 0.0
+    position: NoiseStd = 0.0
     """m"""
-    velocity: NonNegative = 0.0
+    velocity: NoiseStd = 0.0
     """m/s"""
-    attitude: NonNegative = 0.0
+    attitude: NoiseStd = 0.0
     """rad"""
-    rate: NonNegative = 0.0
+    rate: NoiseStd = 0.0
     """rad/s"""
 
 
@@ -171,7 +183,7 @@ class Scenario(BaseModel):
 
     model_config = _STRICT
     name: str | None = None
-    duration: Positive
+    duration: Annotated[float, Field(gt=0.0, le=MAX_DURATION)]
     """s of simulated flight."""
     seed: Annotated[int, Field(ge=0)] = 0
     vehicle: VehicleSpec = VehicleSpec()

@@ -1,8 +1,8 @@
 """The closed loop: one fixed-step loop for every controller and plant.
 
 Time is an integer sample counter (``t = k * sample_dt``, never accumulated). At every sample the true state is
-read and checked; at every ``updates_every``-th sample the controller sees the state plus its precomputed noise and
-the reference window, its wrench goes through the mixer, and the rotor thrusts are held (zero-order hold) while
+read and checked; at every ``updates_every``-th sample the controller (which was given the whole reference at
+its own period before take-off) sees the state plus its precomputed noise, its wrench goes through the mixer, and the rotor thrusts are held (zero-order hold) while
 the plant advances ``physics_steps`` physics steps with the sample's wind. Everything is written into arrays
 allocated before take-off; the reference, the noise and the wind were computed before take-off too.
 
@@ -18,14 +18,16 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controllers.base import RefWindow
+from controllers.base import ReferenceSamples
 from quadsim import state as S
 from quadsim.flight import Flight
 from quadsim.run import Run
 from quadsim.status import PlantFault, Status
 
 RUNAWAY = 1.0e4
-"""Any state entry beyond this magnitude (m, m/s, rad, rad/s) means the flight diverged."""
+"""A state of norm beyond this (m, m/s, rad, rad/s) means the flight diverged."""
+RUNAWAY_CHECK_EVERY = 50
+"""Samples between runaway checks; a non-finite state is caught at every sample (through the tilt test)."""
 
 Progress = Callable[[int, int], None]
 BlockSink = Callable[[Run, int], None]
@@ -35,10 +37,10 @@ BlockSink = Callable[[Run, int], None]
 class _Buffers:
     """The arrays a flight writes into, allocated before take-off."""
 
-    def __init__(self, flight: Flight):
+    def __init__(self, flight: Flight, measurement_is_state: bool):
         n, n_updates = flight.n_samples, flight.noise.shape[0]
         self.x = np.empty((n, S.NX))
-        self.y = np.empty((n, S.NX))
+        self.y = self.x if measurement_is_state else np.empty((n, S.NX))  # no noise: the measurement is the state
         self.u = np.empty((n, S.NU))
         self.thrust = np.empty((n, 4))
         self.estimate = np.empty((n, S.NX)) if isinstance(getattr(flight.controller, "estimate", None), np.ndarray) else None
@@ -83,70 +85,86 @@ def fly(
     """
     n, every, steps = flight.n_samples, flight.updates_every, flight.physics_steps
     plant, controller, mixer = flight.plant, flight.controller, flight.mixer
-    horizon = controller.preview + 1
-    ref_x = np.ascontiguousarray(flight.trajectory.x[::every])
-    ref_u = np.ascontiguousarray(flight.trajectory.u[::every])
+    update = controller.update
+    counts_fallbacks = hasattr(controller, "fallbacks")
     has_noise = bool(np.any(flight.noise))
     progress_every = progress_every or max(1, n // 100)
-    b = _Buffers(flight)
+    b = _Buffers(flight, measurement_is_state=not has_noise)
     X, Y, U, TH, E = b.x, b.y, b.u, b.thrust, b.estimate
+    # rows at which the wind changes: the plant is told only then
+    wind, noise, dt = flight.wind, flight.noise, flight.sample_dt
+    wind_changes = set(np.flatnonzero(np.any(np.diff(wind, axis=0) != 0.0, axis=1)) + 1) if n > 1 else set()
 
     hover = np.full(4, flight.params.hover_rotor_thrust)
     plant.reset(flight.x0, hover)
-    controller.reset(flight.x0.copy())
-    x = np.empty(S.NX)
+    controller.reset(flight.x0.copy(), ReferenceSamples(np.ascontiguousarray(flight.trajectory.x[::every]),
+                                                        np.ascontiguousarray(flight.trajectory.u[::every])))
+    if n:
+        plant.set_wind(wind[0])
     y = flight.x0.copy()
     thrusts = hover.copy()
     u = np.array([flight.params.hover_thrust, 0.0, 0.0, 0.0])
-    wind, noise, dt = flight.wind, flight.noise, flight.sample_dt
+    limit2 = RUNAWAY**2
     status, reason = Status.COMPLETED, ""
     rows = 0
     block_start = 0
+    next_event = min(progress_every if progress is not None else n + 1, block_samples if on_block is not None else n + 1)
     clock = time.perf_counter_ns
     start = time.perf_counter()
     try:
         for k in range(n):
-            plant.read_state(x)
-            if not (-RUNAWAY < x.min() and x.max() < RUNAWAY):
-                status, reason = Status.DIVERGED, f"state left the finite range at t = {k * dt:.3f} s"
-                break
-            X[k] = x
-            if math.cos(x[S.PHI]) * math.cos(x[S.THETA]) < 0.0:
-                # keep this last sample: a valid state, with the command that was being held
-                Y[k], U[k], TH[k] = y, u, thrusts
-                if E is not None:
-                    E[k] = controller.estimate
-                rows = k + 1
-                status, reason = Status.CRASHED, f"tilted past 90 degrees at t = {k * dt:.3f} s"
-                break
+            x = X[k]
+            up = plant.read_state(x)
+            if not up > 0.0 or (k % RUNAWAY_CHECK_EVERY == 0 and not x.dot(x) < limit2):
+                if not (math.isfinite(up) and x.dot(x) < limit2):  # NaN, infinity, or runaway
+                    status, reason = Status.DIVERGED, f"state left the finite range at t = {k * dt:.3f} s"
+                    break
+                if not up > 0.0:  # body z at or below the horizon: keep this last sample, as it was held
+                    U[k], TH[k] = u, thrusts
+                    if has_noise:
+                        Y[k] = y
+                    if E is not None:
+                        E[k] = controller.estimate
+                    rows = k + 1
+                    status, reason = Status.CRASHED, f"tilted past 90 degrees at t = {k * dt:.3f} s"
+                    break
+            if k in wind_changes:
+                plant.set_wind(wind[k])
             if k % every == 0:
                 j = k // every
                 if has_noise:
-                    np.add(x, noise[j], out=y)
+                    y = np.add(x, noise[j], out=Y[k])
                 else:
-                    y[:] = x
+                    y = x
                 t0 = clock()
-                u = controller.update(k * dt, y, RefWindow(ref_x[j:j + horizon], ref_u[j:j + horizon]))
+                u = update(j, k * dt, y)
                 b.solve[j] = (clock() - t0) * 1e-9
-                b.fallbacks[j] = controller.fallbacks
-                if not np.isfinite(u).all():
+                if counts_fallbacks:
+                    b.fallbacks[j] = controller.fallbacks
+                try:
+                    thrusts, b.saturated[j] = mixer.allocate(u, out=TH[k])
+                except ValueError:  # a non-finite wrench
                     status, reason = Status.DIVERGED, f"controller returned a non-finite command at t = {k * dt:.3f} s"
                     break
-                _, b.saturated[j] = mixer.allocate(u, out=thrusts)
-            Y[k] = y
+            else:
+                TH[k] = thrusts
+                if has_noise:
+                    Y[k] = y
             U[k] = u
-            TH[k] = thrusts
             if E is not None:
                 E[k] = controller.estimate
             rows = k + 1
-            plant.advance(thrusts, wind[k], steps)
+            plant.advance(thrusts, steps)
             if on_sample is not None:
                 on_sample(k)
-            if rows % progress_every == 0 and progress is not None:
-                progress(rows, n)
-            if on_block is not None and rows - block_start >= block_samples:
-                on_block(b.run(flight, rows, Status.COMPLETED, "", time.perf_counter() - start), block_start)
-                block_start = rows
+            if rows == next_event:  # progress and streaming, at their own intervals
+                if progress is not None and rows % progress_every == 0:
+                    progress(rows, n)
+                if on_block is not None and rows - block_start >= block_samples:
+                    on_block(b.run(flight, rows, Status.COMPLETED, "", time.perf_counter() - start), block_start)
+                    block_start = rows
+                next_event = min(rows + progress_every - rows % progress_every if progress is not None else n + 1,
+                                 block_start + block_samples if on_block is not None else n + 1)
     except PlantFault as fault:
         status, reason = fault.status, f"{fault.reason} at t = {rows * dt:.3f} s"
     except KeyboardInterrupt:

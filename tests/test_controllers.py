@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from controllers import registry
-from controllers.base import DesignContext, NoiseLevels, RefWindow
+from controllers.base import DesignContext, NoiseLevels, ReferenceSamples
 from controllers.cascade import cascade_gain
 from controllers.design import BrysonWeights, DesignError, dlqr, lqr
 from controllers.kalman import KalmanLQR, KalmanOptions
@@ -123,12 +123,13 @@ def test_rhc_controller_tracks_a_moving_reference_with_zero_error_on_the_design_
     c = RecedingHorizon(ctx(params, 10.0, RHCOptions(horizon=10)))
     model = discretize(hover_model(params), 0.1)
     # a reference that the design model can follow exactly: constant velocity along x, hover trim
-    n = c.preview + 1
+    n = c.preview + 5
     Xr = np.zeros((n, 12))
     Xr[:, S.X] = 0.3 + 0.5 * 0.1 * np.arange(n)
     Xr[:, S.XDOT] = 0.5
     Ur = np.tile(model.u_op, (n, 1))
-    u = c.update(0.0, Xr[0].copy(), RefWindow(Xr, Ur))
+    c.reset(Xr[0], ReferenceSamples(Xr, Ur))
+    u = c.update(0, 0.0, Xr[0].copy())
     assert u == pytest.approx(model.u_op, abs=1e-9)  # on the reference already: nothing to correct
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.base import DesignContext, RefWindow
+from controllers.base import DesignContext
 from controllers.mpc import ConstrainedMPC, MPCOptions, target_shift
 from controllers.mpc_qp import CondensedQP, SparseQP
 from controllers.qp_backends import make_backend

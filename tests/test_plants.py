@@ -24,14 +24,16 @@ def doublet(plant, amplitude, params, duration=1.0, force=(0.0, 0.0, 0.0)):
     plant.reset(x0, np.full(4, params.hover_rotor_thrust))
     nsub = round(CONTROL_DT / plant.physics_dt)
     out, states = np.zeros(12), []
+    plant.set_wind(np.asarray(force))
     for k in range(round(duration / CONTROL_DT)):
         t = k * CONTROL_DT
         s = 1.0 if t < 0.1 else (-1.0 if t < 0.2 else 0.0)
         wrench = np.array([params.hover_thrust * (1 + 2 * amplitude * s), 0.7 * amplitude * s, amplitude * s, 0.3 * amplitude * s])
         thrusts, saturated = mixer.allocate(wrench)
         assert not saturated
-        plant.advance(thrusts, np.asarray(force), nsub)
-        states.append(plant.read_state(out).copy())
+        plant.advance(thrusts, nsub)
+        plant.read_state(out)
+        states.append(out.copy())
     return np.array(states)
 
 
@@ -72,8 +74,10 @@ def test_a_heavier_plant_sinks_under_nominal_hover_thrust(vehicle_path, params, 
     x0[S.Z] = 1.0
     hover = np.full(4, params.hover_rotor_thrust)  # nominal: what a controller designed on 0.68 kg commands
     plant.reset(x0, hover)
-    plant.advance(hover, np.zeros(3), 250)  # 0.5 s
-    z = plant.read_state(np.zeros(12))[S.Z]
+    plant.advance(hover, 250)  # 0.5 s
+    x = np.zeros(12)
+    plant.read_state(x)
+    z = x[S.Z]
     expected_drop = 0.5 * params.gravity * (1 - 1 / 1.2) * 0.5**2
     assert 1.0 - z == pytest.approx(expected_drop, rel=0.02)
 
@@ -88,8 +92,10 @@ def test_weak_rotors_lag_and_wind(vehicle_path, params, kind):
     hover = params.hover_rotor_thrust
     plant.reset(x0, np.full(4, hover / scale))  # delivering exactly the hover thrust
     t = 0.2
-    plant.advance(np.full(4, hover / scale + extra), np.array([wind, 0.0, 0.0]), round(t / plant.physics_dt))
-    x = plant.read_state(np.zeros(12))
+    plant.set_wind(np.array([wind, 0.0, 0.0]))
+    plant.advance(np.full(4, hover / scale + extra), round(t / plant.physics_dt))
+    x = np.zeros(12)
+    plant.read_state(x)
     # delivered extra thrust 4*scale*extra*(1 - exp(-t/tau)): zdot = 4 scale extra / m * (t - tau (1 - e^{-t/tau}))
     zdot = 4 * scale * extra / params.mass * (t - tau * (1 - math.exp(-t / tau)))
     assert x[S.ZDOT] == pytest.approx(zdot, rel=0.01)
@@ -103,22 +109,26 @@ def test_more_inertia_turns_slower(vehicle_path, params, kind):
     x0[S.Z] = 1.0
     plant.reset(x0, np.full(4, params.hover_rotor_thrust))
     thrusts, _ = Mixer.from_params(params).allocate(np.array([params.hover_thrust, 0.01, 0.0, 0.0]))
-    plant.advance(thrusts, np.zeros(3), 50)  # 0.1 s of roll torque
-    phi = plant.read_state(np.zeros(12))[S.PHI]
+    plant.advance(thrusts, 50)  # 0.1 s of roll torque
+    x = np.zeros(12)
+    plant.read_state(x)
+    phi = x[S.PHI]
     assert phi == pytest.approx(0.5 * 0.01 / (2 * params.inertia[0]) * 0.1**2, rel=0.02)
 
 
 def test_mujoco_ground_holds_a_resting_vehicle_and_a_drop_is_a_crash(vehicle_path):
     plant = MujocoPlant(vehicle_path)
     plant.reset(np.zeros(12), np.zeros(4))
-    plant.advance(np.zeros(4), np.zeros(3), 500)  # 1 s with rotors off, standing on its feet
-    assert abs(plant.read_state(np.zeros(12))[S.Z]) < 1e-3
+    plant.advance(np.zeros(4), 500)  # 1 s with rotors off, standing on its feet
+    x = np.zeros(12)
+    assert plant.read_state(x) == pytest.approx(1.0)  # level
+    assert abs(x[S.Z]) < 1e-3
     x0 = np.zeros(12)
     x0[S.Z] = 1.0
     plant.reset(x0, np.zeros(4))
     with pytest.raises(PlantFault) as fault:
         for _ in range(100):
-            plant.advance(np.zeros(4), np.zeros(3), 5)
+            plant.advance(np.zeros(4), 5)
     assert fault.value.status is Status.CRASHED and "touched down" in fault.value.reason
 
 
