@@ -27,6 +27,13 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _positive_int(text: str) -> int:
+    value = _non_negative_int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
 def _non_negative_int(text: str) -> int:
     try:
         value = int(text)
@@ -186,6 +193,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from quadsim.flight import referenced_axes
     from quadsim.metrics import metrics
     from quadsim.outputs import CompareOutputs
+    from quadsim.parallel import default_workers
     from quadsim.plant import PLANT_KINDS
     from quadsim.report import compare_table
     from quadsim.scenario import load_scenario
@@ -215,7 +223,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     try:
         runs = compare(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed,
-                       options=_options(args.option), on_run=on_run, sink_for=outputs.sink_for)
+                       options=_options(args.option), on_run=on_run, sink_for=outputs.sink_for,
+                       workers=args.workers or default_workers())
     except BaseException:
         outputs.abandon()
         raise
@@ -234,6 +243,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         axes = list(runs[0].referenced) if runs else []
         print(compare_table(rows, axes))
         print(f"\nwrote {', '.join(str(p) for p in written)}")
+    if len(runs) < len(controllers) * len(plants):  # only a Ctrl-C leaves flights unflown
+        return 130
     return _exit_code(runs)
 
 
@@ -312,6 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--controllers", help="comma-separated controller names (default: all)")
     cmp.add_argument("--plants", help="comma-separated plants (default: linear,nonlinear,mujoco)")
     cmp.add_argument("--json", action="store_true", help="print compare.json to stdout instead of the table")
+    cmp.add_argument("--workers", type=_positive_int, help="processes flying at once (default: every core)")
     cmp.set_defaults(func=cmd_compare)
 
     rp = sub.add_parser("replay", help="open a recording in the rerun viewer")

@@ -6,6 +6,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from quadsim.flight import Flight, prepare_flight
+from quadsim.parallel import FlightSpec, fly_spec, run_all
 from quadsim.run import Run
 from quadsim.scenario import Scenario
 from quadsim.sim import BlockSink, fly
@@ -20,14 +21,28 @@ def compare(
     options: dict[str, Any] | None = None,
     on_run: Callable[[Run], None] | None = None,
     sink_for: Callable[[Flight], BlockSink | None] | None = None,
+    workers: int = 1,
 ) -> list[Run]:
-    """Prepare every controller x plant flight first (so bad input fails before any flight), then fly them all.
+    """Every controller x plant flight, in that order.
 
-    ``on_run`` is called with each finished Run (progress, streaming output); ``sink_for(flight)`` gives the block
-    sink that streams a flight while it flies (the recording), or None.
+    All flights are prepared here first, so that bad input fails before any flight. With one worker they fly in
+    this process, each streamed through ``sink_for(flight)`` while it flies (the recording); with more, on a
+    process pool (``quadsim.parallel``), each delivered whole when it lands. ``on_run`` is called with each
+    finished Run. After Ctrl-C the list holds the runs that were flown (interrupted ones included), so it is
+    shorter than controllers x plants or ends with an interrupted run.
     """
-    flights = [prepare_flight(scenario, controller=c, plant=p, rate_hz=rate_hz, seed=seed, options=options)
-               for c in controllers for p in plants]
+    options = dict(options or {})
+    specs = [FlightSpec(scenario, c, p, rate_hz, seed, options) for c in controllers for p in plants]
+    flights = [prepare_flight(s.scenario, controller=s.controller, plant=s.plant, rate_hz=s.rate_hz, seed=s.seed,
+                              options=s.options) for s in specs]
+    if workers > 1 and len(specs) > 1:
+        def deliver(i: int, run: Run) -> None:
+            if sink_for is not None and (sink := sink_for(flights[i])) is not None:
+                sink(run, 0)
+            if on_run is not None:
+                on_run(run)
+
+        return [r for r in run_all(specs, fly_spec, workers, deliver) if r is not None]
     runs = []
     for flight in flights:
         run = fly(flight, on_block=sink_for(flight) if sink_for is not None else None)

@@ -26,48 +26,79 @@ from quadsim.params import VehicleParams
 from quadsim.state import body_rates_to_euler_rates, euler_rates_to_body_rates
 
 
-def derivative(
-    s: Sequence[float], wrench: Sequence[float], params: VehicleParams, force_W: Sequence[float] = (0.0, 0.0, 0.0)
-) -> list[float]:
-    """Time derivative of the rigid-body state ``s`` under a body wrench and a world-frame force.
+class RigidBodyODE:
+    """The right-hand side of the ODE for one vehicle, with its constants bound once, and its RK4 step.
 
     Args:
-        s: [x, y, z, vx, vy, vz, phi, theta, psi, p, q, r] (m, m/s, rad, rad/s).
-        wrench: [T, tau_x, tau_y, tau_z] (N, N m), body frame.
         params: the vehicle (mass, inertia, gravity).
-        force_W: external force on the centre of mass in the world frame, N (wind).
     """
-    _, _, _, vx, vy, vz, phi, theta, psi, p, q, r = s
-    T, tau_x, tau_y, tau_z = wrench
-    m, g = params.mass, params.gravity
-    Jx, Jy, Jz = params.inertia
-    sf, cf = math.sin(phi), math.cos(phi)
-    st, ct = math.sin(theta), math.cos(theta)
-    sp, cp = math.sin(psi), math.cos(psi)
-    Tm = T / m
-    ax = Tm * (cf * st * cp + sf * sp) + force_W[0] / m
-    ay = Tm * (cf * st * sp - sf * cp) + force_W[1] / m
-    az = Tm * (cf * ct) - g + force_W[2] / m
-    phidot, thetadot, psidot = body_rates_to_euler_rates(phi, theta, p, q, r)
-    return [
-        vx, vy, vz, ax, ay, az, phidot, thetadot, psidot,
-        (tau_x + (Jy - Jz) * q * r) / Jx,
-        (tau_y + (Jz - Jx) * r * p) / Jy,
-        (tau_z + (Jx - Jy) * p * q) / Jz,
-    ]
 
+    def __init__(self, params: VehicleParams):
+        self.params = params
+        self._m, self._g = params.mass, params.gravity
+        Jx, Jy, Jz = params.inertia
+        self._inv_J = (1.0 / Jx, 1.0 / Jy, 1.0 / Jz)
+        self._coupling = ((Jy - Jz) / Jx, (Jz - Jx) / Jy, (Jx - Jy) / Jz)
 
-def rk4_step(s, w0, wh, w1, params: VehicleParams, force_W, h: float) -> list[float]:
-    """One classical Runge-Kutta step of length h (s) from rigid state s.
+    def derivative(self, s: Sequence[float], wrench: Sequence[float],
+                   force_W: Sequence[float] = (0.0, 0.0, 0.0)) -> tuple[float, ...]:
+        """Time derivative of the rigid-body state ``s`` under a body wrench and a world-frame force.
 
-    w0, wh, w1 are the wrenches at the start, middle and end of the step, so that a rotor lag solved in closed
-    form by the caller enters each stage exactly (pass the same wrench three times for a held command).
-    """
-    k1 = derivative(s, w0, params, force_W)
-    k2 = derivative([a + 0.5 * h * b for a, b in zip(s, k1)], wh, params, force_W)
-    k3 = derivative([a + 0.5 * h * b for a, b in zip(s, k2)], wh, params, force_W)
-    k4 = derivative([a + h * b for a, b in zip(s, k3)], w1, params, force_W)
-    return [a + (h / 6.0) * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
+        Args:
+            s: [x, y, z, vx, vy, vz, phi, theta, psi, p, q, r] (m, m/s, rad, rad/s).
+            wrench: [T, tau_x, tau_y, tau_z] (N, N m), body frame.
+            force_W: external force on the centre of mass in the world frame, N (wind).
+        """
+        _, _, _, vx, vy, vz, phi, theta, psi, p, q, r = s
+        T, tau_x, tau_y, tau_z = wrench
+        m = self._m
+        sf, cf = math.sin(phi), math.cos(phi)
+        st, ct = math.sin(theta), math.cos(theta)
+        sp, cp = math.sin(psi), math.cos(psi)
+        Tm = T / m
+        # Eq. 2.9 (corrected), sharing the trigonometry with the translation
+        qr = sf * q + cf * r
+        ix, iy, iz = self._inv_J
+        cx, cy, cz = self._coupling
+        return (
+            vx, vy, vz,
+            Tm * (cf * st * cp + sf * sp) + force_W[0] / m,
+            Tm * (cf * st * sp - sf * cp) + force_W[1] / m,
+            Tm * (cf * ct) - self._g + force_W[2] / m,
+            p + qr * st / ct, cf * q - sf * r, qr / ct,
+            tau_x * ix + cx * q * r,
+            tau_y * iy + cy * r * p,
+            tau_z * iz + cz * p * q,
+        )
+
+    def rk4_step(self, s, w0, wh, w1, force_W, h: float) -> tuple[float, ...]:
+        """One classical Runge-Kutta step of length h (s) from rigid state s.
+
+        w0, wh, w1 are the wrenches at the start, middle and end of the step, so that a rotor lag solved in closed
+        form by the caller enters each stage exactly (pass the same wrench three times for a held command). The
+        stages are written out component by component: this is the nonlinear plant's hot path.
+        """
+        f = self.derivative
+        h2, h6 = 0.5 * h, h / 6.0
+        s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11 = s
+        a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11 = f(s, w0, force_W)
+        b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11 = f(
+            (s0 + h2 * a0, s1 + h2 * a1, s2 + h2 * a2, s3 + h2 * a3, s4 + h2 * a4, s5 + h2 * a5, s6 + h2 * a6,
+             s7 + h2 * a7, s8 + h2 * a8, s9 + h2 * a9, s10 + h2 * a10, s11 + h2 * a11), wh, force_W)
+        c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11 = f(
+            (s0 + h2 * b0, s1 + h2 * b1, s2 + h2 * b2, s3 + h2 * b3, s4 + h2 * b4, s5 + h2 * b5, s6 + h2 * b6,
+             s7 + h2 * b7, s8 + h2 * b8, s9 + h2 * b9, s10 + h2 * b10, s11 + h2 * b11), wh, force_W)
+        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11 = f(
+            (s0 + h * c0, s1 + h * c1, s2 + h * c2, s3 + h * c3, s4 + h * c4, s5 + h * c5, s6 + h * c6,
+             s7 + h * c7, s8 + h * c8, s9 + h * c9, s10 + h * c10, s11 + h * c11), w1, force_W)
+        return (
+            s0 + h6 * (a0 + 2 * (b0 + c0) + d0), s1 + h6 * (a1 + 2 * (b1 + c1) + d1),
+            s2 + h6 * (a2 + 2 * (b2 + c2) + d2), s3 + h6 * (a3 + 2 * (b3 + c3) + d3),
+            s4 + h6 * (a4 + 2 * (b4 + c4) + d4), s5 + h6 * (a5 + 2 * (b5 + c5) + d5),
+            s6 + h6 * (a6 + 2 * (b6 + c6) + d6), s7 + h6 * (a7 + 2 * (b7 + c7) + d7),
+            s8 + h6 * (a8 + 2 * (b8 + c8) + d8), s9 + h6 * (a9 + 2 * (b9 + c9) + d9),
+            s10 + h6 * (a10 + 2 * (b10 + c10) + d10), s11 + h6 * (a11 + 2 * (b11 + c11) + d11),
+        )
 
 
 def thesis_state(s: Sequence[float], out: np.ndarray | None = None) -> np.ndarray:

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from quadsim import state as S
-from quadsim.dynamics import rigid_state, rk4_step, thesis_state
+from quadsim.dynamics import RigidBodyODE, rigid_state, thesis_state
 from quadsim.linear import hover_model, zoh_matrices
 from quadsim.mixer import Mixer, wrench_of
 from quadsim.params import VehicleParams, rotor_actuator_ids, vehicle_body_id
@@ -161,6 +161,7 @@ class NonlinearPlant:
         self.params = nominal.scaled(mismatch.mass_scale, mismatch.inertia_scale)
         self.physics_dt = float(physics_dt)
         self.mismatch = mismatch
+        self._ode = RigidBodyODE(self.params)
         self._scale = mismatch.thrust_scale
         tau = mismatch.motor_tau
         self._lag_half = math.exp(-0.5 * physics_dt / tau) if tau > 0 else 0.0
@@ -180,7 +181,8 @@ class NonlinearPlant:
     def advance(self, thrusts: np.ndarray, nsteps: int) -> None:
         cmd = thrusts.tolist()
         force = self._wind
-        arm, cd, k, params, h = self.params.arm, self.params.yaw_coeff, self._scale, self.params, self.physics_dt
+        arm, cd, k, h = self.params.arm, self.params.yaw_coeff, self._scale, self.physics_dt
+        step = self._ode.rk4_step
         s, f = self._s, self._f
         if self.mismatch.motor_tau > 0.0:
             eh, ef = self._lag_half, self._lag_full
@@ -190,12 +192,12 @@ class NonlinearPlant:
                 w0 = wrench_of(k * f[0], k * f[1], k * f[2], k * f[3], arm, cd)
                 wh = wrench_of(k * fh[0], k * fh[1], k * fh[2], k * fh[3], arm, cd)
                 w1 = wrench_of(k * f1[0], k * f1[1], k * f1[2], k * f1[3], arm, cd)
-                s = rk4_step(s, w0, wh, w1, params, force, h)
+                s = step(s, w0, wh, w1, force, h)
                 f = f1
         else:
             w = wrench_of(k * cmd[0], k * cmd[1], k * cmd[2], k * cmd[3], arm, cd)
             for _ in range(nsteps):
-                s = rk4_step(s, w, w, w, params, force, h)
+                s = step(s, w, w, w, force, h)
             f = cmd
         self._s, self._f = s, f
 

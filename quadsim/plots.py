@@ -21,6 +21,8 @@ WIDTH_IN, PANEL_IN, DPI = 12.0, 2.6, 100
 """Figure width and height per panel in inches, and resolution: 1200 px wide, 260 px per panel."""
 UNITS = {"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad"}
 PLANT_STYLES = {"linear": ":", "nonlinear": "--", "mujoco": "-"}
+MAX_POINTS = 20000
+"""Most points drawn per curve: longer flights are thinned evenly (the picture is the same, the memory is not)."""
 MIN_SPAN = 0.02
 """Smallest y-range of an axis panel (m or rad), so that round-off is not magnified into curves."""
 
@@ -30,6 +32,11 @@ def _figure(panels: int) -> tuple[Figure, list]:
     FigureCanvasAgg(fig)
     axes = fig.subplots(panels, 1, sharex=True, squeeze=False)[:, 0]
     return fig, list(axes)
+
+
+def _thin(run: Run) -> slice:
+    """The rows of a run to draw."""
+    return slice(None, None, max(1, run.samples // MAX_POINTS))
 
 
 def _at_least(ax, span: float) -> None:
@@ -43,17 +50,19 @@ def tracking_figure(run: Run) -> Figure:
     """One panel per referenced axis (state and reference against time), then the rotor thrusts."""
     axes_names = list(run.referenced)
     fig, axes = _figure(len(axes_names) + 1)
+    rows = _thin(run)
+    t = run.t[rows]
     for ax, axis in zip(axes, axes_names):
         i = S.AXIS_INDEX[axis]
-        ax.plot(run.t, run.x[:, i], color="tab:blue", linewidth=1.6, label=axis)
-        ax.plot(run.t, run.x_ref[:, i], color="black", linestyle="--", linewidth=1.0, label="reference")
+        ax.plot(t, run.x[rows, i], color="tab:blue", linewidth=1.6, label=axis)
+        ax.plot(t, run.x_ref[rows, i], color="black", linestyle="--", linewidth=1.0, label="reference")
         _at_least(ax, MIN_SPAN)
         ax.set_ylabel(f"{axis} [{UNITS[axis]}]")
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
     ax = axes[-1]
     for k in range(4):
-        ax.plot(run.t, run.thrust[:, k], linewidth=1.0, label=f"rotor {k + 1}")
+        ax.plot(t, run.thrust[rows, k], linewidth=1.0, label=f"rotor {k + 1}")
     lo, hi = run.thrust_limits
     for limit in (lo, hi):
         ax.axhline(limit, color="tab:red", linestyle="--", linewidth=1.0)
@@ -73,11 +82,13 @@ def compare_figure(runs: Sequence[Run], title: str) -> Figure:
     for ax, axis in zip(axes, referenced):
         i = S.AXIS_INDEX[axis]
         longest = max(runs, key=lambda r: r.samples)
-        ax.plot(longest.t, longest.x_ref[:, i], color="black", linestyle="--", linewidth=1.2, label="reference")
+        rows = _thin(longest)
+        ax.plot(longest.t[rows], longest.x_ref[rows, i], color="black", linestyle="--", linewidth=1.2, label="reference")
         for run in runs:
             color = colors.setdefault(run.controller, f"C{len(colors) % 10}")
-            ax.plot(run.t, run.x[:, i], color=color, linestyle=PLANT_STYLES.get(run.plant, "-"), linewidth=1.0,
-                    label=run.label)
+            rows = _thin(run)
+            ax.plot(run.t[rows], run.x[rows, i], color=color, linestyle=PLANT_STYLES.get(run.plant, "-"),
+                    linewidth=1.0, label=run.label)
         _at_least(ax, MIN_SPAN)
         ax.set_ylabel(f"{axis} [{UNITS[axis]}]")
         ax.grid(alpha=0.3)

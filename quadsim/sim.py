@@ -66,7 +66,19 @@ class _Buffers:
         )
 
 
-def fly(
+def fly(*args, **kwargs) -> Run:
+    """Fly a prepared flight (``fly_unlimited``'s arguments) with linear algebra on one thread.
+
+    The loop's matrices are small: threads cost more than they save, and the order in which several threads sum
+    a product changes its last digits, so that a flight would depend on how many cores its process was given.
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return fly_unlimited(*args, **kwargs)
+
+
+def fly_unlimited(
     flight: Flight,
     progress: Progress | None = None,
     progress_every: int = 0,
@@ -171,7 +183,10 @@ def fly(
         status, reason = Status.INTERRUPTED, f"interrupted at t = {rows * dt:.3f} s"
     wall = time.perf_counter() - start
     if progress is not None:
-        progress(rows, n)
+        try:
+            progress(rows, n)
+        except KeyboardInterrupt:  # the flight is over either way; its result is what matters now
+            pass
     run = b.run(flight, rows, status, reason, wall)
     if on_block is not None:
         on_block(run, block_start)

@@ -57,7 +57,7 @@ def test_interrupted_compare_keeps_the_runs_flown(tmp_path):
         """)
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "quadsim", "compare", str(path), "--controllers",
-                             "model3,model4,model6", "--plants", "linear", "--out", str(out)],
+                             "model3,model4,model6", "--plants", "linear", "--workers", "1", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while not list(out.glob(".compare.rrd.*.tmp")) and time.monotonic() < deadline:
@@ -73,6 +73,27 @@ def test_interrupted_compare_keeps_the_runs_flown(tmp_path):
     rec = read_recording(out / "compare.rrd")  # loads, with the interrupted run's samples so far
     t, _ = series(rec, f"/runs/{doc['runs'][-1]['controller']}/linear/state/x")
     assert t[-1] == pytest.approx(doc["runs"][-1]["duration_s"] - 0.01, abs=0.02)
+
+
+def test_interrupted_parallel_compare_stops_its_workers_promptly(tmp_path):
+    path = scenario_file(tmp_path, """
+        duration = 6000.0
+        [reference]
+        waypoints = [ { t = 0.0, x = 0.0, z = 1.0 } ]
+        """)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "compare", str(path), "--controllers", "model3,model4",
+                             "--plants", "linear,mujoco", "--workers", "2", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(15.0)  # start-up (a few seconds), then two of four long flights in the air
+    proc.send_signal(signal.SIGINT)
+    stopped = time.monotonic()
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert time.monotonic() - stopped < 30.0  # the workers stop within a second; writing the files takes the rest
+    statuses = [r["status"] for r in json.loads((out / "compare.json").read_text())["runs"]]
+    assert "interrupted" in statuses and set(statuses) <= {"completed", "interrupted"}
+    read_recording(out / "compare.rrd")
 
 
 def test_a_killed_write_leaves_the_previous_file_intact(tmp_path):

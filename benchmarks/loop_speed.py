@@ -1,0 +1,85 @@
+"""How much the closed loop costs beyond the physics engine, and how fast every controller flies.
+
+1. Overhead ratio: model 3 on ``scenarios/thesis.toml`` on MuJoCo, against bare ``mj_step`` of the same model for
+   the same physics steps in the same process (the flight's own rotor commands replayed, so both pay for the same
+   contacts).
+2. Real-time factor of every controller on every plant on the thesis flight.
+3. ``quadsim compare thesis`` end to end, start-up included, with and without the recording.
+
+Prints numbers; asserts nothing.   python benchmarks/loop_speed.py
+"""
+
+from __future__ import annotations
+
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+import mujoco
+import numpy as np
+
+from controllers import registry
+from quadsim.flight import prepare_flight
+from quadsim.scenario import load_scenario
+from quadsim.sim import fly
+
+PEERS = [
+    ("gym-pybullet-drones, one drone (its README)", "15-21x"),
+    ("safe-control-gym, quadrotor (its README)", "about 9x"),
+    ("MuJoCo alone, this vehicle at 500 Hz (design notes)", "about 1,100x"),
+]
+
+
+def overhead_ratio(scenario, repeats: int = 5) -> tuple[float, float, float]:
+    """(median ratio, loop us per sample, bare us per sample) of model 3 on MuJoCo."""
+    ratios, loops, bares = [], [], []
+    for _ in range(repeats):
+        flight = prepare_flight(scenario, controller="model3", plant="mujoco")
+        run = fly(flight)
+        plant = flight.plant
+        plant.reset(flight.x0, np.full(4, flight.params.hover_rotor_thrust))
+        model, data, steps = plant.model, plant.data, flight.physics_steps
+        commands, ctrl = run.thrust.copy(), data.ctrl
+        start = time.perf_counter()
+        for row in commands:
+            ctrl[:] = row
+            mujoco.mj_step(model, data, steps)
+        bare = time.perf_counter() - start
+        ratios.append(run.wall_time_s / bare)
+        loops.append(run.wall_time_s / run.samples * 1e6)
+        bares.append(bare / run.samples * 1e6)
+    return float(np.median(ratios)), float(np.median(loops)), float(np.median(bares))
+
+
+def end_to_end(*args: str) -> float:
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "quadsim", "compare", "thesis", "--out", out, *args],
+                       check=True, capture_output=True)
+        return time.perf_counter() - start
+
+
+def main() -> None:
+    scenario = load_scenario("thesis")
+    print(f"{platform.machine()}, Python {platform.python_version()}, mujoco {mujoco.__version__}")
+    ratio, loop_us, bare_us = overhead_ratio(scenario)
+    print(f"\n1. model 3, thesis flight, MuJoCo: {loop_us:.1f} us per 10 ms sample against {bare_us:.1f} us of bare "
+          f"mj_step (5 physics steps): overhead ratio {ratio:.2f}")
+    print("\n2. real-time factor on the thesis flight (100 s simulated)")
+    plants = ["linear", "nonlinear", "mujoco"]
+    print(f"{'controller':<12}" + "".join(f"{p:>12}" for p in plants))
+    for entry in registry.REGISTRY:
+        factors = [100.0 / fly(prepare_flight(scenario, controller=entry.name, plant=p)).wall_time_s for p in plants]
+        print(f"{entry.name:<12}" + "".join(f"{f:>11.0f}x" for f in factors))
+    print("\n3. quadsim compare thesis (7 controllers x 3 plants, 2100 s simulated), end to end")
+    print(f"   with recording: {end_to_end():.1f} s; without: {end_to_end('--no-recording'):.1f} s; "
+          f"one worker, without recording: {end_to_end('--no-recording', '--workers', '1'):.1f} s")
+    print("\npeers, for context:")
+    for name, figure in PEERS:
+        print(f"   {name}: {figure} real time")
+
+
+if __name__ == "__main__":
+    main()

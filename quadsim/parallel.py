@@ -1,0 +1,172 @@
+"""Flying many flights at once: in this process, on a local process pool, or on a Dask cluster.
+
+A ``FlightSpec`` is everything a worker needs to prepare and fly one flight (a validated scenario, the
+controller, the plant and overrides); it is small and picklable, and the worker builds the plant and the
+controller itself. ``run_all`` hands specs to workers and calls back with each result as it arrives;
+results are returned in the order of the specs, so nothing depends on the number of workers or the order in
+which they finish.
+
+Ctrl-C (SIGINT) is handled by this process alone (pool workers ignore it): it cancels what has not started and
+sets a shared stop flag that every flight in the air checks at each progress tick (about 1% of its samples), so
+those flights end as "interrupted" and come back as results; ``run_all`` then returns what it has.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from typing import Any
+
+from quadsim.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class FlightSpec:
+    """One flight to prepare and fly (see ``quadsim.flight.prepare_flight`` for the fields)."""
+
+    scenario: Scenario
+    controller: str
+    plant: str
+    rate_hz: float | None = None
+    seed: int | None = None
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+_stop = None
+"""In a pool worker: the pool's shared stop flag (a multiprocessing Event), set by ``_init_worker``."""
+
+
+def _init_worker(stop) -> None:
+    global _stop
+    _stop = stop
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop, through the flag
+
+
+def stop_if_requested(done: int = 0, total: int = 0) -> None:
+    """A ``fly`` progress callback: raises KeyboardInterrupt in a pool worker whose pool is stopping."""
+    if _stop is not None and _stop.is_set():
+        raise KeyboardInterrupt
+
+
+def fly_spec(spec: FlightSpec):
+    """Prepare and fly one spec in this process; returns the Run (interrupted if the pool is stopping)."""
+    from quadsim.flight import prepare_flight
+    from quadsim.sim import fly
+
+    return fly(prepare_flight(spec.scenario, controller=spec.controller, plant=spec.plant, rate_hz=spec.rate_hz,
+                              seed=spec.seed, options=spec.options), progress=stop_if_requested)
+
+
+def default_workers() -> int:
+    """All the cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def run_all(
+    items: Sequence[Any],
+    work: Callable[[Any], Any],
+    workers: int = 1,
+    on_result: Callable[[int, Any], None] | None = None,
+    cluster: str | None = None,
+) -> list[Any]:
+    """``[work(item) for item in items]``, on ``workers`` processes (1: in this process) or a Dask cluster.
+
+    ``work`` must be a module-level function (it is pickled by name). ``on_result(index, result)`` is called in
+    this process as each result arrives. An exception raised by ``work`` propagates; callers that must survive
+    a failing item catch it inside ``work``. After Ctrl-C the list holds None for items that never ran.
+    """
+    if cluster is not None:
+        return _run_dask(items, work, cluster, on_result)
+    results: list[Any] = [None] * len(items)
+    if workers <= 1 or len(items) <= 1:
+        for i, item in enumerate(items):
+            results[i] = work(item)
+            if on_result is not None:
+                on_result(i, results[i])
+            if _interrupted(results[i]):
+                break
+        return results
+    context = _context()
+    stop = context.Event()
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=context, initializer=_init_worker,
+                               initargs=(stop,))
+    pending: dict = {}
+
+    def stop_all() -> None:
+        stop.set()  # flights in the air end as "interrupted" at their next progress tick
+        for future in pending:
+            future.cancel()
+
+    try:
+        for i, item in enumerate(items):
+            pending[pool.submit(work, item)] = i
+    except KeyboardInterrupt:
+        stop_all()
+    try:
+        while pending:
+            try:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    i = pending.pop(future)
+                    if future.cancelled():
+                        continue
+                    results[i] = future.result()
+                    if _interrupted(results[i]):
+                        stop_all()
+                    if on_result is not None:
+                        on_result(i, results[i])
+            except KeyboardInterrupt:
+                stop_all()
+    finally:
+        while True:  # a second Ctrl-C while the workers finish must not leave them behind
+            try:
+                pool.shutdown(wait=True, cancel_futures=True)
+                break
+            except KeyboardInterrupt:
+                stop.set()
+    return results
+
+
+PRELOAD = ["quadsim.flight", "quadsim.sim", "quadsim.metrics"]
+"""Imported once by the fork server, so that every worker starts with them loaded."""
+
+
+def _context():
+    """forkserver where there is one: workers fork from a clean, single-threaded server with quadsim imported
+    (this process may already run threads - rerun's, tqdm's - that fork would copy in a broken state)."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(PRELOAD)
+        return context
+    return multiprocessing.get_context("spawn")
+
+
+def _interrupted(result: Any) -> bool:
+    status = getattr(result, "status", None)
+    return getattr(status, "value", status) == "interrupted"
+
+
+def _run_dask(items, work, address: str, on_result) -> list[Any]:
+    """The same on a Dask distributed cluster (``tcp://scheduler:8786``); needs the ``cluster`` extra."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        from quadsim.errors import UserError
+
+        raise UserError("--cluster needs Dask distributed: pip install 'quadsim[cluster]'") from None
+    results: list[Any] = [None] * len(items)
+    with Client(address) as client:
+        futures = {client.submit(work, item, pure=False): i for i, item in enumerate(items)}
+        for future in as_completed(futures):
+            i = futures[future]
+            results[i] = future.result()
+            if on_result is not None:
+                on_result(i, results[i])
+    return results
