@@ -11,9 +11,10 @@
   Pannocchia and Rawlings, AIChE J. 49(2), 2003, and Maeder, Borrelli and Morari, Automatica 45(10), 2009). The
   estimate enters the prediction, and the reference is shifted by the steady state that cancels it
   (``target_shift``): a heavier vehicle, weaker rotors or a steady wind leave no steady-state error.
-* **Never crashes the flight.** A solve that fails or takes longer than its time budget is replaced by the
-  previous plan, shifted by the steps since it was made, and when that runs out by a DLQR fallback (its wrench is
-  then saturated by the mixer). Both are counted (``mpc_fallbacks``, ``mpc_lqr_fallbacks``).
+* **Never crashes the flight.** A solve that fails, or takes longer than its time budget (when one is set), is
+  replaced by the previous plan, shifted by the steps since it was made, and when that runs out by a DLQR
+  fallback (its wrench is then saturated by the mixer). Both are counted (``mpc_fallbacks``,
+  ``mpc_lqr_fallbacks``).
 """
 
 from __future__ import annotations
@@ -51,7 +52,8 @@ class MPCOptions(BrysonWeights):
     slack_linear: Positive = 1.0e3
     """penalty rho_q s^2 + rho_l s on the soft constraints' slack (s in rad or rad/s)"""
     time_budget: Positive | None = None
-    """s; a solve that takes longer counts as failed (default: half the control period)"""
+    """s of wall time; a solve that takes longer counts as failed. Off by default: a wall-clock budget makes a
+    simulated flight depend on how busy the machine is (set it to study real-time behaviour)"""
     offset_free: bool = True
     """estimate force and torque disturbances and remove their steady-state effect"""
     measure: Annotated[list[Channel], Field(min_length=1)] = ["position", "velocity", "attitude", "rate"]
@@ -124,9 +126,9 @@ class ConstrainedMPC:
                                   slack_quadratic=opts.slack_quadratic, slack_linear=opts.slack_linear)
         formulation = opts.formulation or ("sparse" if opts.solver == "osqp" else "condensed")
         self.qp = FORMULATIONS[formulation](self.problem)
-        self.time_budget = opts.time_budget or 0.5 * ctx.dt
+        self.time_budget = opts.time_budget if opts.time_budget is not None else float("inf")
         try:
-            self.backend = make_backend(opts.solver, self.qp, self.time_budget)
+            self.backend = make_backend(opts.solver, self.qp, opts.time_budget)
         except (ValueError, ImportError) as exc:
             raise DesignError(str(exc)) from None
 

@@ -269,6 +269,36 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return subprocess.call(rerun + [str(path)])
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from quadsim.parallel import default_workers
+    from quadsim.sweep import load_sweep, run_sweep, summary_table, tasks
+
+    sweep = load_sweep(args.sweep)
+    out = _out_dir(args, f"sweep-{sweep.title}")
+    workers = args.workers or default_workers()
+    total = len(tasks(sweep))
+    bar = tqdm(total=total, desc=f"sweep {sweep.title}", unit="flight", disable=None, file=sys.stderr)
+
+    def on_row(row, done, total_runs) -> None:
+        bar.n = done
+        bar.set_postfix_str(f"sample {row['sample']} {row['controller']}: {row['status']}")
+        bar.refresh()
+
+    try:
+        result = run_sweep(sweep, out, workers=workers, cluster=args.cluster, resume=args.resume, on_row=on_row)
+    finally:
+        bar.close()
+    print(summary_table(result.summary))
+    print(f"\nwrote {', '.join(str(p) for p in result.files)}")
+    if not result.complete:
+        print(f"quadsim: interrupted after {len(result.rows)} of {total} flights; continue with: quadsim sweep "
+              f"{args.sweep} --out {out} --resume", file=sys.stderr)
+        return 130
+    return 0
+
+
 def cmd_scenarios(args: argparse.Namespace) -> int:
     from quadsim.scenario import available_scenarios
 
@@ -325,6 +355,14 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--json", action="store_true", help="print compare.json to stdout instead of the table")
     cmp.add_argument("--workers", type=_positive_int, help="processes flying at once (default: every core)")
     cmp.set_defaults(func=cmd_compare)
+
+    sw = sub.add_parser("sweep", help="Monte Carlo over model mismatch: controllers x samples, with a summary")
+    sw.add_argument("sweep", help="a sweep file (see scenarios/sweeps/)")
+    sw.add_argument("--workers", type=_positive_int, help="local processes (default: every core)")
+    sw.add_argument("--cluster", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://scheduler:8786")
+    sw.add_argument("--out", help="output folder (default: runs/sweep-<name>)")
+    sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
+    sw.set_defaults(func=cmd_sweep)
 
     rp = sub.add_parser("replay", help="open a recording in the rerun viewer")
     rp.add_argument("file", help="a .rrd recording (e.g. runs/<name>/recording.rrd)")

@@ -164,9 +164,12 @@ def _run_dask(items, work, address: str, on_result) -> list[Any]:
     results: list[Any] = [None] * len(items)
     with Client(address) as client:
         futures = {client.submit(work, item, pure=False): i for i, item in enumerate(items)}
-        for future in as_completed(futures):
-            i = futures[future]
-            results[i] = future.result()
-            if on_result is not None:
-                on_result(i, results[i])
+        try:
+            for future in as_completed(futures):
+                i = futures[future]
+                results[i] = future.result()
+                if on_result is not None:
+                    on_result(i, results[i])
+        except KeyboardInterrupt:  # the cluster's workers are not ours to signal: drop what has not landed
+            client.cancel(list(futures))
     return results

@@ -107,3 +107,54 @@ def image_size(fig: Figure) -> tuple[int, int]:
     """(width, height) in pixels that ``save_png`` produces."""
     w, h = fig.get_size_inches() * fig.dpi
     return int(round(w)), int(round(h))
+
+
+def sweep_figures(rows, controllers: Sequence[str], parameters: Sequence[str]) -> dict[str, Figure]:
+    """``rmse_vs_parameters``: position RMSE against each varied parameter, per controller (failures marked at
+    the top); ``success_region``: which runs completed over the first two varied parameters, one panel per
+    controller (only with two or more parameters)."""
+    figures = {}
+    if not rows or not parameters:
+        return figures
+    fig = Figure(figsize=(WIDTH_IN, PANEL_IN * len(parameters)), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(parameters), 1, squeeze=False)[:, 0]
+    completed_rmse = [r["rmse_position"] for r in rows if r["status"] == "completed" and r["rmse_position"] == r["rmse_position"]]
+    top = max(completed_rmse) * 1.5 if completed_rmse else 1.0
+    for ax, param in zip(axes, parameters):
+        for k, name in enumerate(controllers):
+            ok = [(r[param], r["rmse_position"]) for r in rows if r["controller"] == name and r["status"] == "completed"]
+            bad = [r[param] for r in rows if r["controller"] == name and r["status"] != "completed"]
+            if ok:
+                ax.scatter(*zip(*ok), s=14, color=f"C{k}", label=name)
+            if bad:
+                ax.scatter(bad, [top] * len(bad), s=30, marker="x", color=f"C{k}")
+        ax.set_xlabel(param)
+        ax.set_ylabel("position RMSE [m]")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, ncols=min(len(controllers), 6))
+    fig.suptitle("position RMSE against each varied parameter (x at the top: crashed, diverged or error)")
+    figures["rmse_vs_parameters"] = fig
+    if len(parameters) >= 2:
+        px, py = parameters[0], parameters[1]
+        n = len(controllers)
+        fig = Figure(figsize=(WIDTH_IN, 3.2 * ((n + 2) // 3)), dpi=DPI, layout="constrained")
+        FigureCanvasAgg(fig)
+        grid = fig.subplots((n + 2) // 3, 3, squeeze=False)
+        for ax, name in zip(grid.flat, controllers):
+            mine = [r for r in rows if r["controller"] == name]
+            for ok, color, label in ((True, "tab:green", "completed"), (False, "tab:red", "failed")):
+                pts = [(r[px], r[py]) for r in mine if (r["status"] == "completed") == ok]
+                if pts:
+                    ax.scatter(*zip(*pts), s=14, color=color, label=label)
+            ax.set_title(name)
+            ax.set_xlabel(px)
+            ax.set_ylabel(py)
+            ax.grid(alpha=0.3)
+        for ax in list(grid.flat)[n:]:
+            ax.set_visible(False)
+        grid.flat[0].legend(fontsize=8)
+        fig.suptitle(f"success region over {px} and {py}")
+        figures["success_region"] = fig
+    return figures

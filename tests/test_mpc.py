@@ -107,8 +107,7 @@ def test_mismatch_and_wind_leave_no_offset_for_mpc_only():
 
 
 def test_a_failing_solver_falls_back_and_the_flight_completes(monkeypatch):
-    flight = prepare_flight(load_scenario("mismatch").with_overrides(duration=8.0), controller="mpc", plant="mujoco",
-                            options={"time_budget": 1.0})  # only the injected failures, not a slow moment, count
+    flight = prepare_flight(load_scenario("mismatch").with_overrides(duration=8.0), controller="mpc", plant="mujoco")
     controller = flight.controller
     real_solve = controller.solve
     calls = {"n": 0}
@@ -136,8 +135,8 @@ def test_a_solve_past_its_budget_counts_as_failed():
 
 def test_solvers_fly_the_same_flight(params):
     sc = load_scenario("gust").with_overrides(duration=7.0)
-    a = flown(sc, controller="mpc", plant="mujoco", options={"time_budget": 1.0})
-    b = flown(sc, controller="mpc", plant="mujoco", options={"solver": "osqp", "time_budget": 1.0})
+    a = flown(sc, controller="mpc", plant="mujoco")
+    b = flown(sc, controller="mpc", plant="mujoco", options={"solver": "osqp"})
     assert np.abs(a.x - b.x).max() < 1e-4
     assert b.controller_stats["mpc_fallbacks"] == 0
 

@@ -1,0 +1,178 @@
+"""Sweeps: the same rows on 1 and 2 workers and a Dask cluster, failing samples recorded, resume, summaries."""
+
+from __future__ import annotations
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from helpers import quadsim
+from quadsim.errors import UserError
+from quadsim.sweep import load_sweep, run_sweep, sample_points, summarize
+
+SCENARIO = """
+duration = 4.0
+[reference]
+interpolation = "smooth"
+waypoints = [ { t = 0.0, x = 0.0, y = 0.0, z = 0.0, psi = 0.0 }, { t = 2.0, z = 1.0 } ]
+"""
+
+SWEEP = """
+name = "small"
+scenario = "base.toml"
+controllers = ["model3", "mpc"]
+samples = 3
+seed = 7
+
+[vary."plant.mass_scale"]
+distribution = "uniform"
+low = 0.8
+high = 1.2
+
+[vary."wind.force"]
+distribution = "grid"
+values = [[0.0, 0.0, 0.0], [0.5, -0.5, 0.0]]
+"""
+
+NUMERIC = ["plant.mass_scale", "wind.force.x", "wind.force.y", "rmse_position", "final_position_error", "energy_J"]
+
+
+def make(tmp_path, sweep=SWEEP, scenario=SCENARIO):
+    (tmp_path / "base.toml").write_text(textwrap.dedent(scenario))
+    path = tmp_path / "sweep.toml"
+    path.write_text(textwrap.dedent(sweep))
+    return path
+
+
+def key(rows):
+    return [(r["sample"], r["controller"], r["status"]) for r in rows]
+
+
+def numbers(rows):
+    return np.array([[r[c] for c in NUMERIC] for r in rows], dtype=float)
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("serial")
+    return run_sweep(load_sweep(make(tmp)), tmp / "out", workers=1)
+
+
+def test_samples_come_from_the_seed_and_index_and_cover_the_grid(tmp_path):
+    spec = load_sweep(make(tmp_path)).spec
+    points = sample_points(spec)
+    assert len(points) == 2 * 3  # two grid values x three draws
+    again = sample_points(spec)
+    assert all(np.array_equal(a[k], b[k]) for a, b in zip(points, again) for k in a)
+    masses = [float(p["plant.mass_scale"][0]) for p in points]
+    assert all(0.8 <= m <= 1.2 for m in masses) and len(set(masses)) == 6
+    assert [list(p["wind.force"]) for p in points[:3]] == [[0.0, 0.0, 0.0]] * 3
+
+
+def test_serial_sweep_rows_summary_and_files(serial):
+    assert serial.complete and len(serial.rows) == 12
+    assert key(serial.rows) == [(i, c, "completed") for i in range(6) for c in ("model3", "mpc")]
+    mpc = [r["final_position_error"] for r in serial.rows if r["controller"] == "mpc"]
+    lqr = [r["final_position_error"] for r in serial.rows if r["controller"] == "model3"]
+    assert max(mpc) < 0.01 < max(lqr)  # offset-free against a 20% mass error; model 3 sags
+    names = {p.name for p in serial.files}
+    assert {"rows.csv", "summary.json", "summary.csv", "rows.parquet", "rmse_vs_parameters.png",
+            "success_region.png"} <= names
+
+
+def test_summary_agrees_with_the_rows(serial):
+    out = next(p for p in serial.files if p.name == "rows.csv").parent
+    with (out / "rows.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    for s in json.loads((out / "summary.json").read_text())["summary"]:
+        rmse = np.array([float(r["rmse_position"]) for r in rows if r["controller"] == s["controller"]])
+        assert s["runs"] == len(rmse) == 6 and s["success_rate"] == 1.0
+        assert s["rmse_median_m"] == pytest.approx(np.median(rmse), rel=1e-12)
+        assert s["rmse_p95_m"] == pytest.approx(np.percentile(rmse, 95), rel=1e-12)
+        assert s["rmse_worst_m"] == pytest.approx(rmse.max(), rel=1e-12)
+
+
+def test_two_workers_give_the_same_rows(serial, tmp_path):
+    parallel = run_sweep(load_sweep(make(tmp_path)), tmp_path / "out", workers=2)
+    assert key(parallel.rows) == key(serial.rows)
+    assert numbers(parallel.rows) == pytest.approx(numbers(serial.rows), rel=1e-9, abs=1e-12)
+
+
+def test_a_dask_cluster_gives_the_same_rows(serial, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = run_sweep(load_sweep(make(tmp_path)), tmp_path / "out", cluster=cluster.scheduler_address)
+    assert key(remote.rows) == key(serial.rows)
+    assert numbers(remote.rows) == pytest.approx(numbers(serial.rows), rel=1e-9, abs=1e-12)
+
+
+def test_a_sample_that_fails_is_recorded_and_the_sweep_completes(tmp_path):
+    sweep = SWEEP.replace('distribution = "uniform"\nlow = 0.8\nhigh = 1.2',
+                          'distribution = "normal"\nmean = 0.3\nstd = 0.5')  # some draws are negative masses
+    result = run_sweep(load_sweep(make(tmp_path, sweep)), tmp_path / "out", workers=2)
+    assert result.complete and len(result.rows) == 12
+    errors = [r for r in result.rows if r["status"] == "error"]
+    assert errors and all("plant.mass_scale: must be greater than 0" in r["reason"] for r in errors)
+    assert all(r["plant.mass_scale"] <= 0 for r in errors)
+    flown = [r for r in result.rows if r["status"] != "error"]
+    assert flown and all(r["plant.mass_scale"] > 0 for r in flown)
+    assert sum(s["error"] for s in summarize(result.rows, ["model3", "mpc"])) == len(errors)
+
+
+def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path):
+    sweep = make(tmp_path, SWEEP.replace("duration", "duration"), SCENARIO.replace("4.0", "40.0"))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "sweep", str(sweep), "--workers", "1", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    rows_file = out / "rows.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if rows_file.exists() and len(rows_file.read_text().splitlines()) >= 4:  # header and three rows
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "--resume" in stderr
+    kept = len(rows_file.read_text().splitlines()) - 1
+    assert 3 <= kept < 12
+    proc = quadsim("sweep", sweep, "--workers", "2", "--out", out)
+    assert proc.returncode == 2 and "--resume" in proc.stderr  # nothing is overwritten by accident
+    proc = quadsim("sweep", sweep, "--workers", "2", "--out", out, "--resume")
+    assert proc.returncode == 0, proc.stderr
+    with rows_file.open() as f:
+        rows = list(csv.DictReader(f))
+    assert sorted((int(r["sample"]), r["controller"]) for r in rows) == [(i, c) for i in range(6)
+                                                                        for c in ("model3", "mpc")]
+    fresh = run_sweep(load_sweep(sweep), tmp_path / "fresh", workers=2)
+    resumed = {(int(r["sample"]), r["controller"]): float(r["rmse_position"]) for r in rows}
+    for r in fresh.rows:
+        assert resumed[(r["sample"], r["controller"])] == pytest.approx(r["rmse_position"], rel=1e-9)
+
+
+@pytest.mark.parametrize("change, message", [
+    (('"plant.mass_scale"', '"plant.mass_scal"'), "cannot vary 'plant.mass_scal' (did you mean 'plant.mass_scale'?)"),
+    (('"model3", "mpc"', '"model3", "mcp"'), "controllers: unknown controller 'mcp' (did you mean 'mpc'?)"),
+    (("low = 0.8\nhigh = 1.2", "low = 0.8"), "a uniform distribution needs high"),
+    (("samples = 3", "samples = 0"), "samples: must be greater than or equal to 1"),
+])
+def test_bad_sweep_files_are_refused_with_the_key(tmp_path, change, message):
+    path = make(tmp_path, SWEEP.replace(*change))
+    with pytest.raises(UserError, match=None) as err:
+        load_sweep(path)
+    assert message in str(err.value) and str(path) in str(err.value)
+
+
+def test_shipped_sweeps_load():
+    from quadsim.resources import scenarios_dir
+
+    for path in sorted((scenarios_dir() / "sweeps").glob("*.toml")):
+        sweep = load_sweep(path)
+        assert "mpc" in sweep.spec.controllers and len(sample_points(sweep.spec)) >= 10
