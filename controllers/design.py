@@ -99,29 +99,25 @@ def _check_stabilizable(A: np.ndarray, B: np.ndarray, discrete: bool) -> None:
 
 def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Continuous LQR (CARE): K = R^-1 B' P minimising int x'Qx + u'Ru dt, u = -K x. Returns (K, P)."""
-    _check_weights(Q, R)
-    _check_stabilizable(A, B, discrete=False)
-    try:
-        P = scipy.linalg.solve_continuous_are(A, B, Q, R)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(f"continuous Riccati equation has no stabilizing solution ({exc}); "
-                          "every unstable or marginal mode must be weighted in Q") from None
-    K = np.linalg.solve(R, B.T @ P)
-    _check_closed_loop(np.linalg.eigvals(A - B @ K), discrete=False)
-    return K, P
+    return _riccati_design(A, B, Q, R, discrete=False)
 
 
 def dlqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Discrete LQR (DARE): K = (R + B'PB)^-1 B'PA minimising sum x'Qx + u'Ru, u = -K x. Returns (K, P)."""
+    return _riccati_design(A, B, Q, R, discrete=True)
+
+
+def _riccati_design(A, B, Q, R, discrete: bool) -> tuple[np.ndarray, np.ndarray]:
     _check_weights(Q, R)
-    _check_stabilizable(A, B, discrete=True)
+    _check_stabilizable(A, B, discrete)
+    solve = scipy.linalg.solve_discrete_are if discrete else scipy.linalg.solve_continuous_are
     try:
-        P = scipy.linalg.solve_discrete_are(A, B, Q, R)
+        P = solve(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(f"discrete Riccati equation has no stabilizing solution ({exc}); "
-                          "every unstable or marginal mode must be weighted in Q") from None
-    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
-    _check_closed_loop(np.linalg.eigvals(A - B @ K), discrete=True)
+        raise DesignError(f"{'discrete' if discrete else 'continuous'} Riccati equation has no stabilizing solution "
+                          f"({exc}); every unstable or marginal mode must be weighted in Q") from None
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A) if discrete else np.linalg.solve(R, B.T @ P)
+    _check_closed_loop(np.linalg.eigvals(A - B @ K), discrete)
     return K, P
 
 

@@ -178,7 +178,7 @@ def _exit_code(runs) -> int:
     return 0
 
 
-def _names(text: str | None, known: Sequence[str], what: str) -> list[str] | None:
+def _names(text: str | None, what: str) -> list[str] | None:
     if text is None:
         return None
     names = [n.strip() for n in text.split(",") if n.strip()]
@@ -199,8 +199,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from quadsim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    controllers = _names(args.controllers, registry.names(), "controllers") or registry.names()
-    plants = _names(args.plants, PLANT_KINDS, "plants") or ["linear", "nonlinear", "mujoco"]
+    controllers = _names(args.controllers, "controllers") or registry.names()
+    plants = _names(args.plants, "plants") or ["linear", "nonlinear", "mujoco"]
     for p in plants:
         if p not in PLANT_KINDS:
             raise UserError(f"--plants: unknown plant {p!r} (expected {', '.join(PLANT_KINDS)})")
@@ -208,10 +208,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     bar = tqdm(total=len(controllers) * len(plants), desc=f"compare {scenario.title}", unit="run", leave=False,
                disable=None, file=sys.stderr)
-
-    def on_run(run) -> None:
-        bar.set_postfix_str(f"{run.controller} on {run.plant}: {run.status}")
-        bar.update(1)
 
     outputs = CompareOutputs(_out_dir(args, f"compare-{scenario.title}"), scenario.title,
                              referenced_axes(scenario.reference), record=not args.no_recording)

@@ -16,7 +16,6 @@ import copy
 import mujoco
 import numpy as np
 
-from quadsim import state as S
 from quadsim.mixer import Mixer
 from quadsim.params import VehicleParams, vehicle_body_id
 

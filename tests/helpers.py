@@ -27,3 +27,9 @@ def flown(scenario: str | Path | Scenario, **kw):
 def quadsim(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "quadsim", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, timeout=timeout)
+
+
+def quadsim_background(*args: str) -> subprocess.Popen:
+    """``quadsim ARGS`` started and left running (to be signalled), its output captured as text."""
+    return subprocess.Popen([sys.executable, "-m", "quadsim", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from helpers import quadsim, scenario_file
+from helpers import quadsim
 
 
 def test_run_a_shipped_scenario_from_any_folder(tmp_path):
@@ -32,21 +32,6 @@ def test_run_refuses_a_bad_option_and_rate(tmp_path):
     proc = quadsim("run", "hovr")
     assert proc.returncode == 2 and "unknown scenario 'hovr' (did you mean 'hover'?)" in proc.stderr
     assert not (tmp_path / "x").exists()
-
-
-def test_a_crash_exits_3_and_still_writes_metrics(tmp_path):
-    path = scenario_file(tmp_path, """
-        duration = 3.0
-        [plant]
-        thrust_scale = 0.2
-        [reference]
-        waypoints = [ { t = 0.0, z = 3.0 } ]
-        """)
-    proc = quadsim("run", path, "--out", tmp_path / "out")
-    assert proc.returncode == 3
-    assert "cannot fly" in proc.stderr  # warned before the flight
-    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
-    assert m["status"] == "crashed" and m["duration_s"] < 3.0
 
 
 def test_compare_prints_a_table_and_writes_json(tmp_path):

@@ -12,7 +12,7 @@ from controllers.cascade import cascade_gain
 from controllers.design import BrysonWeights, DesignError, dlqr, lqr
 from controllers.kalman import KalmanLQR, KalmanOptions
 from controllers.lqr import discrete_lqr_gain, full_state_lqr_gain
-from controllers.rhc import RecedingHorizon, RHCOptions, preview_gains, riccati_recursion, thesis_rhc_gain
+from controllers.rhc import RecedingHorizon, RHCOptions, preview_gains, thesis_rhc_gain
 from quadsim import state as S
 from quadsim.linear import discretize, hover_model
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from helpers import quadsim, scenario_file
+from helpers import quadsim, quadsim_background, scenario_file
 from quadsim import state as S
 from rrd import blueprints, read_recording, series
 
@@ -82,7 +82,7 @@ def test_plot_images_have_the_expected_size(step_run, tmp_path):
     assert z[-1] == pytest.approx(1.0, abs=1e-3) and t[-1] == pytest.approx(9.99)
 
 
-def test_a_crashed_run_leaves_a_recording_that_loads(tmp_path):
+def test_a_crashed_run_exits_3_and_leaves_metrics_and_a_recording_that_loads(tmp_path):
     path = scenario_file(tmp_path, """
         duration = 5.0
         [plant]
@@ -92,6 +92,9 @@ def test_a_crashed_run_leaves_a_recording_that_loads(tmp_path):
         """)
     proc = quadsim("run", path, "--out", tmp_path / "out")
     assert proc.returncode == 3
+    assert "cannot fly" in proc.stderr  # warned before the flight
+    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert m["status"] == "crashed" and m["duration_s"] < 5.0
     rec = read_recording(tmp_path / "out" / "recording.rrd")
     t, z = series(rec, "/state/z")
     assert 0.5 < t[-1] < 1.5 and z[0] == pytest.approx(3.0)
@@ -104,8 +107,7 @@ def test_an_interrupted_run_stops_writes_and_loads(tmp_path):
         [reference]
         waypoints = [ { t = 0.0, x = 0.0, z = 0.0 }, { t = 10.0, z = 1.0 } ]
         """)
-    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "run", str(path), "--out", str(tmp_path / "out")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = quadsim_background("run", path, "--out", tmp_path / "out")
     time.sleep(6.0)  # start-up, then a few seconds of flight
     proc.send_signal(signal.SIGINT)
     stopped = time.monotonic()

@@ -9,11 +9,10 @@ import sys
 import textwrap
 import time
 
-import mujoco
 import numpy as np
 import pytest
 
-from helpers import quadsim, scenario_file
+from helpers import quadsim, quadsim_background, scenario_file
 from quadsim.plant import MujocoPlant
 from quadsim.status import PlantFault, Status
 from rrd import read_recording, series
@@ -56,9 +55,8 @@ def test_interrupted_compare_keeps_the_runs_flown(tmp_path):
         waypoints = [ { t = 0.0, x = 0.0, z = 1.0 } ]
         """)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "compare", str(path), "--controllers",
-                             "model3,model4,model6", "--plants", "linear", "--workers", "1", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = quadsim_background("compare", path, "--controllers", "model3,model4,model6", "--plants", "linear",
+                              "--workers", "1", "--out", out)
     deadline = time.monotonic() + 60
     while not list(out.glob(".compare.rrd.*.tmp")) and time.monotonic() < deadline:
         time.sleep(0.1)  # start-up: flights are prepared, the recording is open
@@ -82,9 +80,8 @@ def test_interrupted_parallel_compare_stops_its_workers_promptly(tmp_path):
         waypoints = [ { t = 0.0, x = 0.0, z = 1.0 } ]
         """)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "compare", str(path), "--controllers", "model3,model4",
-                             "--plants", "linear,mujoco", "--workers", "2", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = quadsim_background("compare", path, "--controllers", "model3,model4", "--plants", "linear,mujoco",
+                              "--workers", "2", "--out", out)
     time.sleep(15.0)  # start-up (a few seconds), then two of four long flights in the air
     proc.send_signal(signal.SIGINT)
     stopped = time.monotonic()

@@ -5,15 +5,13 @@ from __future__ import annotations
 import csv
 import json
 import signal
-import subprocess
-import sys
 import textwrap
 import time
 
 import numpy as np
 import pytest
 
-from helpers import quadsim
+from helpers import quadsim, quadsim_background
 from quadsim.errors import UserError
 from quadsim.sweep import load_sweep, run_sweep, sample_points, summarize
 
@@ -127,10 +125,9 @@ def test_a_sample_that_fails_is_recorded_and_the_sweep_completes(tmp_path):
 
 
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path):
-    sweep = make(tmp_path, SWEEP.replace("duration", "duration"), SCENARIO.replace("4.0", "40.0"))
+    sweep = make(tmp_path, SWEEP, SCENARIO.replace("4.0", "40.0"))
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "sweep", str(sweep), "--workers", "1", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = quadsim_background("sweep", sweep, "--workers", "1", "--out", out)
     rows_file = out / "rows.csv"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
