@@ -66,7 +66,7 @@ def main() -> None:
     print(f"{platform.machine()}, Python {platform.python_version()}, mujoco {mujoco.__version__}")
     ratio, loop_us, bare_us = overhead_ratio(scenario)
     print(f"\n1. model 3, thesis flight, MuJoCo: {loop_us:.1f} us per 10 ms sample against {bare_us:.1f} us of bare "
-          f"mj_step (5 physics steps): overhead ratio {ratio:.2f}")
+          f"mj_step (5 physics steps): overhead ratio {ratio:.2f}; MuJoCo alone: {1e4 / bare_us:.0f}x real time")
     print("\n2. real-time factor on the thesis flight (100 s simulated)")
     plants = ["linear", "nonlinear", "mujoco"]
     print(f"{'controller':<12}" + "".join(f"{p:>12}" for p in plants))

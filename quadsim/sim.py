@@ -97,7 +97,7 @@ def fly_unlimited(
     """
     n, every, steps = flight.n_samples, flight.updates_every, flight.physics_steps
     plant, controller, mixer = flight.plant, flight.controller, flight.mixer
-    update = controller.update
+    update, read_state, advance, allocate = controller.update, plant.read_state, plant.advance, mixer.allocate
     counts_fallbacks = hasattr(controller, "fallbacks")
     has_noise = bool(np.any(flight.noise))
     progress_every = progress_every or max(1, n // 100)
@@ -126,7 +126,7 @@ def fly_unlimited(
     try:
         for k in range(n):
             x = X[k]
-            up = plant.read_state(x)
+            up = read_state(x)
             if not up > 0.0 or (k % RUNAWAY_CHECK_EVERY == 0 and not x.dot(x) < limit2):
                 if not (math.isfinite(up) and x.dot(x) < limit2):  # NaN, infinity, or runaway
                     status, reason = Status.DIVERGED, f"state left the finite range at t = {k * dt:.3f} s"
@@ -154,7 +154,7 @@ def fly_unlimited(
                 if counts_fallbacks:
                     b.fallbacks[j] = controller.fallbacks
                 try:
-                    thrusts, b.saturated[j] = mixer.allocate(u, out=TH[k])
+                    thrusts, b.saturated[j] = allocate(u, out=TH[k])
                 except ValueError:  # a non-finite wrench
                     status, reason = Status.DIVERGED, f"controller returned a non-finite command at t = {k * dt:.3f} s"
                     break
@@ -166,7 +166,7 @@ def fly_unlimited(
             if E is not None:
                 E[k] = controller.estimate
             rows = k + 1
-            plant.advance(thrusts, steps)
+            advance(thrusts, steps)
             if on_sample is not None:
                 on_sample(k)
             if rows == next_event:  # progress and streaming, at their own intervals
