@@ -196,7 +196,7 @@ def prepare_flight(
 
     p = scenario.plant
     mismatch = Mismatch(p.mass_scale, p.inertia_scale, p.thrust_scale, p.motor_tau)
-    sim_plant = make_plant(p.kind, vehicle_path, mismatch, p.physics_dt)
+    sim_plant = make_plant(p.kind, vehicle_path, mismatch, p.physics_dt, nominal=params)
     if p.kind == "mujoco":
         sim_plant.model.opt.integrator = {"euler": 0, "rk4": 1, "implicitfast": 3}[p.integrator]
 

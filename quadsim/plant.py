@@ -62,8 +62,9 @@ class MujocoPlant:
 
     kind = "mujoco"
 
-    def __init__(self, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None):
-        nominal = VehicleParams.from_model(build_world(model_path))
+    def __init__(self, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None,
+                 nominal: VehicleParams | None = None):
+        nominal = nominal or VehicleParams.from_model(build_world(model_path))
         self.model = build_world(model_path, mismatch, physics_dt)
         self.data = mujoco.MjData(self.model)
         self.physics_dt = float(self.model.opt.timestep)
@@ -267,16 +268,20 @@ class LinearPlant:
         return math.cos(out.item(S.PHI)) * math.cos(out.item(S.THETA))
 
 
-def make_plant(kind: str, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None) -> Plant:
+def make_plant(kind: str, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None,
+               nominal: VehicleParams | None = None) -> Plant:
     """The plant of a kind ("mujoco", "nonlinear" or "linear") for a vehicle MJCF.
 
-    The ODE plants take their nominal parameters from the same MJCF, so all three fly the same vehicle.
+    The ODE plants take their nominal parameters from the same MJCF, so all three fly the same vehicle; a caller
+    that has read them already passes them as ``nominal`` (and ``physics_dt``) to save compiling the model again.
     """
     if kind == "mujoco":
-        return MujocoPlant(model_path, mismatch, physics_dt)
-    nominal_model = build_world(model_path)
-    nominal = VehicleParams.from_model(nominal_model)
-    dt = float(nominal_model.opt.timestep) if physics_dt is None else physics_dt
+        return MujocoPlant(model_path, mismatch, physics_dt, nominal)
+    if nominal is None or physics_dt is None:
+        nominal_model = build_world(model_path)
+        nominal = nominal or VehicleParams.from_model(nominal_model)
+        physics_dt = float(nominal_model.opt.timestep) if physics_dt is None else physics_dt
+    dt = physics_dt
     if kind == "nonlinear":
         return NonlinearPlant(nominal, mismatch, dt)
     if kind == "linear":
