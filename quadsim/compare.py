@@ -44,11 +44,14 @@ def compare(
 
         return [r for r in run_all(specs, fly_spec, workers, deliver) if r is not None]
     runs = []
-    for flight in flights:
-        run = fly(flight, on_block=sink_for(flight) if sink_for is not None else None)
-        runs.append(run)
-        if on_run is not None:
-            on_run(run)
-        if run.status.value == "interrupted":
-            break
+    try:
+        for flight in flights:
+            run = fly(flight, on_block=sink_for(flight) if sink_for is not None else None)
+            runs.append(run)
+            if on_run is not None:
+                on_run(run)
+            if run.status.value == "interrupted":
+                break
+    except KeyboardInterrupt:  # between flights: the runs flown so far are the result
+        pass
     return runs

@@ -86,12 +86,15 @@ def run_all(
         return _run_dask(items, work, cluster, on_result)
     results: list[Any] = [None] * len(items)
     if workers <= 1 or len(items) <= 1:
-        for i, item in enumerate(items):
-            results[i] = work(item)
-            if on_result is not None:
-                on_result(i, results[i])
-            if _interrupted(results[i]):
-                break
+        try:
+            for i, item in enumerate(items):
+                results[i] = work(item)
+                if on_result is not None:
+                    on_result(i, results[i])
+                if _interrupted(results[i]):
+                    break
+        except KeyboardInterrupt:  # between flights (a flight itself ends as "interrupted"): stop, keep the rest
+            pass
         return results
     context = _context()
     stop = context.Event()
