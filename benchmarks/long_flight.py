@@ -14,10 +14,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from quadsim.flight import prepare_flight
-from quadsim.outputs import RunOutputs
+from quadsim.outputs.files import RunOutputs
 from quadsim.scenario import load_scenario
-from quadsim.sim import fly
+from quadsim.sim.flight import prepare_flight
+from quadsim.sim.loop import fly
 
 
 def main() -> None:

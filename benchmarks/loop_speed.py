@@ -20,10 +20,10 @@ import time
 import mujoco
 import numpy as np
 
-from controllers import registry
-from quadsim.flight import prepare_flight
+from quadsim.controllers import registry
 from quadsim.scenario import load_scenario
-from quadsim.sim import fly
+from quadsim.sim.flight import prepare_flight
+from quadsim.sim.loop import fly
 
 PEERS = [
     ("gym-pybullet-drones, one drone (its README)", "15-21x"),

@@ -15,11 +15,11 @@ import platform
 import time
 
 import numpy as np
+from quadsim.controllers.mpc import ConstrainedMPC
 
-from controllers.mpc import ConstrainedMPC
-from quadsim.flight import prepare_flight
 from quadsim.scenario import load_scenario
-from quadsim.sim import fly
+from quadsim.sim.flight import prepare_flight
+from quadsim.sim.loop import fly
 
 
 def record_updates(scenario, horizon: int):
@@ -137,8 +137,8 @@ def _rhc(scenario, horizon):
 
 
 def _cvxpy(scenario, horizon):
-    from controllers.base import DesignContext, NoiseLevels
-    from controllers.mpc import MPCOptions
+    from quadsim.controllers.base import DesignContext, NoiseLevels
+    from quadsim.controllers.mpc import MPCOptions
 
     flight = prepare_flight(scenario, controller="mpc", plant="mujoco", options={"horizon": horizon})
     ctx = DesignContext(params=flight.params, rate_hz=flight.rate_hz, free=flight.trajectory.free,

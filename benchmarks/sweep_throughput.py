@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from quadsim.batch.sweep import Sweep, load_sweep, run_sweep
 from quadsim.resources import scenarios_dir
-from quadsim.sweep import Sweep, load_sweep, run_sweep
 
 
 def limited(sweep: Sweep, samples: int) -> Sweep:

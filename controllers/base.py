@@ -1,7 +1,7 @@
 """What every controller is given and what it must provide.
 
 A controller is designed once, at construction, from a ``DesignContext``: the nominal vehicle's parameters (from
-which it derives its design model with ``quadsim.linear``), its update rate, which state entries are free, the
+which it derives its design model with ``quadsim.vehicle.linear``), its update rate, which state entries are free, the
 scenario's measurement-noise levels and its own options. It never sees MuJoCo.
 
 The reference of a flight is known before take-off, so a controller is given all of it, sampled at its own
@@ -19,8 +19,8 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from quadsim import state as S
-from quadsim.params import VehicleParams
+from quadsim.vehicle import state as S
+from quadsim.vehicle.params import VehicleParams
 
 
 class ReferenceSamples(NamedTuple):
@@ -59,7 +59,7 @@ class DesignContext:
     Attributes:
         params: the nominal vehicle (what the controller believes it flies).
         rate_hz: control update rate; discrete designs use the period 1 / rate_hz.
-        free: state indices whose error is not regulated (unreferenced positions, see quadsim.reference).
+        free: state indices whose error is not regulated (unreferenced positions, see quadsim.sim.reference).
         noise: measurement-noise levels of the scenario.
         options: the controller's own options (already validated by its Options model).
     """

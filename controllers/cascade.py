@@ -13,7 +13,7 @@ the inner (attitude) loop, which alone produces torques::
     T   = T_ref - K_z e_z
     tau = tau_ref - K_att (e_att + [dphi_c, 0, dtheta_c, 0, 0, 0] removed from the target)
 
-Both loops are linear, so the cascade is one static 4x12 gain and flies as ``controllers.lqr.StateFeedback``.
+Both loops are linear, so the cascade is one static 4x12 gain and flies as ``quadsim.controllers.lqr.StateFeedback``.
 With diagonal weights the translation subsystem of model 2 is block-diagonal in (x, y) and z, so its LQR splits
 into model 1's x-y and z designs exactly: models 1 and 2 are the same controller (a test checks it). The cascade is
 stable only when the attitude loop is faster than the translation loop; ``cascade_gain`` checks the composite loop.
@@ -22,12 +22,13 @@ stable only when the attitude loop is faster than the translation loop; ``cascad
 from __future__ import annotations
 
 import numpy as np
+from quadsim.controllers.base import DesignContext
+from quadsim.controllers.design import BrysonWeights, lqr
+from quadsim.controllers.lqr import StateFeedback
 
-from controllers.base import DesignContext
-from controllers.design import BrysonWeights, DesignError, lqr
-from controllers.lqr import StateFeedback
-from quadsim import state as S
-from quadsim.linear import attitude_model, hover_model, translation_model, xy_model, z_model
+from quadsim.errors import DesignError
+from quadsim.vehicle import state as S
+from quadsim.vehicle.linear import attitude_model, hover_model, translation_model, xy_model, z_model
 
 
 def _design(model, weights: BrysonWeights) -> np.ndarray:

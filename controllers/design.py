@@ -12,11 +12,9 @@ import numpy as np
 import scipy.linalg
 from pydantic import BaseModel, ConfigDict, Field
 
+from quadsim.errors import DesignError
+
 Positive = Annotated[float, Field(gt=0.0)]
-
-
-class DesignError(ValueError):
-    """A controller design that cannot be computed; the message says why."""
 
 
 class BrysonWeights(BaseModel):

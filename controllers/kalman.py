@@ -9,7 +9,7 @@ disturbances on the translational and rotational channels, discretized exactly (
 The filter runs on the controller's own commands, each period::
 
     x_post  = x_prior + L (y - C x_prior)          (innovation with the yaw difference wrapped)
-    u       = u_ref - K (x_post - x_ref)           (model 4's law, controllers.lqr.StateFeedback)
+    u       = u_ref - K (x_post - x_ref)           (model 4's law, quadsim.controllers.lqr.StateFeedback)
     x_prior = Ad x_post + Bd (u - u_op)
 
 with L the steady-state gain of the Riccati equation of the filter (thesis Eq. 2.60-2.62), computed once.
@@ -23,12 +23,13 @@ from typing import Annotated, Literal
 import numpy as np
 import scipy.linalg
 from pydantic import Field
+from quadsim.controllers.base import DesignContext, ReferenceSamples
+from quadsim.controllers.design import BrysonWeights, Positive, dlqr
+from quadsim.controllers.lqr import StateFeedback
 
-from controllers.base import DesignContext, ReferenceSamples
-from controllers.lqr import StateFeedback
-from controllers.design import BrysonWeights, DesignError, Positive, dlqr
-from quadsim import state as S
-from quadsim.linear import discretize, hover_model
+from quadsim.errors import DesignError
+from quadsim.vehicle import state as S
+from quadsim.vehicle.linear import discretize, hover_model
 
 Channel = Literal["position", "velocity", "attitude", "rate"]
 CHANNEL_STATES = {"position": S.POSITION, "velocity": S.VELOCITY, "attitude": S.ATTITUDE, "rate": S.RATE}

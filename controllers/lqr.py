@@ -5,7 +5,7 @@ only in how K is designed:
 
 * model 3: continuous LQR (CARE) on all twelve states, inputs [T, tau_x, tau_y, tau_z];
 * model 4: discrete LQR (DARE) on the ZOH discretization at the controller's period;
-* models 1 and 2: cascades (``controllers.cascade``), whose two linear loops compose into one such K.
+* models 1 and 2: cascades (``quadsim.controllers.cascade``), whose two linear loops compose into one such K.
 
 ``u_ref`` carries the hover trim and the reference's feed-forward (thrust from zddot, torques from the attitude
 accelerations), ``x_ref`` the reference velocities and the attitude implied by the reference's acceleration, so the
@@ -15,10 +15,10 @@ law tracks a moving reference rather than only reacting to its error.
 from __future__ import annotations
 
 import numpy as np
+from quadsim.controllers.base import AffineLaw, DesignContext, ReferenceSamples
+from quadsim.controllers.design import BrysonWeights, dlqr, lqr
 
-from controllers.base import AffineLaw, DesignContext, ReferenceSamples
-from controllers.design import BrysonWeights, dlqr, lqr
-from quadsim.linear import discretize, hover_model
+from quadsim.vehicle.linear import discretize, hover_model
 
 
 class StateFeedback(AffineLaw):

@@ -3,7 +3,7 @@
 * **Constraints.** The decision variables are the four rotor thrusts over the horizon, bounded by the rotors'
   [Tmin, Tmax] (hard); roll and pitch are kept within ``tilt_limit`` and, optionally, the Euler rates within
   ``rate_limit`` as soft constraints with a heavily penalised slack, so the QP is always feasible
-  (``controllers.mpc_qp``). The commands therefore never need the mixer to clip.
+  (``quadsim.controllers.mpc_qp``). The commands therefore never need the mixer to clip.
 * **Tracking with preview.** The reference state and wrench over the whole horizon enter the cost; the terminal
   weight is the DARE solution, so without active constraints the law is the DLQR/RHC preview law.
 * **Offset-free.** A Kalman filter estimates, beside the 12-state, six constant disturbances: a world-frame force
@@ -24,15 +24,16 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, field_validator
+from quadsim.controllers.base import DesignContext, ReferenceSamples, tracking_error
+from quadsim.controllers.design import BrysonWeights, Positive, dlqr
+from quadsim.controllers.kalman import Channel, KalmanFilter, measurement_model, process_noise
+from quadsim.controllers.mpc_qp import FORMULATIONS, MPCProblem
+from quadsim.controllers.qp_backends import make_backend
 
-from controllers.base import DesignContext, ReferenceSamples, tracking_error
-from controllers.design import BrysonWeights, DesignError, Positive, dlqr
-from controllers.kalman import Channel, KalmanFilter, measurement_model, process_noise
-from controllers.mpc_qp import FORMULATIONS, MPCProblem
-from controllers.qp_backends import make_backend
-from quadsim import state as S
-from quadsim.linear import hover_model, zoh_matrices
-from quadsim.mixer import Mixer
+from quadsim.errors import DesignError
+from quadsim.vehicle import state as S
+from quadsim.vehicle.linear import hover_model, zoh_matrices
+from quadsim.vehicle.mixer import Mixer
 
 
 class MPCOptions(BrysonWeights):

@@ -6,7 +6,7 @@ estimated disturbance d held constant over the horizon)::
     x_{j+1} = A x_j + B M f_j + c,        c = -B u_op + E d
 
 Cost over the horizon N, with the reference shifted by the steady state that cancels d
-(``xr_j + Tx d``, ``ur_j + Tu d``; see controllers.mpc.target_shift)::
+(``xr_j + Tx d``, ``ur_j + Tu d``; see quadsim.controllers.mpc.target_shift)::
 
     sum_{j=1..N} (x_j - xr_j)' Q_j (x_j - xr_j) + sum_{j=0..N-1} (M f_j - ur_j)' R (M f_j - ur_j) + rho_q s^2 + rho_l s
 

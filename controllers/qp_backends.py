@@ -1,6 +1,6 @@
 """QP solvers behind one small interface, each set up once and reused every control update.
 
-A backend is built from a QP formulation (``controllers.mpc_qp``): ``min 1/2 z'Hz + q'z`` subject to
+A backend is built from a QP formulation (``quadsim.controllers.mpc_qp``): ``min 1/2 z'Hz + q'z`` subject to
 ``lower <= A z <= upper`` and ``lb <= z <= ub``, where only q, lower and upper change between solves.
 ``solve(q, lower, upper)`` returns the solution, or None when the solver did not report success.
 
@@ -16,8 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-
-from controllers.mpc_qp import INF
+from quadsim.controllers.mpc_qp import INF
 
 
 class DaqpBackend:

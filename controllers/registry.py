@@ -12,11 +12,12 @@ from dataclasses import dataclass
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
+from quadsim.controllers.base import Controller, DesignContext
+from quadsim.controllers.design import BrysonWeights
 
-from controllers import cascade, kalman, lqr, mpc, rhc
-from controllers.base import Controller, DesignContext
-from controllers.design import BrysonWeights, DesignError
-from quadsim.errors import UserError
+from quadsim.controllers import cascade, kalman, lqr, mpc, rhc
+from quadsim.errors import DesignError, UserError
+from quadsim.validation import describe_error
 
 
 @dataclass(frozen=True)
@@ -80,8 +81,6 @@ def lookup(name: str) -> ControllerEntry:
 
 def parse_options(entry: ControllerEntry, options: Mapping[str, Any], where: str, prefix: str) -> BaseModel:
     """Validate a controller's options; errors name ``where`` (the file, or --option) and ``prefix`` + the key."""
-    from quadsim.scenario import describe_error
-
     try:
         return entry.options.model_validate(dict(options))
     except ValidationError as exc:

@@ -12,7 +12,7 @@ makes the first input a fixed linear function of the current state and the previ
     u_0 = u_op - K_0 x_0 + sum_{j=1..N} Gx_j xr_j + sum_{j=0..N-1} Gu_j (ur_j - u_op)
 
 and since the whole reference is known before the flight, the preview terms are evaluated for every update at
-``reset``: an update is then one 4x12 matrix-vector product (``controllers.base.AffineLaw``), no Riccati solve
+``reset``: an update is then one 4x12 matrix-vector product (``quadsim.controllers.base.AffineLaw``), no Riccati solve
 and no preview sum in the loop.
 
 The thesis's own version (section 2.3.3, appendix "MPC codes") is reproduced by ``thesis_rhc_gain`` for analysis;
@@ -25,10 +25,11 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field
+from quadsim.controllers.base import AffineLaw, DesignContext, ReferenceSamples
+from quadsim.controllers.design import BrysonWeights, dlqr
 
-from controllers.base import AffineLaw, DesignContext, ReferenceSamples
-from controllers.design import BrysonWeights, DesignError, dlqr
-from quadsim.linear import discretize, hover_model
+from quadsim.errors import DesignError
+from quadsim.vehicle.linear import discretize, hover_model
 
 
 class RHCOptions(BrysonWeights):

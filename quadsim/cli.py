@@ -54,11 +54,11 @@ def _matrix_text(name: str, M: np.ndarray, rows: Sequence[str], cols: Sequence[s
 
 
 def cmd_linearize(args: argparse.Namespace) -> int:
-    from quadsim import state as S
-    from quadsim.fdlinear import mujoco_hover_model
-    from quadsim.linear import discretize, hover_model
-    from quadsim.params import VehicleParams
-    from quadsim.world import build_world, resolve_model
+    from quadsim.sim.world import build_world, resolve_model
+    from quadsim.vehicle import state as S
+    from quadsim.vehicle.fdlinear import mujoco_hover_model
+    from quadsim.vehicle.linear import discretize, hover_model
+    from quadsim.vehicle.params import VehicleParams
 
     try:
         path = resolve_model(args.vehicle)
@@ -102,7 +102,7 @@ def cmd_linearize(args: argparse.Namespace) -> int:
 
 
 def _options(pairs: Sequence[str]) -> dict:
-    from quadsim.flight import parse_option_value
+    from quadsim.sim.flight import parse_option_value
 
     out = {}
     for pair in pairs or ():
@@ -124,12 +124,12 @@ def _progress_bar(total: int, desc: str):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from quadsim.flight import prepare_flight
-    from quadsim.outputs import RunOutputs
-    from quadsim.report import run_summary
+    from quadsim.outputs.files import RunOutputs
+    from quadsim.outputs.report import run_summary
+    from quadsim.outputs.viewer import LiveViewer, has_display
     from quadsim.scenario import load_scenario
-    from quadsim.sim import fly
-    from quadsim.viewer import LiveViewer, has_display
+    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
 
     scenario = load_scenario(args.scenario)
     flight = prepare_flight(scenario, controller=args.controller, plant=args.plant, rate_hz=args.rate,
@@ -168,7 +168,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _exit_code(runs) -> int:
-    from quadsim.status import Status
+    from quadsim.sim.status import Status
 
     statuses = {r.status for r in runs}
     if Status.INTERRUPTED in statuses:
@@ -188,15 +188,15 @@ def _names(text: str | None, what: str) -> list[str] | None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from controllers import registry
-    from quadsim.compare import compare
-    from quadsim.flight import referenced_axes
-    from quadsim.metrics import metrics
-    from quadsim.outputs import CompareOutputs
-    from quadsim.parallel import default_workers
-    from quadsim.plant import PLANT_KINDS
-    from quadsim.report import compare_table
+    from quadsim.batch.compare import compare
+    from quadsim.batch.parallel import default_workers
+    from quadsim.controllers import registry
+    from quadsim.outputs.files import CompareOutputs
+    from quadsim.outputs.metrics import metrics
+    from quadsim.outputs.report import compare_table
     from quadsim.scenario import load_scenario
+    from quadsim.sim.flight import referenced_axes
+    from quadsim.sim.plant import PLANT_KINDS
 
     scenario = load_scenario(args.scenario)
     controllers = _names(args.controllers, "controllers") or registry.names()
@@ -232,7 +232,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.json:
         import json
 
-        from quadsim.artifacts import json_safe
+        from quadsim.outputs.artifacts import json_safe
 
         print(json.dumps(json_safe(document)))
     else:
@@ -247,7 +247,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     import subprocess
 
-    from quadsim.viewer import has_display
+    from quadsim.outputs.viewer import has_display
 
     path = Path(args.file)
     if not path.is_file():
@@ -268,8 +268,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from quadsim.parallel import default_workers
-    from quadsim.sweep import load_sweep, run_sweep, summary_table, tasks
+    from quadsim.batch.parallel import default_workers
+    from quadsim.batch.sweep import load_sweep, run_sweep, summary_table, tasks
 
     sweep = load_sweep(args.sweep)
     out = _out_dir(args, f"sweep-{sweep.title}")
@@ -313,7 +313,7 @@ def _first_comment(path: Path) -> str:
 
 
 def cmd_controllers(args: argparse.Namespace) -> int:
-    from controllers import registry
+    from quadsim.controllers import registry
 
     width = max(len(e.name) for e in registry.REGISTRY)
     for e in registry.REGISTRY:

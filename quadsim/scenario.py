@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from quadsim.errors import UserError
 from quadsim.resources import scenarios_dir
+from quadsim.validation import describe_error
 
 _STRICT = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -253,93 +254,3 @@ def _validate(data: dict[str, Any], path: Path | None) -> Scenario:
         return Scenario.model_validate({**data, "source": path})
     except ValidationError as exc:
         raise UserError(f"{path or '<scenario>'}: {describe_error(exc, Scenario)}") from None
-
-
-def describe_error(exc: ValidationError, root: type[BaseModel]) -> str:
-    """One line for the first error of a pydantic validation: ``key: what was expected``."""
-    errors = exc.errors(include_url=False)
-    err = errors[0]
-    loc = [p for p in err["loc"] if p not in ("function-after",)]
-    key = _key_path(loc)
-    kind, given = err["type"], err.get("input")
-    if kind == "extra_forbidden":
-        known = _fields_at(root, loc[:-1])
-        hint = difflib.get_close_matches(str(loc[-1]), known, n=1)
-        expected = f"did you mean {hint[0]!r}?" if hint else f"expected one of: {', '.join(known)}"
-        text = f"unknown key ({expected})"
-    elif kind == "missing":
-        text = "required key is missing"
-    elif kind == "literal_error":
-        choices = err.get("ctx", {}).get("expected", "")
-        hint = difflib.get_close_matches(str(given), [c.strip(" '") for c in choices.replace(" or ", ",").split(",")], n=1)
-        text = f"expected {choices}, got {given!r}" + (f" (did you mean {hint[0]!r}?)" if hint else "")
-    elif kind == "value_error":
-        text = str(err.get("ctx", {}).get("error", err["msg"]))
-    elif kind in ("model_type", "dict_type"):
-        text = f"must be a table ([section] or {{ key = value }}), got {given!r}"
-    elif kind in ("too_short", "too_long"):
-        ctx = err.get("ctx", {})
-        size = _declared_length(root, loc)
-        if size:
-            text = f"must have {size} items, got {given!r}"
-        elif kind == "too_short":
-            text = f"must have at least {ctx.get('min_length')} item(s), got {given!r}"
-        else:
-            text = f"must have at most {ctx.get('max_length')} item(s), got {given!r}"
-    else:
-        text = f"{err['msg'].replace('Input should be', 'must be')}, got {given!r}"
-    more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
-    return f"{key}: {text}{more}" if key else f"{text}{more}"
-
-
-def _declared_length(root: type[BaseModel], loc: list[Any]) -> int | None:
-    """The exact length a list field requires, if its min and max agree."""
-    model: Any = root
-    field = None
-    for part in loc:
-        if isinstance(part, int):
-            continue
-        field = getattr(model, "model_fields", {}).get(part)
-        if field is None:
-            return None
-        model = _model_of(field.annotation)
-    if field is None:
-        return None
-    lo = [m.min_length for m in field.metadata if getattr(m, "min_length", None) is not None]
-    hi = [m.max_length for m in field.metadata if getattr(m, "max_length", None) is not None]
-    return lo[0] if lo and hi and lo[0] == hi[0] else None
-
-
-def _key_path(loc: list[Any]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif not isinstance(part, str) or part in ("float", "int", "list[float]", "none"):
-            continue
-        else:
-            out += f".{part}" if out else part
-    return out
-
-
-def _fields_at(root: type[BaseModel], loc: list[Any]) -> list[str]:
-    """Field names of the model found by walking ``loc`` from ``root`` (for "did you mean")."""
-    model: Any = root
-    for part in loc:
-        if isinstance(part, int):
-            continue
-        field = getattr(model, "model_fields", {}).get(part)
-        if field is None:
-            return []
-        model = _model_of(field.annotation)
-    return [n for n in getattr(model, "model_fields", {}) if n != "source"]
-
-
-def _model_of(annotation: Any) -> Any:
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for arg in getattr(annotation, "__args__", ()):
-        found = _model_of(arg)
-        if found is not None:
-            return found
-    return None

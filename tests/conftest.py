@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from quadsim.params import VehicleParams
-from quadsim.world import build_world, resolve_model
+from quadsim.sim.world import build_world, resolve_model
+from quadsim.vehicle.params import VehicleParams
 
 
 @pytest.fixture(scope="session")

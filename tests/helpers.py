@@ -7,9 +7,9 @@ import sys
 import textwrap
 from pathlib import Path
 
-from quadsim.flight import prepare_flight
 from quadsim.scenario import Scenario, load_scenario
-from quadsim.sim import fly
+from quadsim.sim.flight import prepare_flight
+from quadsim.sim.loop import fly
 
 
 def scenario_file(tmp_path: Path, text: str, name: str = "case.toml") -> Path:

@@ -1,4 +1,4 @@
-"""Reading rerun recordings back in tests (rerun.chunk.RrdReader), independent of quadsim.record."""
+"""Reading rerun recordings back in tests (rerun.chunk.RrdReader), independent of quadsim.outputs.record."""
 
 from __future__ import annotations
 

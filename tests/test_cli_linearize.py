@@ -8,8 +8,8 @@ import sys
 
 import numpy as np
 
-from quadsim import state as S
-from quadsim.linear import discretize, hover_model
+from quadsim.vehicle import state as S
+from quadsim.vehicle.linear import discretize, hover_model
 
 
 def run_cli(*args):

@@ -10,8 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from quadsim.errors import UserError
-from quadsim.flight import prepare_flight
 from quadsim.scenario import _validate, available_scenarios, load_scenario
+from quadsim.sim.flight import prepare_flight
 
 SHIPPED = {name: tomllib.loads(path.read_text()) for name, path in available_scenarios().items()}
 

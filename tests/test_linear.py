@@ -6,10 +6,9 @@ import control
 import numpy as np
 import pytest
 
-from quadsim import state as S
-from quadsim.fdlinear import mujoco_hover_model
-from quadsim.linear import (attitude_model, discretize, hover_model, translation_model, xy_model,
-                            z_model)
+from quadsim.vehicle import state as S
+from quadsim.vehicle.fdlinear import mujoco_hover_model
+from quadsim.vehicle.linear import attitude_model, discretize, hover_model, translation_model, xy_model, z_model
 
 
 def test_hover_model_signs_and_values(params):

@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from quadsim.mixer import Mixer
-from quadsim.state import euler_to_quat, rotation_matrix
+from quadsim.vehicle.mixer import Mixer
+from quadsim.vehicle.state import euler_to_quat, rotation_matrix
 
 
 @pytest.fixture()

@@ -6,9 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from quadsim.params import VehicleModelError, VehicleParams
+from quadsim.errors import VehicleModelError
 from quadsim.resources import models_dir
-from quadsim.world import floor_height, build_world
+from quadsim.sim.world import build_world, floor_height
+from quadsim.vehicle.params import VehicleParams
 
 
 def _warnings(data):

@@ -4,20 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from controllers.base import DesignContext
-from controllers.mpc import ConstrainedMPC, MPCOptions, target_shift
-from controllers.mpc_qp import CondensedQP, SparseQP
-from controllers.qp_backends import make_backend
-from controllers.rhc import preview_gains
 from helpers import flown
-from quadsim import metrics as M
-from quadsim import state as S
-from quadsim.flight import prepare_flight
-from quadsim.reference import FigureEight, KeyframeAxis, Reference
+from quadsim.controllers.base import DesignContext
+from quadsim.controllers.mpc import ConstrainedMPC, MPCOptions, target_shift
+from quadsim.controllers.mpc_qp import CondensedQP, SparseQP
+from quadsim.controllers.qp_backends import make_backend
+from quadsim.controllers.rhc import preview_gains
+
+from quadsim.outputs import metrics as M
 from quadsim.scenario import load_scenario
-from quadsim.sim import fly
-from quadsim.status import Status
+from quadsim.sim.flight import prepare_flight
+from quadsim.sim.loop import fly
+from quadsim.sim.reference import FigureEight, KeyframeAxis, Reference
+from quadsim.sim.status import Status
+from quadsim.vehicle import state as S
 
 
 def mpc(params, **options):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from quadsim.parallel import run_all
+from quadsim.batch.parallel import run_all
 
 
 def square(x):

@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from quadsim import state as S
-from quadsim.mixer import Mixer
-from quadsim.plant import LinearPlant, MujocoPlant, NonlinearPlant, make_plant
-from quadsim.status import PlantFault, Status
-from quadsim.world import Mismatch
+from quadsim.errors import PlantFault
+from quadsim.sim.plant import LinearPlant, MujocoPlant, NonlinearPlant, make_plant
+from quadsim.sim.status import Status
+from quadsim.sim.world import Mismatch
+from quadsim.vehicle import state as S
+from quadsim.vehicle.mixer import Mixer
 
 CONTROL_DT = 0.01
 

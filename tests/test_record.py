@@ -11,11 +11,11 @@ import time
 
 import numpy as np
 import pytest
-from matplotlib.image import imread
-
 from helpers import quadsim, quadsim_background, scenario_file
-from quadsim import state as S
+from matplotlib.image import imread
 from rrd import blueprints, read_recording, series
+
+from quadsim.vehicle import state as S
 
 
 @pytest.fixture(scope="module")

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quadsim import state as S
-from quadsim.flight import build_reference
-from quadsim.reference import FigureEight, KeyframeAxis, Reference
 from quadsim.scenario import ReferenceSpec
+from quadsim.sim.flight import build_reference
+from quadsim.sim.reference import FigureEight, KeyframeAxis, Reference
+from quadsim.vehicle import state as S
 
 
 def spec(**kw):

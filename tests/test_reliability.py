@@ -11,11 +11,12 @@ import time
 
 import numpy as np
 import pytest
-
 from helpers import quadsim, quadsim_background, scenario_file
-from quadsim.plant import MujocoPlant
-from quadsim.status import PlantFault, Status
 from rrd import read_recording, series
+
+from quadsim.errors import PlantFault
+from quadsim.sim.plant import MujocoPlant
+from quadsim.sim.status import Status
 
 TIMINGS = ("solve_time_ms", "wall_time_s", "realtime_factor")
 
@@ -99,7 +100,7 @@ def test_a_killed_write_leaves_the_previous_file_intact(tmp_path):
     writer = textwrap.dedent(f"""
         import time
         from pathlib import Path
-        from quadsim.artifacts import atomic_write
+        from quadsim.outputs.artifacts import atomic_write
 
         def slow(tmp):
             with open(tmp, "w") as f:

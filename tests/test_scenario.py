@@ -9,8 +9,8 @@ import textwrap
 import pytest
 
 from quadsim.errors import UserError
-from quadsim.flight import prepare_flight
 from quadsim.scenario import available_scenarios, load_scenario
+from quadsim.sim.flight import prepare_flight
 
 GOOD = """
 duration = 5.0

@@ -6,12 +6,12 @@ import math
 
 import numpy as np
 import pytest
-
 from helpers import flown, scenario_file
-from quadsim import metrics as M
-from quadsim import state as S
+
+from quadsim.outputs import metrics as M
 from quadsim.scenario import load_scenario
-from quadsim.status import Status
+from quadsim.sim.status import Status
+from quadsim.vehicle import state as S
 
 
 def test_hover_holds_within_millimetres_on_mujoco():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from quadsim import state as S
+from quadsim.vehicle import state as S
 
 
 @pytest.mark.parametrize("seed", range(5))

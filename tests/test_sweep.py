@@ -10,10 +10,10 @@ import time
 
 import numpy as np
 import pytest
-
 from helpers import quadsim, quadsim_background
+
+from quadsim.batch.sweep import load_sweep, run_sweep, sample_points, summarize
 from quadsim.errors import UserError
-from quadsim.sweep import load_sweep, run_sweep, sample_points, summarize
 
 SCENARIO = """
 duration = 4.0

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import pytest
-
 from helpers import flown
-from quadsim import metrics as M
-from quadsim import state as S
+
+from quadsim.outputs import metrics as M
 from quadsim.scenario import load_scenario
-from quadsim.status import Status
+from quadsim.sim.status import Status
+from quadsim.vehicle import state as S
 
 MODELS = ["model1", "model2", "model3", "model4", "model5", "model6"]
 # RMSE bounds on the thesis flight (m, m, rad): tight on the design model, looser on rigid-body physics.
@@ -57,8 +57,8 @@ def test_kalman_filter_smooths_the_commands_and_estimates_below_the_noise():
 @pytest.mark.parametrize("model", ["model1", "model3", "model4", "model6"])
 def test_mass_mismatch_leaves_the_steady_state_error_no_integral_action_implies(model):
     """20% heavier (payload.toml): the missing weight must come from the height error, dT = K_zz * dz."""
-    from quadsim.flight import prepare_flight
-    from quadsim.sim import fly
+    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
 
     flight = prepare_flight(load_scenario("payload"), controller=model, plant="mujoco")
     run = fly(flight)

@@ -1,6 +1,6 @@
 """Linear design models: the analytic hover linearization, ZOH discretization and the thesis's subsystems.
 
-All models use the thesis state order (``quadsim.state.STATE_NAMES``) and deviations from an operating point:
+All models use the thesis state order (``quadsim.vehicle.state.STATE_NAMES``) and deviations from an operating point:
 ``x_next = A (x - x_op) + B (u - u_op) + x_op`` for a discrete model, ``d/dt x = A (x - x_op) + B (u - u_op)``
 for a continuous one. At hover the operating point is any position at rest, level, with ``u_op = [m g, 0, 0, 0]``;
 since no entry of A acts on position or yaw, ``x_op`` is taken as zero and deviations equal absolute states for
@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
-from quadsim import state as S
-from quadsim.params import VehicleParams
+from quadsim.vehicle import state as S
+from quadsim.vehicle.params import VehicleParams
 
 
 @dataclass(frozen=True, eq=False)

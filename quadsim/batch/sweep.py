@@ -26,7 +26,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from quadsim.errors import UserError
-from quadsim.scenario import Scenario, describe_error, load_scenario
+from quadsim.scenario import Scenario, load_scenario
+from quadsim.validation import describe_error
 
 VARIABLE = {
     "plant.mass_scale": 1, "plant.inertia_scale": 1, "plant.thrust_scale": 1, "plant.motor_tau": 1,
@@ -124,7 +125,7 @@ def load_sweep(path: str | Path) -> Sweep:
         raise UserError(f"{path}: {describe_error(exc, SweepSpec)}") from None
     candidate = path.parent / spec.scenario
     scenario = load_scenario(candidate if candidate.suffix == ".toml" and candidate.is_file() else spec.scenario)
-    from controllers import registry
+    from quadsim.controllers import registry
 
     for name in spec.controllers:
         try:
@@ -231,10 +232,10 @@ class SampleTask:
 
 def run_task(task: SampleTask) -> dict[str, Any]:
     """Fly one task and make its row; any exception becomes an ``error`` row (it never stops the sweep)."""
-    from quadsim.flight import prepare_flight
-    from quadsim.metrics import metrics
-    from quadsim.parallel import stop_if_requested
-    from quadsim.sim import fly
+    from quadsim.batch.parallel import stop_if_requested
+    from quadsim.outputs.metrics import metrics
+    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
 
     row: dict[str, Any] = {"sample": task.index, "controller": task.controller, **task.parameters, "row_end": 1}
     if task.error:
@@ -351,8 +352,8 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
     ``on_row(row, done, total)`` is called for each new row. Refuses (UserError) to write into a folder that holds
     another sweep's rows, or this sweep's rows without ``resume``.
     """
-    from quadsim.artifacts import write_json
-    from quadsim.parallel import run_all
+    from quadsim.batch.parallel import run_all
+    from quadsim.outputs.artifacts import write_json
 
     out_dir = Path(out_dir)
     log = RowLog(out_dir / "rows.csv", row_columns(sweep.spec))
@@ -392,7 +393,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
     files = [log.path, write_json(out_dir / "summary.json", {"sweep": sweep.title, "complete": complete,
                                                              "summary": summary})]
     files += _write_tables(out_dir, typed, summary, row_columns(sweep.spec))
-    from quadsim.plots import save_png, sweep_figures
+    from quadsim.outputs.plots import save_png, sweep_figures
 
     for name, fig in sweep_figures(typed, sweep.spec.controllers, parameter_columns(sweep.spec)).items():
         files.append(save_png(fig, out_dir / f"{name}.png"))
@@ -414,7 +415,7 @@ def _typed(row: dict[str, Any], spec: SweepSpec) -> dict[str, Any]:
 def _write_tables(out_dir: Path, rows: list[dict[str, Any]], summary: list[dict[str, Any]],
                   columns: list[str]) -> list[Path]:
     """summary.csv always; rows.parquet where pyarrow is installed (it comes with rerun-sdk)."""
-    from quadsim.artifacts import atomic_write
+    from quadsim.outputs.artifacts import atomic_write
 
     def write_summary(tmp: Path) -> None:
         with tmp.open("w", newline="", encoding="utf-8") as f:

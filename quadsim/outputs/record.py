@@ -34,9 +34,9 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from quadsim import state as S
-from quadsim.params import VehicleParams
-from quadsim.run import Run
+from quadsim.sim.run import Run
+from quadsim.vehicle import state as S
+from quadsim.vehicle.params import VehicleParams
 
 ARROW_M_PER_N = 0.1
 """Length of a thrust arrow per newton of rotor thrust, m."""

@@ -26,7 +26,7 @@ from quadsim.scenario import Scenario
 
 @dataclass(frozen=True)
 class FlightSpec:
-    """One flight to prepare and fly (see ``quadsim.flight.prepare_flight`` for the fields)."""
+    """One flight to prepare and fly (see ``quadsim.sim.flight.prepare_flight`` for the fields)."""
 
     scenario: Scenario
     controller: str
@@ -54,8 +54,8 @@ def stop_if_requested(done: int = 0, total: int = 0) -> None:
 
 def fly_spec(spec: FlightSpec):
     """Prepare and fly one spec in this process; returns the Run (interrupted if the pool is stopping)."""
-    from quadsim.flight import prepare_flight
-    from quadsim.sim import fly
+    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
 
     return fly(prepare_flight(spec.scenario, controller=spec.controller, plant=spec.plant, rate_hz=spec.rate_hz,
                               seed=spec.seed, options=spec.options), progress=stop_if_requested)
@@ -137,7 +137,7 @@ def run_all(
     return results
 
 
-PRELOAD = ["quadsim.flight", "quadsim.sim", "quadsim.metrics"]
+PRELOAD = ["quadsim.sim.flight", "quadsim.sim.loop", "quadsim.outputs.metrics"]
 """Imported once by the fork server, so that every worker starts with them loaded."""
 
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from quadsim.flight import Flight, prepare_flight
-from quadsim.parallel import FlightSpec, fly_spec, run_all
-from quadsim.run import Run
+from quadsim.batch.parallel import FlightSpec, fly_spec, run_all
 from quadsim.scenario import Scenario
-from quadsim.sim import BlockSink, fly
+from quadsim.sim.flight import Flight, prepare_flight
+from quadsim.sim.loop import BlockSink, fly
+from quadsim.sim.run import Run
 
 
 def compare(
@@ -27,7 +27,7 @@ def compare(
 
     All flights are prepared here first, so that bad input fails before any flight. With one worker they fly in
     this process, each streamed through ``sink_for(flight)`` while it flies (the recording); with more, on a
-    process pool (``quadsim.parallel``), each delivered whole when it lands. ``on_run`` is called with each
+    process pool (``quadsim.batch.parallel``), each delivered whole when it lands. ``on_run`` is called with each
     finished Run. After Ctrl-C the list holds the runs that were flown (interrupted ones included), so it is
     shorter than controllers x plants or ends with an interrupted run.
     """

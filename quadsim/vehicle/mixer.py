@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadsim.params import VehicleParams
+from quadsim.vehicle.params import VehicleParams
 
 SATURATION_TOLERANCE = 1e-9
 """N: a request beyond the limits by less than this (round-off) is met at the limit without counting as clipped."""

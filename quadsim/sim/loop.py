@@ -18,11 +18,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controllers.base import ReferenceSamples
-from quadsim import state as S
-from quadsim.flight import Flight
-from quadsim.run import Run
-from quadsim.status import PlantFault, Status
+from quadsim.controllers.base import ReferenceSamples
+from quadsim.errors import PlantFault
+from quadsim.sim.flight import Flight
+from quadsim.sim.run import Run
+from quadsim.sim.status import Status
+from quadsim.vehicle import state as S
 
 RUNAWAY = 1.0e4
 """A state of norm beyond this (m, m/s, rad, rad/s) means the flight diverged."""
@@ -89,7 +90,7 @@ def fly_unlimited(
     """Fly a prepared flight to its end (or until it fails) and return the Run.
 
     Args:
-        flight: from ``quadsim.flight.prepare_flight``.
+        flight: from ``quadsim.sim.flight.prepare_flight``.
         progress: called as ``progress(samples_done, samples_total)`` every ``progress_every`` samples.
         progress_every: samples between progress calls (default: about 1% of the flight).
         on_block: called with the Run so far every ``block_samples`` samples and once at the end.

@@ -16,11 +16,3 @@ class Status(str, Enum):
     def __str__(self) -> str:
         return self.value
 
-
-class PlantFault(Exception):
-    """Raised by a plant when the flight cannot go on; carries the status and a one-line reason."""
-
-    def __init__(self, status: Status, reason: str):
-        super().__init__(reason)
-        self.status = status
-        self.reason = reason

@@ -22,8 +22,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from quadsim.params import VehicleParams
-from quadsim.state import body_rates_to_euler_rates, euler_rates_to_body_rates
+from quadsim.vehicle.params import VehicleParams
+from quadsim.vehicle.state import body_rates_to_euler_rates, euler_rates_to_body_rates
 
 
 class RigidBodyODE:

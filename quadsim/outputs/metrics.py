@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from quadsim import state as S
-from quadsim.run import Run
+from quadsim.sim.run import Run
+from quadsim.vehicle import state as S
 
 POSITION_AXES = ("x", "y", "z")
 

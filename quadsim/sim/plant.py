@@ -1,7 +1,7 @@
 """Three plants behind one interface: MuJoCo rigid-body physics, the thesis's nonlinear ODE, and the linear model.
 
 Every plant takes the four rotor thrust commands (N), holds them for a number of physics steps, and reports the
-thesis 12-state; a world-frame wind force is set separately, when it changes. The plant, not the controller, owns model mismatch (``quadsim.world.Mismatch``): the simulated
+thesis 12-state; a world-frame wind force is set separately, when it changes. The plant, not the controller, owns model mismatch (``quadsim.sim.world.Mismatch``): the simulated
 vehicle may be heavier, have more inertia, weaker rotors or a rotor lag, while controllers keep the nominal model.
 All three take a world-frame wind force on the centre of mass. Only the MuJoCo plant has a ground.
 
@@ -17,13 +17,14 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from quadsim import state as S
-from quadsim.dynamics import RigidBodyODE, rigid_state, thesis_state
-from quadsim.linear import hover_model, zoh_matrices
-from quadsim.mixer import Mixer, wrench_of
-from quadsim.params import VehicleParams, rotor_actuator_ids, vehicle_body_id
-from quadsim.status import PlantFault, Status
-from quadsim.world import Mismatch, build_world, floor_height, geom_bottom
+from quadsim.errors import PlantFault
+from quadsim.sim.status import Status
+from quadsim.sim.world import Mismatch, build_world, floor_height, geom_bottom
+from quadsim.vehicle import state as S
+from quadsim.vehicle.dynamics import RigidBodyODE, rigid_state, thesis_state
+from quadsim.vehicle.linear import hover_model, zoh_matrices
+from quadsim.vehicle.mixer import Mixer, wrench_of
+from quadsim.vehicle.params import VehicleParams, rotor_actuator_ids, vehicle_body_id
 
 PLANT_KINDS = ("mujoco", "nonlinear", "linear")
 
@@ -151,7 +152,7 @@ class MujocoPlant:
 
 
 class NonlinearPlant:
-    """The thesis's nonlinear ODE (``quadsim.dynamics``) integrated by fixed-step RK4 at the physics step.
+    """The thesis's nonlinear ODE (``quadsim.vehicle.dynamics``) integrated by fixed-step RK4 at the physics step.
 
     A rotor lag is solved in closed form inside each step; there is no ground.
     """

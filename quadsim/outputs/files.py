@@ -13,17 +13,17 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from quadsim.artifacts import temporary_beside, write_json
-from quadsim.flight import Flight
-from quadsim.metrics import metrics
-from quadsim.run import Run
+from quadsim.outputs.artifacts import temporary_beside, write_json
+from quadsim.outputs.metrics import metrics
+from quadsim.sim.flight import Flight
+from quadsim.sim.run import Run
 
 
 class _StreamedRecording:
     """A recording written to a temporary name and renamed into place by ``commit``."""
 
     def __init__(self, path: Path, name: str, blueprint):
-        from quadsim.record import Recording  # rerun is imported only when recording
+        from quadsim.outputs.record import Recording  # rerun is imported only when recording
 
         self.path, self._tmp = path, temporary_beside(path)
         self.rec = Recording(self._tmp, name, blueprint)
@@ -47,7 +47,7 @@ class RunOutputs:
         self.out_dir = Path(out_dir)
         self._recording = None
         if record:
-            from quadsim.record import single_run_blueprint
+            from quadsim.outputs.record import single_run_blueprint
 
             n, traj = flight.n_samples, flight.trajectory
             self._recording = _StreamedRecording(self.out_dir / "recording.rrd",
@@ -61,7 +61,7 @@ class RunOutputs:
 
     def finish(self, run: Run) -> tuple[dict[str, Any], list[Path]]:
         """Write metrics.json and tracking.png, and put the recording in place; returns (metrics, paths)."""
-        from quadsim.plots import save_png, tracking_figure
+        from quadsim.outputs.plots import save_png, tracking_figure
 
         try:
             document = metrics(run)
@@ -90,7 +90,7 @@ class CompareOutputs:
         self._recording = None
         self._scene_logged = False
         if record:
-            from quadsim.record import compare_blueprint
+            from quadsim.outputs.record import compare_blueprint
 
             self._recording = _StreamedRecording(self.out_dir / "compare.rrd", f"compare {title}",
                                                  compare_blueprint(referenced))
@@ -99,7 +99,7 @@ class CompareOutputs:
         """The block sink of one flight of the comparison (None without recording)."""
         if self._recording is None:
             return None
-        from quadsim.record import run_prefix
+        from quadsim.outputs.record import run_prefix
 
         rec = self._recording.rec
         if not self._scene_logged:
@@ -115,12 +115,12 @@ class CompareOutputs:
     def run_done(self, run: Run) -> None:
         """Close one run's part of the recording (its flown path and outcome)."""
         if self._recording is not None:
-            from quadsim.record import run_prefix
+            from quadsim.outputs.record import run_prefix
 
             self._recording.rec.finish(run, run_prefix(run, compare=True))
 
     def finish(self, runs: Sequence[Run], document: dict[str, Any]) -> list[Path]:
-        from quadsim.plots import compare_figure, save_png
+        from quadsim.outputs.plots import compare_figure, save_png
 
         try:
             written = [write_json(self.out_dir / "compare.json", document)]

@@ -13,8 +13,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from quadsim.params import ROTOR_NAMES, vehicle_body_id
 from quadsim.resources import models_dir
+from quadsim.vehicle.params import ROTOR_NAMES, vehicle_body_id
 
 FLOOR_NAME = "floor"
 

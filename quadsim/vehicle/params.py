@@ -14,16 +14,14 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from quadsim.errors import VehicleModelError
+
 ROTOR_NAMES = ("rotor1", "rotor2", "rotor3", "rotor4")
 # Unit arm directions (body x, y) of rotors 1..4 and the sign of each rotor's reaction torque about body z.
 ROTOR_DIRECTIONS = ((-1.0, 0.0), (0.0, 1.0), (1.0, 0.0), (0.0, -1.0))
 YAW_SIGNS = (-1.0, 1.0, -1.0, 1.0)
 ISA_AIR_DENSITY = 1.225
 """kg/m^3, International Standard Atmosphere at sea level; used when a model has no ``air_density`` numeric."""
-
-
-class VehicleModelError(ValueError):
-    """The MJCF is not a vehicle quadsim can fly (with the reason in the message)."""
 
 
 @dataclass(frozen=True)

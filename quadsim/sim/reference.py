@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from quadsim import state as S
-from quadsim.params import VehicleParams
+from quadsim.vehicle import state as S
+from quadsim.vehicle.params import VehicleParams
 
 INTERPOLATIONS = ("linear", "smooth", "step")
 

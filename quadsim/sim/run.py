@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quadsim.params import VehicleParams
-from quadsim.status import Status
+from quadsim.sim.status import Status
+from quadsim.vehicle.params import VehicleParams
 
 
 @dataclass(frozen=True, eq=False)

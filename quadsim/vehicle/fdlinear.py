@@ -16,8 +16,8 @@ import copy
 import mujoco
 import numpy as np
 
-from quadsim.mixer import Mixer
-from quadsim.params import VehicleParams, vehicle_body_id
+from quadsim.vehicle.mixer import Mixer
+from quadsim.vehicle.params import VehicleParams, vehicle_body_id
 
 # Thesis state entry i is tangent entry TANGENT_OF_STATE[i]; tangent = [p(0:3), rot(3:6), v(6:9), w(9:12)].
 TANGENT_OF_STATE = np.array([0, 6, 1, 7, 2, 8, 3, 9, 4, 10, 5, 11])

@@ -14,16 +14,16 @@ from typing import Any
 
 import numpy as np
 
-from controllers import registry
-from controllers.base import Controller, DesignContext, NoiseLevels
-from quadsim import state as S
-from quadsim.errors import UserError
-from quadsim.mixer import Mixer
-from quadsim.params import VehicleModelError, VehicleParams
-from quadsim.plant import Plant, make_plant
-from quadsim.reference import FigureEight, KeyframeAxis, Reference, Trajectory
+from quadsim.controllers import registry
+from quadsim.controllers.base import Controller, DesignContext, NoiseLevels
+from quadsim.errors import UserError, VehicleModelError
 from quadsim.scenario import ReferenceSpec, Scenario
-from quadsim.world import Mismatch, build_world, ground_height, resolve_model
+from quadsim.sim.plant import Plant, make_plant
+from quadsim.sim.reference import FigureEight, KeyframeAxis, Reference, Trajectory
+from quadsim.sim.world import Mismatch, build_world, ground_height, resolve_model
+from quadsim.vehicle import state as S
+from quadsim.vehicle.mixer import Mixer
+from quadsim.vehicle.params import VehicleParams
 
 SAMPLE_DT_TARGET = 0.01
 """s: rows of a Run are at most this far apart, whatever the controller's rate (a divisor of its period)."""
@@ -31,7 +31,7 @@ SAMPLE_DT_TARGET = 0.01
 
 @dataclass(frozen=True, eq=False)
 class Flight:
-    """A flight ready to fly (see ``quadsim.sim.fly``).
+    """A flight ready to fly (see ``quadsim.sim.loop.fly``).
 
     Attributes:
         scenario: the validated scenario (with command-line overrides applied).
@@ -229,7 +229,7 @@ def rate_warnings(entry: registry.ControllerEntry, controller: Controller, param
     K = getattr(controller, "K", None)
     if not entry.continuous or K is None:
         return []
-    from quadsim.linear import hover_model
+    from quadsim.vehicle.linear import hover_model
 
     model = hover_model(params)
     fastest = float(np.abs(np.linalg.eigvals(model.A - model.B @ K)).max())  # rad/s

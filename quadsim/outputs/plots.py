@@ -13,9 +13,9 @@ from pathlib import Path
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from quadsim import state as S
-from quadsim.artifacts import atomic_write
-from quadsim.run import Run
+from quadsim.outputs.artifacts import atomic_write
+from quadsim.sim.run import Run
+from quadsim.vehicle import state as S
 
 WIDTH_IN, PANEL_IN, DPI = 12.0, 2.6, 100
 """Figure width and height per panel in inches, and resolution: 1200 px wide, 260 px per panel."""

@@ -1,0 +1,1 @@
+"""Many flights at once: the process pool and Dask, comparisons and robustness sweeps."""
