@@ -15,8 +15,8 @@ import platform
 import time
 
 import numpy as np
-from quadsim.controllers.mpc import ConstrainedMPC
 
+from quadsim.controllers.mpc import ConstrainedMPC
 from quadsim.scenario import load_scenario
 from quadsim.sim.flight import prepare_flight
 from quadsim.sim.loop import fly

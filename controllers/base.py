@@ -6,20 +6,20 @@ scenario's measurement-noise levels and its own options. It never sees MuJoCo.
 
 The reference of a flight is known before take-off, so a controller is given all of it, sampled at its own
 period, in ``reset(x0, reference)``: it may precompute whatever depends only on the reference (the static laws
-fold their feed-forward into one vector per update). At the j-th control update the loop calls
-``update(j, t, y)`` with the (noisy) measured 12-state; rows j .. j + preview of the reference are "now" and the
+fold their feed-forward into three vectors per update, ``quadsim.controllers.affine``). At the j-th control
+update the loop calls ``update(j, t, y)`` with the (noisy) measured 12-state; rows j .. j + preview of the reference are "now" and the
 preview. It returns the body wrench [T, tau_x, tau_y, tau_z] (N, N m); the mixer turns it into rotor thrusts.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
 from quadsim.vehicle import state as S
+from quadsim.vehicle.heading import yaw_difference
 from quadsim.vehicle.params import VehicleParams
 
 
@@ -95,49 +95,10 @@ class Controller(Protocol):
         """Counters for metrics (e.g. ``mpc_fallbacks``); empty for most controllers."""
 
 
-class AffineLaw:
-    """A controller whose law is ``u_j = c_j - K y``: its reference terms folded into one vector per update.
-
-    For a law ``u = u_ff_j - K (y - x_ref_j)`` that ignores the free entries and wraps the yaw error, ``c_j`` is
-    ``u_ff_j + K x_ref_j`` with K's free columns zeroed, computed for the whole flight when it is bound
-    (``bind``, from ``reset``); an update is then one matrix-vector product and a yaw check (a yaw error beyond pi
-    is wrapped by a rank-one correction). Subclasses say what ``u_ff`` is.
-
-    Args:
-        K: (4, 12) gain; free: state indices the law ignores.
-    """
-
-    preview = 0
-    estimate = None
-
-    def __init__(self, K: np.ndarray, free: np.ndarray):
-        self.K_tracking = np.ascontiguousarray(K, dtype=float).copy()
-        self.K_tracking[:, free] = 0.0
-        self._k_psi = self.K_tracking[:, S.PSI].copy()
-        self._c = np.zeros((0, 4))
-        self._psi_ref: list[float] = []
-
-    def bind(self, u_ff: np.ndarray, x_ref: np.ndarray) -> None:
-        """Fold the feed-forward u_ff (M, 4) and the reference states x_ref (M, 12) into c (M, 4)."""
-        self._c = u_ff + x_ref @ self.K_tracking.T
-        self._psi_ref = x_ref[:, S.PSI].tolist()
-
-    def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
-        u = self._c[j] - self.K_tracking @ y
-        e = y.item(S.PSI) - self._psi_ref[j]
-        if not -math.pi <= e < math.pi:
-            u += self._k_psi * (e - ((e + math.pi) % (2.0 * math.pi) - math.pi))
-        return u
-
-    def stats(self) -> dict[str, float]:
-        return {}
-
-
 def tracking_error(y: np.ndarray, x_ref: np.ndarray, free: np.ndarray) -> np.ndarray:
     """State error ``y - x_ref`` with free entries zeroed and the yaw error wrapped into [-pi, pi)."""
     e = y - x_ref
     if free.size:
         e[free] = 0.0
-    if not -math.pi <= e[S.PSI] < math.pi:
-        e[S.PSI] = (e[S.PSI] + math.pi) % (2.0 * math.pi) - math.pi
+    e[S.PSI] = yaw_difference(e.item(S.PSI), 0.0)
     return e

@@ -22,10 +22,10 @@ stable only when the attitude loop is faster than the translation loop; ``cascad
 from __future__ import annotations
 
 import numpy as np
+
 from quadsim.controllers.base import DesignContext
 from quadsim.controllers.design import BrysonWeights, lqr
 from quadsim.controllers.lqr import StateFeedback
-
 from quadsim.errors import DesignError
 from quadsim.vehicle import state as S
 from quadsim.vehicle.linear import attitude_model, hover_model, translation_model, xy_model, z_model

@@ -79,6 +79,22 @@ class BrysonWeights(BaseModel):
         return Q, R
 
 
+class DesignOptions(BrysonWeights):
+    """The options every design shares: its weights (``BrysonWeights``) and the frame its law works in.
+
+    By default a law works in the heading-aligned frame (``quadsim.vehicle.heading``): horizontal errors, the
+    reference window and a world-frame disturbance estimate are rotated by the vehicle's heading before the gains
+    or the QP see them, so the design, made at psi = 0, holds at any heading. ``heading_frame = false`` flies the
+    thesis's world-frame law, which holds only near psi = 0.
+    """
+
+    heading_frame: bool = True
+    """work in the heading-aligned frame (false: the thesis's world-frame law)"""
+    heading: Literal["measured", "reference"] = "measured"
+    """whose yaw sets that frame: the measured (or estimated) one, exact at the current instant, or the
+    reference's"""
+
+
 def _check_weights(Q: np.ndarray, R: np.ndarray) -> None:
     if not np.allclose(Q, Q.T) or np.linalg.eigvalsh(Q).min() < -1e-12:
         raise DesignError("Q must be symmetric positive semi-definite")

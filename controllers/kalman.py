@@ -23,19 +23,20 @@ from typing import Annotated, Literal
 import numpy as np
 import scipy.linalg
 from pydantic import Field
-from quadsim.controllers.base import DesignContext, ReferenceSamples
-from quadsim.controllers.design import BrysonWeights, Positive, dlqr
-from quadsim.controllers.lqr import StateFeedback
 
+from quadsim.controllers.base import DesignContext, ReferenceSamples
+from quadsim.controllers.design import DesignOptions, Positive, dlqr
+from quadsim.controllers.lqr import StateFeedback
 from quadsim.errors import DesignError
 from quadsim.vehicle import state as S
+from quadsim.vehicle.heading import WORLD_PAIRS, rotate_horizontal, unrotate_horizontal, yaw_difference
 from quadsim.vehicle.linear import discretize, hover_model
 
 Channel = Literal["position", "velocity", "attitude", "rate"]
 CHANNEL_STATES = {"position": S.POSITION, "velocity": S.VELOCITY, "attitude": S.ATTITUDE, "rate": S.RATE}
 
 
-class KalmanOptions(BrysonWeights):
+class KalmanOptions(DesignOptions):
     """Model 5's options: the LQR weights plus the filter's noise model."""
 
     measure: Annotated[list[Channel], Field(min_length=1)] = ["position", "attitude", "rate"]
@@ -87,13 +88,21 @@ class KalmanFilter:
     ``predict(u)`` propagates it with the wrench that was applied: ``prior = A post + B (u - u_op)``. The state may
     extend the 12-state (disturbance states appended); measurements index its first 12 entries.
 
+    With a heading frame (the default), the filter's state keeps world-frame positions, velocities and any
+    world-frame disturbance (``world_pairs``), as the measurement has them, but its model and gain are the
+    heading-aligned ones (``quadsim.vehicle.heading``): an innovation is rotated into the frame of the vehicle's
+    believed heading before the gain sees it and the correction is rotated back out, and a prediction is made in
+    that frame. Since the model and the noise are the same in every horizontal direction, this is exactly the
+    filter of the hover model linearized at that heading.
+
     Attributes:
         A, B, u_op: the model; measured: measured state indices; L: (n, m) gain; P: prior covariance.
         estimate: (n,) the latest posterior.
     """
 
     def __init__(self, A: np.ndarray, B: np.ndarray, u_op: np.ndarray, measured: np.ndarray,
-                 W: np.ndarray, V: np.ndarray):
+                 W: np.ndarray, V: np.ndarray, heading_frame: bool = True,
+                 world_pairs: tuple[tuple[int, int], ...] = WORLD_PAIRS):
         self.A, self.B, self.u_op = A, B, u_op
         self.measured = np.asarray(measured)
         C = np.zeros((len(self.measured), A.shape[0]))
@@ -106,6 +115,10 @@ class KalmanFilter:
         self._c = -B @ u_op
         self._prior = np.zeros(A.shape[0])
         self.estimate = np.zeros(A.shape[0])
+        self.heading_frame = bool(heading_frame)
+        self._state_pairs = tuple(world_pairs)
+        rows = {int(s): r for r, s in enumerate(self.measured)}  # measured state -> innovation row
+        self._innovation_pairs = tuple((rows[a], rows[b]) for a, b in world_pairs if a in rows and b in rows)
 
     def reset(self, x0: np.ndarray) -> None:
         self._prior = np.zeros(self.A.shape[0])
@@ -113,20 +126,43 @@ class KalmanFilter:
         self.estimate = self._prior.copy()
 
     def correct(self, y: np.ndarray) -> np.ndarray:
+        prior = self._prior
         if self._all_measured:
-            innovation = y - self._prior[:S.NX]
+            innovation = y - prior[:S.NX]
         else:
-            innovation = y[self.measured] - self._prior[self.measured]
+            innovation = y[self.measured] - prior[self.measured]
         if self._psi_row is not None:
             r = self._psi_row
-            innovation[r] = (float(innovation[r]) + math.pi) % (2.0 * math.pi) - math.pi
-        self.estimate = self._prior + self.L @ innovation
-        return self.estimate
+            innovation[r] = yaw_difference(innovation.item(r), 0.0)
+        if not self.heading_frame:
+            self.estimate = prior + self.L @ innovation
+            return self.estimate
+        psi = prior.item(S.PSI)
+        c, s = math.cos(psi), math.sin(psi)
+        for pair in self._innovation_pairs:
+            rotate_horizontal(innovation, pair, c, s)
+        correction = self.L @ innovation
+        for pair in self._state_pairs:
+            unrotate_horizontal(correction, pair, c, s)
+        correction += prior
+        self.estimate = correction
+        return correction
 
     def predict(self, u: np.ndarray) -> None:
-        prior = self.A @ self.estimate
+        if not self.heading_frame:
+            prior = self.A @ self.estimate
+        else:
+            x = self.estimate.copy()
+            psi = x.item(S.PSI)
+            c, s = math.cos(psi), math.sin(psi)
+            for pair in self._state_pairs:
+                rotate_horizontal(x, pair, c, s)
+            prior = self.A @ x
         prior += self.B @ u
         prior += self._c
+        if self.heading_frame:
+            for pair in self._state_pairs:
+                unrotate_horizontal(prior, pair, c, s)
         self._prior = prior
 
 
@@ -155,7 +191,7 @@ class KalmanLQR:
         self.law = StateFeedback(self.K, ctx)  # model 4's law, on the estimate
         measured, V = measurement_model(ctx, opts.measure, opts.min_noise_std)
         W = process_noise(continuous.A, ctx.dt, opts.process_accel, opts.process_angular_accel)
-        self.kf = KalmanFilter(model.A, model.B, model.u_op, measured, W, V)
+        self.kf = KalmanFilter(model.A, model.B, model.u_op, measured, W, V, opts.heading_frame)
         self.rate_hz = ctx.rate_hz
 
     @property

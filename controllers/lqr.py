@@ -15,14 +15,17 @@ law tracks a moving reference rather than only reacting to its error.
 from __future__ import annotations
 
 import numpy as np
-from quadsim.controllers.base import AffineLaw, DesignContext, ReferenceSamples
-from quadsim.controllers.design import BrysonWeights, dlqr, lqr
 
+from quadsim.controllers.affine import AffineLaw
+from quadsim.controllers.base import DesignContext, ReferenceSamples
+from quadsim.controllers.design import BrysonWeights, dlqr, lqr
+from quadsim.controllers.frame import law_frame
+from quadsim.vehicle.heading import Projection, WrenchPair
 from quadsim.vehicle.linear import discretize, hover_model
 
 
 class StateFeedback(AffineLaw):
-    """``u = u_ref - K e`` with e the tracking error (free entries ignored, yaw wrapped).
+    """``u = u_ref - K e`` with e the tracking error in the law's frame (free entries ignored, yaw wrapped).
 
     Attributes:
         K: (4, 12) gain on the thesis state error, wrench units (N, N m) per state unit.
@@ -30,12 +33,16 @@ class StateFeedback(AffineLaw):
     """
 
     def __init__(self, K: np.ndarray, ctx: DesignContext):
-        super().__init__(K, ctx.free)
+        super().__init__(K, ctx.free, law_frame(ctx.options), WrenchPair(*ctx.params.inertia[:2]))
         self.K = np.ascontiguousarray(K)
         self.rate_hz = ctx.rate_hz
 
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
-        self.bind(reference.u, reference.x)
+        self.bind(self._feedforward, reference.x, reference.u)
+
+    def _feedforward(self, P: Projection, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """u_ref + K z(x_ref): the reference's part of ``u_ref - K z(y - x_ref)``."""
+        return P.wrench(U) + P.state(self.zero_free(X)) @ self.K_tracking.T
 
 
 def full_state_lqr_gain(ctx: DesignContext, weights: BrysonWeights) -> np.ndarray:

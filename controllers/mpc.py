@@ -19,24 +19,34 @@
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, field_validator
+
 from quadsim.controllers.base import DesignContext, ReferenceSamples, tracking_error
-from quadsim.controllers.design import BrysonWeights, Positive, dlqr
+from quadsim.controllers.design import DesignOptions, Positive, dlqr
+from quadsim.controllers.frame import law_frame
 from quadsim.controllers.kalman import Channel, KalmanFilter, measurement_model, process_noise
 from quadsim.controllers.mpc_qp import FORMULATIONS, MPCProblem
 from quadsim.controllers.qp_backends import make_backend
-
 from quadsim.errors import DesignError
 from quadsim.vehicle import state as S
+from quadsim.vehicle.heading import (
+    WORLD_PAIRS,
+    WrenchPair,
+    reference_world_form,
+    rotate_horizontal,
+    rotate_state,
+    yaw_difference,
+)
 from quadsim.vehicle.linear import hover_model, zoh_matrices
 from quadsim.vehicle.mixer import Mixer
 
 
-class MPCOptions(BrysonWeights):
+class MPCOptions(DesignOptions):
     """The MPC's options: stage weights by Bryson's rule (as the thesis models), plus these."""
 
     horizon: Annotated[int, Field(ge=1, le=500)] = 20
@@ -152,7 +162,11 @@ class ConstrainedMPC:
             W[S.NX + 3:, S.NX + 3:] = np.eye(3) * opts.disturbance_torque**2 * ctx.dt
         else:
             W[S.NX:, S.NX:] = np.eye(6) * 1e-12  # disturbances pinned at zero
-        self.kf = KalmanFilter(A_aug, B_aug, self._u_op, measured, W, V)
+        force_pair = (S.NX, S.NX + 1)  # the world-frame force disturbance's horizontal components
+        self.kf = KalmanFilter(A_aug, B_aug, self._u_op, measured, W, V, opts.heading_frame,
+                               WORLD_PAIRS + (force_pair,))
+        self.frame = law_frame(opts)
+        self._pair = WrenchPair(*params.inertia[:2])
 
         self.rate_hz = ctx.rate_hz
         self.preview = opts.horizon
@@ -173,7 +187,11 @@ class ConstrainedMPC:
 
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
         self.kf.reset(x0)
-        self._ref_x, self._ref_u = reference.x, reference.u
+        self._psi_ref = reference.x[:, S.PSI].copy()
+        if self.frame.enabled:  # kept in world form: any update rotates its window into its own frame
+            self._ref_x, self._ref_u = reference_world_form(reference.x, reference.u, self._pair)
+        else:
+            self._ref_x, self._ref_u = reference.x, reference.u
         self._plan = None
         self._plan_age = 0
         self.fallbacks = self.lqr_fallbacks = 0
@@ -182,11 +200,13 @@ class ConstrainedMPC:
         est = self.kf.correct(y)
         x_hat, d_hat = est[:S.NX], est[S.NX:]
         N = self.preview
-        xr0 = self._ref_x[j]
-        # free entries sit on their reference, yaw within pi of it (positions and yaw do not enter the dynamics)
-        x0 = xr0 + tracking_error(x_hat, xr0, self._free)
+        if self.frame.enabled:
+            x0, d, Xr, Ur = self._heading_form(j, x_hat, d_hat)
+        else:
+            x0 = self._ref_x[j] + tracking_error(x_hat, self._ref_x[j], self._free)
+            d, Xr, Ur = d_hat, self._ref_x[j:j + N + 1], self._ref_u[j:j + N]
         start = time.perf_counter()
-        plan = self.plan(x0, d_hat, self._ref_x[j + 1:j + N + 1], self._ref_u[j:j + N])
+        plan = self.plan(x0, d, Xr[1:], Ur)
         late = time.perf_counter() - start > self.time_budget
         if plan is not None and not late:
             self._plan = plan
@@ -202,10 +222,26 @@ class ConstrainedMPC:
             else:
                 self.lqr_fallbacks += 1
                 self._plan = None
-                shift = self._shift @ d_hat
-                wrench = (self._ref_u[j] + shift[S.NX:]) - self._K_lqr @ (x0 - xr0 - shift[:S.NX])
+                shift = self._shift @ d
+                wrench = (Ur[0] + shift[S.NX:]) - self._K_lqr @ (x0 - Xr[0] - shift[:S.NX])
         self.kf.predict(wrench)
         return wrench
+
+    def _heading_form(self, j: int, x_hat: np.ndarray, d_hat: np.ndarray):
+        """(x0, d, Xr, Ur) in the frame of this update's heading: the state with its free entries on the
+        reference and its yaw within pi of it, the disturbance, and the reference window x_j..x_j+N, u_j..u_j+N-1."""
+        N = self.preview
+        Xw, Uw = self._ref_x[j:j + N + 1], self._ref_u[j:j + N]
+        own = x_hat.item(S.PSI)
+        psi = self.frame.heading(own, self._psi_ref[j])
+        c, s = math.cos(psi), math.sin(psi)
+        x0 = x_hat.copy()
+        x0[S.PSI] = self._psi_ref[j] + yaw_difference(own, self._psi_ref[j])
+        x0[self._free] = Xw[0][self._free]  # free entries sit on their reference (they do not enter the dynamics)
+        self.frame.vehicle_state(x0, own, c, s)
+        d = d_hat.copy()
+        rotate_horizontal(d, (0, 1), c, s)
+        return x0, d, rotate_state(Xw, -psi), self._pair.rotate(Uw, -psi)
 
     def plan(self, x0: np.ndarray, d: np.ndarray, Xr: np.ndarray, Ur: np.ndarray) -> np.ndarray | None:
         """(N, 4) planned rotor thrusts from state x0, disturbance d and the references Xr (x_1..x_N), Ur

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
-from quadsim.controllers.base import Controller, DesignContext
-from quadsim.controllers.design import BrysonWeights
 
 from quadsim.controllers import cascade, kalman, lqr, mpc, rhc
+from quadsim.controllers.base import Controller, DesignContext
+from quadsim.controllers.design import DesignOptions
 from quadsim.errors import DesignError, UserError
 from quadsim.validation import describe_error
 
@@ -47,13 +47,13 @@ THESIS_TS_HZ = 10.0
 """The thesis's sample period for its discrete models, Ts = 0.1 s."""
 
 REGISTRY: tuple[ControllerEntry, ...] = (
-    ControllerEntry("model1", cascade.make_model1, BrysonWeights, 100.0,
+    ControllerEntry("model1", cascade.make_model1, DesignOptions, 100.0,
                     "thesis model 1: continuous LQR on x-y, z and attitude, cascaded", ("cascade-3",), True),
-    ControllerEntry("model2", cascade.make_model2, BrysonWeights, 100.0,
+    ControllerEntry("model2", cascade.make_model2, DesignOptions, 100.0,
                     "thesis model 2: continuous LQR on translation and rotation, cascaded", ("cascade-2",), True),
-    ControllerEntry("model3", lqr.make_model3, BrysonWeights, 100.0,
+    ControllerEntry("model3", lqr.make_model3, DesignOptions, 100.0,
                     "thesis model 3: continuous LQR on all twelve states", ("lqr", "full-lqr"), True),
-    ControllerEntry("model4", lqr.make_model4, BrysonWeights, THESIS_TS_HZ,
+    ControllerEntry("model4", lqr.make_model4, DesignOptions, THESIS_TS_HZ,
                     "thesis model 4: discrete LQR on the ZOH model at the control period", ("dlqr",)),
     ControllerEntry("model5", kalman.make_model5, kalman.KalmanOptions, THESIS_TS_HZ,
                     "thesis model 5: discrete LQR on a steady-state Kalman filter's estimate", ("lqg", "dlqr-kalman")),

@@ -12,7 +12,7 @@ makes the first input a fixed linear function of the current state and the previ
     u_0 = u_op - K_0 x_0 + sum_{j=1..N} Gx_j xr_j + sum_{j=0..N-1} Gu_j (ur_j - u_op)
 
 and since the whole reference is known before the flight, the preview terms are evaluated for every update at
-``reset``: an update is then one 4x12 matrix-vector product (``quadsim.controllers.base.AffineLaw``), no Riccati solve
+``reset``: an update is then one matrix-vector product (``quadsim.controllers.affine.AffineLaw``), no Riccati solve
 and no preview sum in the loop.
 
 The thesis's own version (section 2.3.3, appendix "MPC codes") is reproduced by ``thesis_rhc_gain`` for analysis;
@@ -25,14 +25,17 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field
-from quadsim.controllers.base import AffineLaw, DesignContext, ReferenceSamples
-from quadsim.controllers.design import BrysonWeights, dlqr
 
+from quadsim.controllers.affine import AffineLaw
+from quadsim.controllers.base import DesignContext, ReferenceSamples
+from quadsim.controllers.design import DesignOptions, dlqr
+from quadsim.controllers.frame import law_frame
 from quadsim.errors import DesignError
+from quadsim.vehicle.heading import Projection, WrenchPair
 from quadsim.vehicle.linear import discretize, hover_model
 
 
-class RHCOptions(BrysonWeights):
+class RHCOptions(DesignOptions):
     """Model 6's options: the stage weights (Bryson's rule), the horizon and the terminal cost."""
 
     horizon: Annotated[int, Field(ge=1, le=500)] = 20
@@ -116,28 +119,32 @@ class RecedingHorizon(AffineLaw):
         self.u_op = model.u_op
         self.preview = N
         self.rate_hz = ctx.rate_hz
-        super().__init__(K0, ctx.free)
+        super().__init__(K0, ctx.free, law_frame(opts), WrenchPair(*ctx.params.inertia[:2]))
 
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
-        self.bind(self.feedforward(reference), reference.x[: len(reference.x) - self.preview])
+        self.bind(self.feedforward, reference.x, reference.u)
 
-    def feedforward(self, reference: ReferenceSamples, chunk: int = 4096) -> np.ndarray:
-        """(M, 4) ``u_op - K0 xr_j + Gx [xr_j .. xr_j+N] + Gu [ur_j .. ur_j+N-1] - u_op`` for every update j.
+    def feedforward(self, P: Projection, X: np.ndarray, U: np.ndarray, chunk: int = 4096) -> np.ndarray:
+        """(M, 4) ``u_op - K0 x0_ref + Gx [xr_j .. xr_j+N] + Gu [ur_j .. ur_j+N-1] - u_op`` for every update j,
+        on the map P of the reference, where x0_ref holds the free entries' references (the rest of the current
+        state is the measurement's, ``AffineLaw``).
 
         The law is invariant to shifting positions and yaw together with their references (they do not enter
-        the dynamics), which is how the free entries and the yaw wrap are handled (AffineLaw).
+        the dynamics), which is how the free entries and the yaw wrap are handled.
         """
-        N, X = self.preview, reference.x
-        dU = reference.u - self.u_op
+        N = self.preview
+        Xp = P.state(X)
+        dU = P.wrench(U) - self.u_op
+        X_free = P.state(X - self.zero_free(X))  # the free entries' references, where the measurement is set aside
         M = len(X) - N
         nu_win = max(N, 1)
-        windows_x = np.lib.stride_tricks.sliding_window_view(X, (N + 1, X.shape[1]))[:, 0]
+        windows_x = np.lib.stride_tricks.sliding_window_view(Xp, (N + 1, Xp.shape[1]))[:, 0]
         windows_u = np.lib.stride_tricks.sliding_window_view(dU, (nu_win, dU.shape[1]))[:, 0]
         out = np.empty((M, 4))
         for a in range(0, M, chunk):  # in chunks: the stacked windows of a long flight would not fit in memory
             b = min(M, a + chunk)
             out[a:b] = (self.u_op + windows_x[a:b].reshape(b - a, -1) @ self.Gx.T
-                        + windows_u[a:b].reshape(b - a, -1) @ self.Gu.T - X[a:b] @ self.K0.T)
+                        + windows_u[a:b].reshape(b - a, -1) @ self.Gu.T - X_free[a:b] @ self.K0.T)
         return out
 
 def make_model6(ctx: DesignContext) -> RecedingHorizon:

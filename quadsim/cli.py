@@ -212,10 +212,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
     outputs = CompareOutputs(_out_dir(args, f"compare-{scenario.title}"), scenario.title,
                              referenced_axes(scenario.reference), record=not args.no_recording)
 
+    done = [0]
+
     def on_run(run) -> None:
         outputs.run_done(run)
+        done[0] += 1
         bar.set_postfix_str(f"{run.controller} on {run.plant}: {run.status}")
         bar.update(1)
+        if bar.disable:  # no terminal to draw a bar on (a log, a pipe): one line per flight instead
+            print(f"quadsim: {run.controller} on {run.plant}: {run.status} ({done[0]}/{bar.total})", file=sys.stderr,
+                  flush=True)
 
     try:
         runs = compare(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed,

@@ -8,6 +8,7 @@ validation failure becomes one ``UserError`` line naming the file, the key and w
 from __future__ import annotations
 
 import difflib
+import math
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -115,6 +116,8 @@ class FigureEightSpec(BaseModel):
     """(Lx, Ly), full extents in m."""
     ramp: Annotated[float, Field(gt=0.0, le=MAX_DURATION)] | None = None
     """s to speed up and to slow down; default half a period."""
+    rotation: Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)] = 0.0
+    """rad, the figure turned about the vertical axis (counter-clockwise seen from above)."""
 
 
 class ReferenceSpec(BaseModel):
@@ -122,7 +125,7 @@ class ReferenceSpec(BaseModel):
 
     model_config = _STRICT
     waypoints: Annotated[list[Waypoint], Field(min_length=1)]
-    interpolation: Literal["linear", "smooth", "step"] = "linear"
+    interpolation: Literal["linear", "smooth", "step", "spline"] = "linear"
     figure_eight: FigureEightSpec | None = None
 
     @model_validator(mode="after")
@@ -214,6 +217,44 @@ class Scenario(BaseModel):
                 data[section].update(values)
             else:
                 data[section] = values
+        return _validate(data, self.source)
+
+    def rotated(self, angle: float) -> "Scenario":
+        """The same scenario turned by ``angle`` (rad) about the world's vertical axis through the origin.
+
+        Waypoint positions, the figure-eight, the wind and the initial offsets are rotated and every yaw target is
+        offset by ``angle``; roll and pitch targets are the vehicle's own and stay. The vehicle's dynamics do not
+        depend on its heading, so a controller that respects that symmetry flies the rotated scenario exactly as
+        the original (the tests hold every controller to it).
+
+        Raises ValueError when the rotation cannot be written as a scenario: a waypoint names x without y (or y
+        without x), so that the two axes are interpolated through different times, or no waypoint names psi, so
+        that there is no heading to offset.
+        """
+        c, s = math.cos(angle), math.sin(angle)
+
+        def turn(v: list[float]) -> list[float]:
+            return [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
+
+        data = self.model_dump()
+        waypoints = data["reference"]["waypoints"]
+        if not any(w["psi"] is not None for w in waypoints):
+            raise ValueError("no waypoint names psi: the scenario has no heading to turn")
+        for i, w in enumerate(waypoints):
+            if (w["x"] is None) != (w["y"] is None):
+                raise ValueError(f"reference.waypoints[{i}] names only one of x and y; a rotation mixes them")
+            if w["x"] is not None:
+                w["x"], w["y"], _ = turn([w["x"], w["y"], 0.0])
+            if w["psi"] is not None:
+                w["psi"] += angle
+        if data["reference"]["figure_eight"] is not None:
+            data["reference"]["figure_eight"]["rotation"] += angle
+        wind = data["wind"]
+        wind["force"] = turn(wind["force"])
+        for gust in wind["gusts"]:
+            gust["force"] = turn(gust["force"])
+        initial = data["initial"]
+        initial["position_offset"], initial["velocity"] = turn(initial["position_offset"]), turn(initial["velocity"])
         return _validate(data, self.source)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 from quadsim.scenario import Scenario, load_scenario
@@ -27,6 +28,15 @@ def flown(scenario: str | Path | Scenario, **kw):
 def quadsim(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "quadsim", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, timeout=timeout)
+
+
+def wait_for(condition, what: str, timeout: float) -> None:
+    """Poll ``condition()`` (a file, a size, a line) every 20 ms until it holds; fail naming ``what`` after timeout s."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+        time.sleep(0.02)
 
 
 def quadsim_background(*args: str) -> subprocess.Popen:

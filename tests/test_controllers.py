@@ -5,14 +5,14 @@ from __future__ import annotations
 import control
 import numpy as np
 import pytest
+
+from quadsim.controllers import registry
 from quadsim.controllers.base import DesignContext, NoiseLevels, ReferenceSamples
 from quadsim.controllers.cascade import cascade_gain
 from quadsim.controllers.design import BrysonWeights, dlqr, lqr
 from quadsim.controllers.kalman import KalmanLQR, KalmanOptions
 from quadsim.controllers.lqr import discrete_lqr_gain, full_state_lqr_gain
 from quadsim.controllers.rhc import RecedingHorizon, RHCOptions, preview_gains, thesis_rhc_gain
-
-from quadsim.controllers import registry
 from quadsim.errors import DesignError
 from quadsim.vehicle import state as S
 from quadsim.vehicle.linear import discretize, hover_model

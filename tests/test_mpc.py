@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from helpers import flown
+
 from quadsim.controllers.base import DesignContext
 from quadsim.controllers.mpc import ConstrainedMPC, MPCOptions, target_shift
 from quadsim.controllers.mpc_qp import CondensedQP, SparseQP
 from quadsim.controllers.qp_backends import make_backend
 from quadsim.controllers.rhc import preview_gains
-
 from quadsim.outputs import metrics as M
 from quadsim.scenario import load_scenario
 from quadsim.sim.flight import prepare_flight

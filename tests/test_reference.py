@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from quadsim.scenario import ReferenceSpec
-from quadsim.sim.flight import build_reference
+from quadsim.sim.flight import build_reference, prepare_flight
 from quadsim.sim.reference import FigureEight, KeyframeAxis, Reference
 from quadsim.vehicle import state as S
 
@@ -72,3 +72,49 @@ def test_a_roll_doublet_with_y_free_implies_a_sideways_hop_that_ends_at_rest(par
     assert abs(ydot[-1]) < 1e-3  # the doublet's integral is zero: at rest again
     assert traj.x[-1, S.Y] < -0.5  # displaced about 0.6 m towards -y (phi > 0 accelerates towards -y)
     assert S.Y in traj.free and "y" not in traj.referenced
+
+
+def test_spline_keyframes_pass_through_every_waypoint_smoothly_and_rest_at_the_ends():
+    times = (0.0, 1.0, 2.5, 3.0, 5.0)
+    values = (0.0, 0.4, -0.2, 0.1, 1.0)
+    axis = KeyframeAxis(times, values, "spline")
+    v, dv, ddv = axis.sample(np.array(times))
+    assert v == pytest.approx(values, abs=1e-12)
+    assert dv[[0, -1]] == pytest.approx([0.0, 0.0]) and ddv[0] == pytest.approx(0.0, abs=1e-9)
+    t = np.linspace(0.0, 5.0, 50001)
+    v, dv, ddv = axis.sample(t)
+    assert np.gradient(v, t)[1:-1] == pytest.approx(dv[1:-1], abs=1e-5)
+    assert np.gradient(dv, t)[1:-1] == pytest.approx(ddv[1:-1], abs=1e-4)
+    for tk in times[1:-1]:  # continuous acceleration at the waypoints, where 'smooth' would stop and 'linear' jump
+        before, after = axis.sample(np.array([tk - 1e-7, tk + 1e-7]))[2]
+        assert after == pytest.approx(before, abs=1e-5)
+    held, rate, _ = axis.sample(np.array([-1.0, 9.0]))
+    assert held == pytest.approx([0.0, 1.0]) and rate == pytest.approx([0.0, 0.0])
+    # two waypoints: the rest-to-rest quintic of 'smooth'
+    two = KeyframeAxis((0.0, 2.0), (0.0, 1.0), "spline").sample(t[:20001])
+    assert two[0] == pytest.approx(KeyframeAxis((0.0, 2.0), (0.0, 1.0), "smooth").sample(t[:20001])[0], abs=1e-12)
+
+
+def test_a_dense_waypoint_path_flies_like_the_analytic_figure_eight(tmp_path):
+    """The shipped figure-eight given as 50 ms waypoints (as a planner or a log would give it): with 'spline' it
+    tracks within 1.5x of the figure_eight table, where 'linear' ramps lose the acceleration feed-forward."""
+    from helpers import flown
+
+    from quadsim.outputs import metrics as M
+    from quadsim.scenario import load_scenario
+
+    analytic = load_scenario("figure8")
+    traj = prepare_flight(analytic, controller="model3", plant="mujoco").trajectory
+    step = 5  # 50 ms at the 10 ms sample period
+    points = [{"t": round(float(t), 6), "x": float(x), "y": float(y), "z": float(z)}
+              for t, x, y, z in zip(traj.t[::step], traj.x[::step, S.X], traj.x[::step, S.Y], traj.x[::step, S.Z])
+              if t <= analytic.duration]
+    points[0]["psi"] = 0.0
+    dense = {"waypoints": points, "interpolation": "spline", "figure_eight": None}
+    for controller in ("model3", "mpc"):
+        table = M.rmse(flown(analytic, controller=controller, plant="mujoco"))["position"]
+        spline = M.rmse(flown(analytic.with_overrides(reference=dense), controller=controller, plant="mujoco"))
+        ramps = M.rmse(flown(analytic.with_overrides(reference={**dense, "interpolation": "linear"}),
+                             controller=controller, plant="mujoco"))
+        assert spline["position"] < 1.5 * table, controller
+        assert ramps["position"] > 5 * spline["position"], controller

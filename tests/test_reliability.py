@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers import quadsim, quadsim_background, scenario_file
+from helpers import quadsim, quadsim_background, scenario_file, wait_for
 from rrd import read_recording, series
 
 from quadsim.errors import PlantFault
@@ -58,11 +58,16 @@ def test_interrupted_compare_keeps_the_runs_flown(tmp_path):
     out = tmp_path / "out"
     proc = quadsim_background("compare", path, "--controllers", "model3,model4,model6", "--plants", "linear",
                               "--workers", "1", "--out", out)
-    deadline = time.monotonic() + 60
-    while not list(out.glob(".compare.rrd.*.tmp")) and time.monotonic() < deadline:
-        time.sleep(0.1)  # start-up: flights are prepared, the recording is open
-    time.sleep(5.0)  # into the second or third of three flights of about 3 s each
-    proc.send_signal(signal.SIGINT)
+    progress = []
+    for line in proc.stderr:  # without a terminal, compare says each flight as it lands
+        progress.append(line)
+        if "(1/3)" in line:
+            break
+    size_after_first = next(out.glob(".compare.rrd.*.tmp")).stat().st_size
+    assert progress and "model3 on linear: completed (1/3)" in progress[-1], progress
+    (recording,) = out.glob(".compare.rrd.*.tmp")
+    wait_for(lambda: recording.stat().st_size > size_after_first + 10_000, "the second flight to stream", 60)
+    proc.send_signal(signal.SIGINT)  # the second flight is in the air
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
     doc = json.loads((out / "compare.json").read_text())

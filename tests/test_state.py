@@ -38,9 +38,3 @@ def test_euler_rates_are_the_derivative_of_the_angles_under_body_rates(seed):
     rates = S.body_rates_to_euler_rates(phi, theta, *w_B)
     assert rates == pytest.approx(numeric, rel=1e-4, abs=1e-4)
     assert S.euler_rates_to_body_rates(phi, theta, *rates) == pytest.approx(w_B, abs=1e-12)
-
-
-def test_wrap_angle():
-    assert S.wrap_angle(np.pi + 0.1) == pytest.approx(-np.pi + 0.1)
-    assert S.wrap_angle(-np.pi - 0.1) == pytest.approx(np.pi - 0.1)
-    assert S.wrap_angle(0.3) == pytest.approx(0.3)

@@ -12,6 +12,7 @@ import numpy as np
 
 from quadsim.sim.run import Run
 from quadsim.vehicle import state as S
+from quadsim.vehicle.heading import yaw_difference
 
 POSITION_AXES = ("x", "y", "z")
 
@@ -22,9 +23,7 @@ def axis_errors(run: Run) -> dict[str, np.ndarray]:
     for axis in run.referenced:
         i = S.AXIS_INDEX[axis]
         e = run.x[:, i] - run.x_ref[:, i]
-        if axis == "psi":
-            e = (e + math.pi) % (2.0 * math.pi) - math.pi
-        out[axis] = e
+        out[axis] = yaw_difference(run.x[:, i], run.x_ref[:, i]) if axis == "psi" else e
     return out
 
 
@@ -91,7 +90,7 @@ def _update_errors(run: Run, values: np.ndarray) -> tuple[np.ndarray, np.ndarray
     rows = run.update_rows[run.update_rows < run.samples]
     dp = values[rows][:, S.POSITION] - run.x[rows][:, S.POSITION]
     da = values[rows][:, S.ATTITUDE] - run.x[rows][:, S.ATTITUDE]
-    da[:, 2] = (da[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
+    da[:, 2] = yaw_difference(values[rows][:, S.PSI], run.x[rows][:, S.PSI])
     return np.sqrt(np.sum(dp**2, axis=1)), np.sqrt(np.sum(da**2, axis=1))
 
 

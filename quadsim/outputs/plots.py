@@ -16,6 +16,7 @@ from matplotlib.figure import Figure
 from quadsim.outputs.artifacts import atomic_write
 from quadsim.sim.run import Run
 from quadsim.vehicle import state as S
+from quadsim.vehicle.heading import follow
 
 WIDTH_IN, PANEL_IN, DPI = 12.0, 2.6, 100
 """Figure width and height per panel in inches, and resolution: 1200 px wide, 260 px per panel."""
@@ -39,6 +40,11 @@ def _thin(run: Run) -> slice:
     return slice(None, None, max(1, run.samples // MAX_POINTS))
 
 
+def _shown(run: Run, rows: slice, i: int):
+    """State entry i of a run as drawn: a wrapped yaw is unwrapped to follow its (possibly multi-turn) reference."""
+    return follow(run.x[rows, i], run.x_ref[rows, i]) if i == S.PSI else run.x[rows, i]
+
+
 def _at_least(ax, span: float) -> None:
     lo, hi = ax.get_ylim()
     if hi - lo < span:
@@ -54,7 +60,7 @@ def tracking_figure(run: Run) -> Figure:
     t = run.t[rows]
     for ax, axis in zip(axes, axes_names):
         i = S.AXIS_INDEX[axis]
-        ax.plot(t, run.x[rows, i], color="tab:blue", linewidth=1.6, label=axis)
+        ax.plot(t, _shown(run, rows, i), color="tab:blue", linewidth=1.6, label=axis)
         ax.plot(t, run.x_ref[rows, i], color="black", linestyle="--", linewidth=1.0, label="reference")
         _at_least(ax, MIN_SPAN)
         ax.set_ylabel(f"{axis} [{UNITS[axis]}]")
@@ -87,7 +93,7 @@ def compare_figure(runs: Sequence[Run], title: str) -> Figure:
         for run in runs:
             color = colors.setdefault(run.controller, f"C{len(colors) % 10}")
             rows = _thin(run)
-            ax.plot(run.t[rows], run.x[rows, i], color=color, linestyle=PLANT_STYLES.get(run.plant, "-"),
+            ax.plot(run.t[rows], _shown(run, rows, i), color=color, linestyle=PLANT_STYLES.get(run.plant, "-"),
                     linewidth=1.0, label=run.label)
         _at_least(ax, MIN_SPAN)
         ax.set_ylabel(f"{axis} [{UNITS[axis]}]")

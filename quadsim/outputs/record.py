@@ -36,6 +36,7 @@ import rerun.blueprint as rrb
 
 from quadsim.sim.run import Run
 from quadsim.vehicle import state as S
+from quadsim.vehicle.heading import follow
 from quadsim.vehicle.params import VehicleParams
 
 ARROW_M_PER_N = 0.1
@@ -155,11 +156,14 @@ class Recording:
         vectors[:, 2] = run.thrust[rows].reshape(-1) * ARROW_M_PER_N
         rec.send_columns(f"{prefix}/world/quad/thrust", indexes=times,
                          columns=rr.Arrows3D.columns(vectors=vectors, origins=origins).partition([4] * n))
+        psi_ref = run.x_ref[rows, S.PSI]
         for i, name in enumerate(S.STATE_NAMES):
-            rec.send_columns(f"{prefix}/state/{name}", indexes=times, columns=rr.Scalars.columns(scalars=x[:, i]))
+            value = follow(x[:, i], psi_ref) if i == S.PSI else x[:, i]  # a wrapped yaw follows its reference
+            rec.send_columns(f"{prefix}/state/{name}", indexes=times, columns=rr.Scalars.columns(scalars=value))
             if run.estimate is not None:
-                rec.send_columns(f"{prefix}/estimate/{name}", indexes=times,
-                                 columns=rr.Scalars.columns(scalars=run.estimate[rows, i]))
+                value = run.estimate[rows, i]
+                value = follow(value, psi_ref) if i == S.PSI else value
+                rec.send_columns(f"{prefix}/estimate/{name}", indexes=times, columns=rr.Scalars.columns(scalars=value))
         for i, name in enumerate(S.INPUT_NAMES):
             rec.send_columns(f"{prefix}/control/{name}", indexes=times,
                              columns=rr.Scalars.columns(scalars=run.u[rows, i]))

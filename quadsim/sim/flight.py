@@ -80,7 +80,7 @@ def build_reference(spec: ReferenceSpec, params: VehicleParams) -> Reference:
     eight = None
     if spec.figure_eight is not None:
         f = spec.figure_eight
-        eight = FigureEight(f.start, f.period, f.cycles, (f.size[0], f.size[1]), f.ramp or f.period / 2)
+        eight = FigureEight(f.start, f.period, f.cycles, (f.size[0], f.size[1]), f.ramp or f.period / 2, f.rotation)
     return Reference(axes=axes, figure_eight=eight, params=params)
 
 
@@ -192,7 +192,10 @@ def prepare_flight(
                         options=_controller_options(scenario, entry, options or {}))
     ctrl = registry.build(entry.name, ctx, where)
     pad = (ctrl.preview + 1) * updates_every
-    trajectory = reference.sample(sample_dt, n_samples + pad)
+    try:
+        trajectory = reference.sample(sample_dt, n_samples + pad)
+    except ValueError as exc:
+        raise UserError(f"{where}: reference: {exc}") from None
 
     p = scenario.plant
     mismatch = Mismatch(p.mass_scale, p.inertia_scale, p.thrust_scale, p.motor_tau)

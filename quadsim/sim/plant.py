@@ -212,7 +212,9 @@ class LinearPlant:
     """The hover linearization itself, stepped exactly (zero-order hold over the physics steps).
 
     The plant's own mass and inertia (mismatch included) set its matrices; gravity enters as the affine term
-    -B u_op so that a heavier plant sinks under the nominal hover thrust. A rotor lag adds four states.
+    -B u_op so that a heavier plant sinks under the nominal hover thrust. A rotor lag adds four states. The
+    operating point is level hover at the heading the flight starts with (``reset``): like any linear design
+    model, the plant is exact for small excursions about it and does not follow the vehicle's yaw.
     """
 
     kind = "linear"
@@ -221,16 +223,29 @@ class LinearPlant:
         self.params = nominal.scaled(mismatch.mass_scale, mismatch.inertia_scale)
         self.physics_dt = float(physics_dt)
         self.mismatch = mismatch
-        model = hover_model(self.params)
+        self._lag = mismatch.motor_tau > 0.0
+        n = S.NX + (4 if self._lag else 0)
+        self._xi = np.zeros(n)
+        self._v = np.zeros(8)  # inputs: 4 thrust commands, 3 wind force, 1 constant
+        self._v[7] = 1.0
+        self._heading: float | None = None
+        self._steps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._linearize(0.0)
+
+    def _linearize(self, heading: float) -> None:
+        """The continuous matrices about level hover at ``heading`` (rad); transitions are recomputed lazily."""
+        if heading == self._heading:
+            return
+        mismatch = self.mismatch
+        model = hover_model(self.params, heading)
         mix = Mixer.from_params(self.params).matrix * mismatch.thrust_scale
         E = np.zeros((S.NX, 3))
         E[S.VELOCITY, :] = np.eye(3) / self.params.mass
-        lag = mismatch.motor_tau > 0.0
-        n = S.NX + (4 if lag else 0)
+        n = len(self._xi)
         Ac = np.zeros((n, n))
-        Bc = np.zeros((n, 8))  # inputs: 4 thrust commands, 3 wind force, 1 constant
+        Bc = np.zeros((n, 8))
         Ac[:S.NX, :S.NX] = model.A
-        if lag:
+        if self._lag:
             Ac[:S.NX, S.NX:] = model.B @ mix
             Ac[S.NX:, S.NX:] = -np.eye(4) / mismatch.motor_tau
             Bc[S.NX:, :4] = np.eye(4) / mismatch.motor_tau
@@ -239,11 +254,8 @@ class LinearPlant:
         Bc[:S.NX, 4:7] = E
         Bc[:S.NX, 7] = -model.B @ model.u_op
         self._Ac, self._Bc = Ac, Bc
-        self._lag = lag
-        self._xi = np.zeros(n)
-        self._v = np.zeros(8)
-        self._v[7] = 1.0
-        self._steps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._heading = heading
+        self._steps = {}
 
     def _transition(self, nsteps: int) -> tuple[np.ndarray, np.ndarray]:
         if nsteps not in self._steps:
@@ -251,6 +263,7 @@ class LinearPlant:
         return self._steps[nsteps]
 
     def reset(self, x0: np.ndarray, thrusts: np.ndarray) -> None:
+        self._linearize(float(x0[S.PSI]))
         self._xi[:S.NX] = x0
         if self._lag:
             self._xi[S.NX:] = thrusts

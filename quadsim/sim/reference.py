@@ -3,12 +3,13 @@
 A scenario names targets for some of the axes x, y, z (m), phi, theta, psi (rad) at waypoint times; the rest of
 the state reference is derived so that it is consistent with the hover model (its differential flatness):
 
-* an attitude that is not referenced follows the reference's acceleration: ``theta = xddot / g``,
-  ``phi = -yddot / g`` (with rates and torques from the higher derivatives);
+* an attitude that is not referenced follows the reference's acceleration at the reference's heading:
+  ``theta = xddot_h / g``, ``phi = -yddot_h / g`` with ``[xddot_h, yddot_h] = Rz(-psi) [xddot, yddot]`` the
+  acceleration in the heading frame (with rates and torques from the higher derivatives);
 * a position that is not referenced is *free*: its position error is not regulated. Its velocity reference is
   zero, unless the matching attitude is referenced, in which case the velocity is the one that attitude implies
-  (``ydot = -g * integral(phi)``, ``xdot = g * integral(theta)``): a roll doublet with y free is then a sideways hop
-  that the controller does not fight;
+  (``ydot = -g * integral(phi)``, ``xdot = g * integral(theta)``, rotated by the heading when x and y are both
+  free): a roll doublet with y free is then a sideways hop that the controller does not fight;
 * z and psi that are not referenced are free with zero rate;
 * the thrust reference is ``m (g + zddot)``, the torque references ``J`` times the angular accelerations.
 
@@ -22,11 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
+from scipy.interpolate import make_interp_spline
 
 from quadsim.vehicle import state as S
 from quadsim.vehicle.params import VehicleParams
 
-INTERPOLATIONS = ("linear", "smooth", "step")
+INTERPOLATIONS = ("linear", "smooth", "step", "spline")
 
 
 @dataclass(frozen=True)
@@ -34,8 +36,10 @@ class KeyframeAxis:
     """One axis's targets at keyframe times, interpolated between them.
 
     ``linear`` ramps between keyframes (the thesis's profiles), ``smooth`` moves rest-to-rest with a quintic
-    (minimum-jerk) blend in each segment, ``step`` holds each value until the next keyframe. Before the first and
-    after the last keyframe the value is held.
+    (minimum-jerk) blend in each segment, ``step`` holds each value until the next keyframe, ``spline`` passes
+    through every keyframe on one quintic spline (four continuous derivatives: acceleration for the attitude, jerk
+    and snap for its rates and torques), starting and ending at rest, so that a dense path from a planner or a
+    log is flown as the smooth curve it samples. Before the first and after the last keyframe the value is held.
     """
 
     times: tuple[float, ...]
@@ -59,6 +63,10 @@ class KeyframeAxis:
             return held, zero, zero.copy()
         if self.interpolation == "linear":
             return v0 + dv * u, np.where(inside, dv / span, 0.0), zero
+        if self.interpolation == "spline":
+            curve = self._spline()
+            held = np.clip(t, times[0], times[-1])
+            return curve(held), np.where(inside, curve(held, 1), 0.0), np.where(inside, curve(held, 2), 0.0)
         # smooth: s(u) = 10u^3 - 15u^4 + 6u^5, zero velocity and acceleration at both ends of every segment
         s = u**3 * (10 - 15 * u + 6 * u**2)
         ds = 30 * u**2 * (1 - u) ** 2
@@ -66,16 +74,23 @@ class KeyframeAxis:
         return v0 + dv * s, np.where(inside, dv * ds / span, 0.0), np.where(inside, dv * dds / span**2, 0.0)
 
 
+    def _spline(self):
+        """The quintic interpolating spline, at rest (zero velocity and acceleration) at both ends."""
+        at_rest = [(1, 0.0), (2, 0.0)]
+        return make_interp_spline(self.times, self.values, k=5, bc_type=(at_rest, at_rest))
+
+
 @dataclass(frozen=True)
 class FigureEight:
-    """A horizontal figure-eight added to x and y: ``x = Lx/2 sin(s)``, ``y = Ly/2 sin(2 s)``.
+    """A horizontal figure-eight added to x and y: ``x = Lx/2 sin(s)``, ``y = Ly/2 sin(2 s)``, turned by ``rotation``.
 
     The phase s(t) speeds up smoothly over ``ramp`` seconds from ``start``, runs ``cycles`` loops of ``period``
     seconds, and slows down to rest over another ``ramp`` seconds, so the motion starts and ends at rest at the
     centre with continuous acceleration.
 
     Attributes:
-        start: s; period: s per loop; cycles: number of loops; size: (Lx, Ly) full extents in m; ramp: s.
+        start: s; period: s per loop; cycles: number of loops; size: (Lx, Ly) full extents in m; ramp: s;
+        rotation: rad, the figure turned about the vertical axis (counter-clockwise seen from above).
     """
 
     start: float
@@ -83,6 +98,7 @@ class FigureEight:
     cycles: float
     size: tuple[float, float]
     ramp: float
+    rotation: float = 0.0
 
     @property
     def end(self) -> float:
@@ -109,7 +125,10 @@ class FigureEight:
         ax, ay = self.size[0] / 2.0, self.size[1] / 2.0
         x = (ax * np.sin(s), ax * np.cos(s) * ds, ax * (-np.sin(s) * ds**2 + np.cos(s) * dds))
         y = (ay * np.sin(2 * s), 2 * ay * np.cos(2 * s) * ds, ay * (-4 * np.sin(2 * s) * ds**2 + 2 * np.cos(2 * s) * dds))
-        return x, y
+        if self.rotation == 0.0:
+            return x, y
+        c, r = math.cos(self.rotation), math.sin(self.rotation)
+        return tuple(c * a - r * b for a, b in zip(x, y)), tuple(r * a + c * b for a, b in zip(x, y))
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,7 +176,10 @@ class Reference:
         return signal
 
     def sample(self, dt: float, n: int) -> Trajectory:
-        """The reference at t = k dt for k = 0..n-1 (s)."""
+        """The reference at t = k dt for k = 0..n-1 (s).
+
+        Raises ValueError for a reference whose derived entries are not defined (see ``_horizontal``).
+        """
         t = np.arange(n) * dt
         g = self.params.gravity
         Jx, Jy, Jz = self.params.inertia
@@ -168,37 +190,67 @@ class Reference:
         def grad(v: np.ndarray) -> np.ndarray:
             return np.gradient(v, dt) if n > 1 else np.zeros_like(v)
 
-        # translation, and the attitude each horizontal acceleration implies
-        tilt = {"x": ("theta", 1.0), "y": ("phi", -1.0)}  # xddot = g theta, yddot = -g phi
-        acc = {}
-        for axis in ("x", "y", "z"):
-            i = S.AXIS_INDEX[axis]
-            sig = signals[axis]
-            if sig is not None:
-                x[:, i], x[:, i + 1], acc[axis] = sig
-            elif axis in tilt and signals[tilt[axis][0]] is not None:
-                angle = signals[tilt[axis][0]][0]
-                acc[axis] = tilt[axis][1] * g * angle
-                x[:, i + 1] = cumulative_trapezoid(acc[axis], dx=dt, initial=0.0)
-                x[:, i] = x[0, i] + cumulative_trapezoid(x[:, i + 1], dx=dt, initial=0.0)
-            else:
-                acc[axis] = np.zeros(n)
-        u[:, 0] = self.params.mass * (g + acc["z"])
-
-        for axis, (angle, sign), J, col in (("x", tilt["x"], Jy, 2), ("y", tilt["y"], Jx, 1)):
-            i = S.AXIS_INDEX[angle]
-            sig = signals[angle]
-            if sig is not None:
-                x[:, i], x[:, i + 1], angle_acc = sig
-            else:
-                x[:, i] = sign * acc[axis] / g
-                x[:, i + 1] = grad(x[:, i])
-                angle_acc = grad(x[:, i + 1])
-            u[:, col] = J * angle_acc
         if signals["psi"] is not None:
             x[:, S.PSI], x[:, S.PSIDOT], psi_acc = signals["psi"]
             u[:, 3] = Jz * psi_acc
+        psi = x[:, S.PSI]
+        ax, ay = self._horizontal(signals, x, psi, dt)
+        if signals["z"] is not None:
+            x[:, S.Z], x[:, S.ZDOT], az = signals["z"]
+        else:
+            az = np.zeros(n)
+        u[:, 0] = self.params.mass * (g + az)
+
+        # the attitude the horizontal acceleration needs at the reference's heading: in the heading frame
+        # xddot = g theta and yddot = -g phi (thesis Eq. 2.47)
+        c, s = np.cos(psi), np.sin(psi)
+        implied = {"theta": (c * ax + s * ay) / g, "phi": (s * ax - c * ay) / g}
+        for angle, J, col in (("theta", Jy, 2), ("phi", Jx, 1)):
+            i = S.AXIS_INDEX[angle]
+            if signals[angle] is not None:
+                x[:, i], x[:, i + 1], angle_acc = signals[angle]
+            else:
+                x[:, i] = implied[angle]
+                x[:, i + 1] = grad(x[:, i])
+                angle_acc = grad(x[:, i + 1])
+            u[:, col] = J * angle_acc
         return Trajectory(t=t, x=x, u=u, referenced=self.referenced, free=self.free)
+
+    def _horizontal(self, signals, x: np.ndarray, psi: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """World-frame horizontal accelerations (m/s^2), writing x, y and their velocities into ``x``.
+
+        A referenced position is its own signal. A free position follows the attitude references: the acceleration
+        a referenced roll or pitch implies at the reference's heading (``yddot = -g phi`` in the heading frame), or
+        none. When only one of x and y is free its acceleration is defined by the attitude on its own axis alone,
+        which holds only at heading 0: a turning heading with one free axis and its attitude referenced is refused.
+        """
+        g, n = self.params.gravity, len(psi)
+        acc = {}
+        for axis in ("x", "y"):
+            sig = signals[axis]
+            if sig is not None:
+                i = S.AXIS_INDEX[axis]
+                x[:, i], x[:, i + 1], acc[axis] = sig
+        theta, phi = signals["theta"], signals["phi"]
+        tilt_x = g * theta[0] if theta is not None else np.zeros(n)  # heading-frame accelerations they imply
+        tilt_y = -g * phi[0] if phi is not None else np.zeros(n)
+        free = [a for a in ("x", "y") if a not in acc]
+        if len(free) == 2:
+            c, s = np.cos(psi), np.sin(psi)
+            acc["x"], acc["y"] = c * tilt_x - s * tilt_y, s * tilt_x + c * tilt_y
+        elif len(free) == 1:
+            axis = free[0]
+            own = theta if axis == "x" else phi
+            if own is not None and np.any(psi != 0.0):
+                raise ValueError(f"{axis} is free and {'theta' if axis == 'x' else 'phi'} is referenced, which "
+                                 f"defines {axis}'s motion only at heading 0, but psi is referenced and not 0; "
+                                 "reference both x and y, or neither")
+            acc[axis] = tilt_x if axis == "x" else tilt_y
+        for axis in free:
+            i = S.AXIS_INDEX[axis]
+            x[:, i + 1] = cumulative_trapezoid(acc[axis], dx=dt, initial=0.0)
+            x[:, i] = cumulative_trapezoid(x[:, i + 1], dx=dt, initial=0.0)
+        return acc["x"], acc["y"]
 
     def initial_state(self) -> np.ndarray:
         """At rest at the reference's t = 0 position and attitude (thesis state)."""

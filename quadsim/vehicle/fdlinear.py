@@ -23,13 +23,16 @@ from quadsim.vehicle.params import VehicleParams, vehicle_body_id
 TANGENT_OF_STATE = np.array([0, 6, 1, 7, 2, 8, 3, 9, 4, 10, 5, 11])
 
 
-def mujoco_hover_model(model: mujoco.MjModel, altitude: float = 1.0, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+def mujoco_hover_model(model: mujoco.MjModel, altitude: float = 1.0, eps: float = 1e-6,
+                       heading: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Continuous (A, B) of a MuJoCo vehicle at level hover, thesis state order, wrench inputs about m g.
 
     Args:
         model: compiled world (vehicle and floor); copied, not modified.
         altitude: hover height of the centre of mass, m (high enough for no contact).
         eps: finite-difference perturbation.
+        heading: yaw of the hover, rad. At any yaw, level, MuJoCo's body-frame rotation tangent and body rates are
+            the Euler-angle deviations and rates to first order, so the same permutation applies.
     """
     m = copy.deepcopy(model)
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
@@ -37,7 +40,7 @@ def mujoco_hover_model(model: mujoco.MjModel, altitude: float = 1.0, eps: float 
     d = mujoco.MjData(m)
     body = vehicle_body_id(m)
     qadr = m.jnt_qposadr[m.body_jntadr[body]]
-    d.qpos[qadr:qadr + 7] = [0.0, 0.0, altitude, 1.0, 0.0, 0.0, 0.0]
+    d.qpos[qadr:qadr + 7] = [0.0, 0.0, altitude, np.cos(heading / 2), 0.0, 0.0, np.sin(heading / 2)]
     d.ctrl[:4] = params.hover_rotor_thrust
     mujoco.mj_forward(m, d)
     if d.ncon:

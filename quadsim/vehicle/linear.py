@@ -69,11 +69,15 @@ class LinearModel:
         return np.array([S.STATE_NAMES.index(n) for n in self.states])
 
 
-def hover_model(params: VehicleParams) -> LinearModel:
+def hover_model(params: VehicleParams, heading: float = 0.0) -> LinearModel:
     """Continuous hover linearization of the thesis's nonlinear model (Eq. 2.47-2.48, signs fixed).
 
     ``xddot = g theta``, ``yddot = -g phi``, ``zddot = dT / m``, and each Euler angle's second derivative is the
     matching torque over its principal inertia. Inputs [T, tau_x, tau_y, tau_z] about u_op = [m g, 0, 0, 0].
+
+    ``heading`` (rad) is the yaw of the operating point: the tilt (theta, -phi), taken in the vehicle's heading
+    frame, accelerates the vehicle along that frame's axes, so ``[xddot, yddot] = g Rz(heading) [theta, -phi]``
+    (the model at any heading is the heading-0 model in rotated coordinates, ``quadsim.vehicle.heading``).
     """
     g, m = params.gravity, params.mass
     Jx, Jy, Jz = params.inertia
@@ -81,16 +85,23 @@ def hover_model(params: VehicleParams) -> LinearModel:
     for pos, vel in ((S.X, S.XDOT), (S.Y, S.YDOT), (S.Z, S.ZDOT), (S.PHI, S.PHIDOT), (S.THETA, S.THETADOT),
                      (S.PSI, S.PSIDOT)):
         A[pos, vel] = 1.0
-    A[S.XDOT, S.THETA] = g
-    A[S.YDOT, S.PHI] = -g
+    if heading == 0.0:  # the thesis's Eq. 2.47, entry for entry
+        A[S.XDOT, S.THETA] = g
+        A[S.YDOT, S.PHI] = -g
+    else:
+        c, s = np.cos(heading), np.sin(heading)
+        A[S.XDOT, S.THETA], A[S.XDOT, S.PHI] = g * c, g * s
+        A[S.YDOT, S.THETA], A[S.YDOT, S.PHI] = g * s, -g * c
     B = np.zeros((S.NX, S.NU))
     B[S.ZDOT, 0] = 1.0 / m
     B[S.PHIDOT, 1] = 1.0 / Jx
     B[S.THETADOT, 2] = 1.0 / Jy
     B[S.PSIDOT, 3] = 1.0 / Jz
+    x_op = np.zeros(S.NX)
+    x_op[S.PSI] = heading
     return LinearModel(
         A=A, B=B, C=np.eye(S.NX), dt=0.0,
-        x_op=np.zeros(S.NX), u_op=np.array([params.hover_thrust, 0.0, 0.0, 0.0]),
+        x_op=x_op, u_op=np.array([params.hover_thrust, 0.0, 0.0, 0.0]),
         states=S.STATE_NAMES, inputs=S.INPUT_NAMES, outputs=S.STATE_NAMES,
     )
 

@@ -35,11 +35,6 @@ AXIS_INDEX = {"x": X, "y": Y, "z": Z, "phi": PHI, "theta": THETA, "psi": PSI}
 """State index of each axis's value; its rate is the next index."""
 
 
-def wrap_angle(a: float) -> float:
-    """Angle wrapped into [-pi, pi) (rad)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def quat_to_euler(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
     """ZYX Euler angles (phi, theta, psi) in rad of the body-to-world rotation given by a unit quaternion.
 
