@@ -61,7 +61,7 @@ def rows(controllers=None) -> list[dict]:
     """One row per (flight, controller): position RMSE (m) per law, or the status where a flight did not complete."""
     out = []
     for name, scenario in flights().items():
-        for controller in controllers or [e.name for e in registry.REGISTRY]:
+        for controller in controllers or [e.name for e in registry.BUILT_IN]:
             row = {"flight": name, "controller": controller}
             for law, options in LAWS.items():
                 run = fly(prepare_flight(scenario, controller=controller, plant="mujoco", options=options))

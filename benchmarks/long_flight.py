@@ -33,7 +33,7 @@ def main() -> None:
     start = time.perf_counter()
     flight = prepare_flight(scenario, controller="model3", plant="mujoco")
     with tempfile.TemporaryDirectory() as out:
-        outputs = RunOutputs(Path(out), flight, record=not args.no_recording)
+        outputs = RunOutputs.for_flight(Path(out), flight, record=not args.no_recording)
         run = fly(flight, on_block=outputs.on_block)
         metrics, written = outputs.finish(run)
         size = sum(p.stat().st_size for p in written) / 1e6

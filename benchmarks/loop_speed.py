@@ -20,10 +20,18 @@ import time
 import mujoco
 import numpy as np
 
-from quadsim.controllers import registry
 from quadsim.scenario import load_scenario
-from quadsim.sim.flight import prepare_flight
-from quadsim.sim.loop import fly
+
+try:
+    from quadsim.controllers import registry
+    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
+except ImportError:  # quadsim 0.1's layout, for benchmarks/revisions.py
+    from controllers import registry
+    from quadsim.flight import prepare_flight
+    from quadsim.sim import fly
+
+CONTROLLERS = [e.name for e in getattr(registry, "BUILT_IN", None) or registry.REGISTRY]
 
 PEERS = [
     ("gym-pybullet-drones, one drone (its README)", "15-21x"),
@@ -62,15 +70,18 @@ def end_to_end(*args: str) -> float:
 
 
 def main() -> None:
+    quick = "--quick" in sys.argv  # section 1 only
     scenario = load_scenario("thesis")
     print(f"{platform.machine()}, Python {platform.python_version()}, mujoco {mujoco.__version__}")
     ratio, loop_us, bare_us = overhead_ratio(scenario)
     print(f"\n1. model 3, thesis flight, MuJoCo: {loop_us:.1f} us per 10 ms sample against {bare_us:.1f} us of bare "
           f"mj_step (5 physics steps): overhead ratio {ratio:.2f}; MuJoCo alone: {1e4 / bare_us:.0f}x real time")
+    if quick:
+        return
     print("\n2. real-time factor on the thesis flight (100 s simulated)")
     plants = ["linear", "nonlinear", "mujoco"]
     print(f"{'controller':<12}" + "".join(f"{p:>12}" for p in plants))
-    for entry in registry.REGISTRY:
+    for entry in registry.BUILT_IN:
         factors = [100.0 / fly(prepare_flight(scenario, controller=entry.name, plant=p)).wall_time_s for p in plants]
         print(f"{entry.name:<12}" + "".join(f"{f:>11.0f}x" for f in factors))
     print("\n3. quadsim compare thesis (7 controllers x 3 plants, 2100 s simulated), end to end")

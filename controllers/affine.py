@@ -18,6 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from quadsim.controllers.base import Controller
 from quadsim.controllers.frame import LawFrame
 from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import (
@@ -35,7 +36,7 @@ Feedforward = Callable[[Projection, np.ndarray, np.ndarray], np.ndarray]
 world-form reference states X (M', 12) and wrenches U (M', 4) (rows beyond M are the preview)."""
 
 
-class AffineLaw:
+class AffineLaw(Controller):
     """``u_j = a_j + cos(psi_h) b_j + sin(psi_h) d_j - K h(psi_h) z(y)``, with a wrapped yaw error.
 
     Args:
@@ -43,9 +44,6 @@ class AffineLaw:
         free: state indices the law does not regulate (their error is set to zero before any rotation).
         frame: the law's frame; pair: the vehicle's roll/pitch torque vector (``quadsim.vehicle.heading``).
     """
-
-    preview = 0
-    estimate = None
 
     def __init__(self, K: np.ndarray, free: np.ndarray, frame: LawFrame, pair: WrenchPair):
         self.frame, self.pair = frame, pair
@@ -89,12 +87,13 @@ class AffineLaw:
     def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
         frame = self.frame
         own = y.item(S.PSI)
+        # ndarray.dot, not @: for these small arrays the matmul ufunc costs about 0.4 us more per call
         if not frame.enabled:
-            u = self._a[j] - self.K_tracking @ y
+            u = self._a[j] - self.K_tracking.dot(y)
         elif frame.measured:
             cs = self._cs
             cs[1], cs[2] = math.cos(own), math.sin(own)
-            u = cs @ (self._abd[j] - self._K_stack @ y).reshape(3, 4)
+            u = cs.dot((self._abd[j] - self._K_stack.dot(y)).reshape(3, 4))
         else:
             yh = self._yh
             yh[:] = y
@@ -111,6 +110,3 @@ class AffineLaw:
         if not -math.pi <= e < math.pi:  # the fold assumed y's yaw within pi of the reference's
             u += self._k_psi * (e - yaw_difference(e, 0.0))
         return u
-
-    def stats(self) -> dict[str, float]:
-        return {}

@@ -1,20 +1,28 @@
-"""What every controller is given and what it must provide.
+"""The controller contract: what a controller is given, what it returns, and when.
 
-A controller is designed once, at construction, from a ``DesignContext``: the nominal vehicle's parameters (from
-which it derives its design model with ``quadsim.vehicle.linear``), its update rate, which state entries are free, the
-scenario's measurement-noise levels and its own options. It never sees MuJoCo.
+A controller is a ``Controller`` (subclass it and implement ``update``; everything else has a default), built
+once before take-off by a *factory*: a callable taking a ``DesignContext`` (the nominal vehicle's parameters, the
+control rate, the free state entries, the scenario's sensor noise and the controller's validated options) and
+returning the controller. A class whose ``__init__`` takes the context is such a factory. Built-in factories live
+in ``quadsim.controllers.registry``; a plugin registers its own (entry points, or an import path such as
+``mypkg.ctrl:make_pd``). Controllers never see MuJoCo, only the derived models of ``quadsim.vehicle``.
 
-The reference of a flight is known before take-off, so a controller is given all of it, sampled at its own
-period, in ``reset(x0, reference)``: it may precompute whatever depends only on the reference (the static laws
-fold their feed-forward into three vectors per update, ``quadsim.controllers.affine``). At the j-th control
-update the loop calls ``update(j, t, y)`` with the (noisy) measured 12-state; rows j .. j + preview of the reference are "now" and the
-preview. It returns the body wrench [T, tau_x, tau_y, tau_z] (N, N m); the mixer turns it into rotor thrusts.
+Timing: ``reset(x0, reference)`` is called once, before the first update, with the believed initial state and the
+whole reference sampled at the control period (``ReferenceSamples``; row j is update j, plus ``preview`` rows
+beyond the end). Then at every control update j (time t = j / rate_hz) the loop calls ``update(j, t, y)`` with the
+measured 12-state y (noise included; read only) and holds what it returns until the next update: a body wrench
+``[T, tau_x, tau_y, tau_z]`` (N, N m, thrust along body z, torques about the body axes), which the mixer turns
+into rotor thrusts, or with ``command = "thrusts"`` the four rotor thrusts (N) directly. The first command is
+checked: a shape other than (4,) or a non-finite value is an error that names the controller.
+
+Frames and units: the thesis state ``[x, xdot, y, ydot, z, zdot, phi, phidot, theta, thetadot, psi, psidot]``
+(m, m/s, rad, rad/s; world frame z up, ZYX Euler angles; ``quadsim.vehicle.state``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple, Protocol
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -75,24 +83,39 @@ class DesignContext:
         return 1.0 / self.rate_hz
 
 
-class Controller(Protocol):
-    """The protocol the simulation loop drives."""
+class Controller:
+    """Base class of every controller; only ``update`` must be written.
 
-    rate_hz: float
-    preview: int
-    """How many reference samples beyond the current one ``update`` reads."""
-    estimate: np.ndarray | None
-    """The controller's latest full-state estimate (12), or None if it uses the measurement as is."""
-    # optional: ``fallbacks: int``, how many of its updates so far used a fallback command (the MPC)
+    Attributes (class-level defaults; set them on the instance or the class):
+        command: ``"wrench"`` (default: [T, tau_x, tau_y, tau_z] in N and N m, through the mixer) or ``"thrusts"``
+            (the four rotor thrusts in N, clipped to the rotors' limits).
+        preview: how many reference rows beyond the current one ``update`` reads (0).
+        estimate: the latest full-state estimate (12,), or None if the controller uses the measurement as is; when
+            it is an array at ``reset``, the loop records it at every sample.
+        fallbacks: how many updates so far used a fallback command (0; the MPC counts its failed solves).
+        default_rate_hz: the control rate when neither the scenario nor the command line sets one (100 Hz).
+        continuous: designed in continuous time (the loop warns when the rate is slow for its closed loop, which
+            it reads from a (4, 12) gain ``K`` if there is one).
+    """
+
+    command: str = "wrench"
+    preview: int = 0
+    estimate: np.ndarray | None = None
+    fallbacks: int = 0
+    default_rate_hz: float = 100.0
+    continuous: bool = False
 
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
-        """Start of a flight at (believed) state x0, with the whole reference."""
+        """Start of a flight at the believed state x0 (12,) with the whole reference (kept as ``self.reference``)."""
+        self.reference = reference
 
     def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
-        """The wrench to hold until the next update, from the measurement y (12, read only) at time t (s)."""
+        """The command to hold until the next update, from the measurement y (12,) at update j, time t (s)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement update(j, t, y)")
 
     def stats(self) -> dict[str, float]:
-        """Counters for metrics (e.g. ``mpc_fallbacks``); empty for most controllers."""
+        """Counters for metrics.json (e.g. ``mpc_fallbacks``); none by default."""
+        return {}
 
 
 def tracking_error(y: np.ndarray, x_ref: np.ndarray, free: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ import numpy as np
 import scipy.linalg
 from pydantic import Field
 
-from quadsim.controllers.base import DesignContext, ReferenceSamples
+from quadsim.controllers.base import Controller, DesignContext, ReferenceSamples
 from quadsim.controllers.design import DesignOptions, Positive, dlqr
 from quadsim.controllers.lqr import StateFeedback
 from quadsim.errors import DesignError
@@ -173,14 +173,12 @@ def measurement_model(ctx: DesignContext, channels, min_std: float) -> tuple[np.
     return measured, np.diag(std**2)
 
 
-class KalmanLQR:
+class KalmanLQR(Controller):
     """DLQR on the posterior estimate of a steady-state Kalman filter (thesis model 5).
 
     Attributes:
         K: (4, 12) DLQR gain; kf: the filter.
     """
-
-    preview = 0
 
     def __init__(self, ctx: DesignContext):
         opts: KalmanOptions = ctx.options
@@ -206,9 +204,6 @@ class KalmanLQR:
         u = self.law.update(j, t, self.kf.correct(y)[:S.NX])
         self.kf.predict(u)
         return u
-
-    def stats(self) -> dict[str, float]:
-        return {}
 
 
 def make_model5(ctx: DesignContext) -> KalmanLQR:

@@ -26,7 +26,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, field_validator
 
-from quadsim.controllers.base import DesignContext, ReferenceSamples, tracking_error
+from quadsim.controllers.base import Controller, DesignContext, ReferenceSamples, tracking_error
 from quadsim.controllers.design import DesignOptions, Positive, dlqr
 from quadsim.controllers.frame import law_frame
 from quadsim.controllers.kalman import Channel, KalmanFilter, measurement_model, process_noise
@@ -108,7 +108,7 @@ def target_shift(A: np.ndarray, B: np.ndarray, E: np.ndarray) -> np.ndarray:
     return np.linalg.solve(K, rhs)
 
 
-class ConstrainedMPC:
+class ConstrainedMPC(Controller):
     """Offset-free MPC with rotor-thrust and tilt constraints (module docstring).
 
     Attributes:

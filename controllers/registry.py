@@ -1,52 +1,80 @@
-"""The controllers quadsim can fly, by name: the only place a string picks a controller class.
+"""The controllers quadsim can fly, by name: the only place a string picks a controller.
 
-Each entry names its factory, its options model (validated from the scenario's ``[controller]`` table and the
-command line), its default update rate and a one-line summary for ``quadsim controllers``.
+Three sources, looked up in this order:
+
+* an **import path** ``module:attribute`` (``mypkg.ctrl:make_pd``), imported on use;
+* the **built-ins** (models 1-6 and the MPC) and their aliases;
+* **plugins**: installed distributions that declare an entry point in the group ``quadsim.controllers``
+  (``pd = "mypkg.ctrl:make_pd"`` in their pyproject's ``[project.entry-points."quadsim.controllers"]``), found in
+  every process that looks them up, pool and Dask workers included.
+
+Names and aliases match without regard to case. What is registered is a *factory* (``controllers.base``): a
+callable taking a ``DesignContext`` and returning a ``Controller``, optionally carrying, as attributes, ``options``
+(a pydantic model or a dataclass of its options; none if absent), ``default_rate_hz`` (Hz, default 100),
+``summary`` (one line; default its docstring's first line), ``aliases`` and ``continuous``. Options are validated
+like the built-ins' (unknown keys refused with a "did you mean", values checked by the model), and a design that
+cannot be computed is refused with its reason, before any flight.
 """
 
 from __future__ import annotations
 
-import difflib
+import dataclasses
+import functools
+import importlib
+import math
+import typing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
-from pydantic import BaseModel, ValidationError
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
 from quadsim.controllers import cascade, kalman, lqr, mpc, rhc
 from quadsim.controllers.base import Controller, DesignContext
 from quadsim.controllers.design import DesignOptions
 from quadsim.errors import DesignError, UserError
-from quadsim.validation import describe_error
+from quadsim.validation import describe_error, did_you_mean
+
+ENTRY_POINT_GROUP = "quadsim.controllers"
+"""The entry-point group a distribution declares its controllers in."""
 
 
 @dataclass(frozen=True)
 class ControllerEntry:
-    """A registered controller.
+    """A controller quadsim can fly.
 
     Attributes:
-        name: the name used on the command line and in scenarios.
+        name: the name used on the command line and in scenarios (for an import path, the path itself).
         factory: builds the controller from a DesignContext whose ``options`` is an instance of ``options``.
-        options: pydantic model of the controller's options (unknown keys are refused).
+        options: pydantic model or dataclass of the controller's options, or None when it takes none.
         default_rate_hz: update rate when neither the scenario nor the command line sets one.
         summary: one line for listings.
         aliases: other accepted names.
         continuous: designed in continuous time (its rate must be fast against its closed-loop modes).
+        source: ``built-in``, ``plugin <distribution>`` or ``import path``.
     """
 
     name: str
     factory: Callable[[DesignContext], Controller]
-    options: type[BaseModel]
+    options: type | None
     default_rate_hz: float
     summary: str
     aliases: tuple[str, ...] = ()
     continuous: bool = False
+    source: str = "built-in"
+
+    def matches(self, name: str) -> bool:
+        """Whether ``name`` is this entry's name or one of its aliases, without regard to case."""
+        folded = name.casefold()
+        return folded == self.name.casefold() or any(folded == a.casefold() for a in self.aliases)
 
 
 THESIS_TS_HZ = 10.0
 """The thesis's sample period for its discrete models, Ts = 0.1 s."""
 
-REGISTRY: tuple[ControllerEntry, ...] = (
+BUILT_IN: tuple[ControllerEntry, ...] = (
     ControllerEntry("model1", cascade.make_model1, DesignOptions, 100.0,
                     "thesis model 1: continuous LQR on x-y, z and attitude, cascaded", ("cascade-3",), True),
     ControllerEntry("model2", cascade.make_model2, DesignOptions, 100.0,
@@ -64,33 +92,164 @@ REGISTRY: tuple[ControllerEntry, ...] = (
 )
 
 
+def entry_for(factory: Any, name: str, source: str) -> ControllerEntry:
+    """The entry of a factory, its metadata read from its attributes (module docstring); UserError if malformed."""
+    if not callable(factory):
+        raise UserError(f"controller {name!r} ({source}) is {factory!r}, not a factory (a callable taking a "
+                        "DesignContext, such as a Controller subclass)")
+    options = getattr(factory, "options", None)
+    if options is not None and not (isinstance(options, type) and (issubclass(options, BaseModel)
+                                                                    or dataclasses.is_dataclass(options))):
+        raise UserError(f"controller {name!r} ({source}): its options must be a pydantic model or a dataclass, "
+                        f"got {options!r}")
+    rate = getattr(factory, "default_rate_hz", 100.0)
+    if not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
+        raise UserError(f"controller {name!r} ({source}): default_rate_hz must be a positive number, got {rate!r}")
+    doc = (getattr(factory, "__doc__", None) or "").strip().splitlines()
+    summary = str(getattr(factory, "summary", None) or (doc[0] if doc else name))
+    aliases = tuple(str(a) for a in getattr(factory, "aliases", ()))
+    return ControllerEntry(name, factory, options, float(rate), summary, aliases,
+                           bool(getattr(factory, "continuous", False)), source)
+
+
+@functools.cache
+def _plugin_points() -> tuple[EntryPoint, ...]:
+    """The installed entry points of the group, once per process."""
+    return tuple(entry_points(group=ENTRY_POINT_GROUP))
+
+
+@functools.cache
+def _load_plugin(point: EntryPoint) -> ControllerEntry:
+    dist = getattr(point, "dist", None)
+    source = f"plugin {dist.name}" if dist is not None else "plugin"
+    try:
+        factory = point.load()
+    except Exception as exc:  # a broken plugin is reported with its name, not as a traceback
+        raise UserError(f"controller plugin {point.name!r} ({point.value}) failed to load: "
+                        f"{type(exc).__name__}: {exc}") from exc
+    return entry_for(factory, point.name, source)
+
+
+def plugins() -> list[ControllerEntry | UserError]:
+    """The installed plugins' entries (a plugin that cannot be loaded is its UserError), built-in names excluded."""
+    out: list[ControllerEntry | UserError] = []
+    for point in _plugin_points():
+        if any(e.matches(point.name) for e in BUILT_IN):
+            continue  # a built-in's name: the built-in is what that name flies
+        try:
+            out.append(_load_plugin(point))
+        except UserError as exc:
+            out.append(exc)
+    return out
+
+
+def entries() -> list[ControllerEntry]:
+    """Every controller by name: the built-ins, then the plugins that load."""
+    return list(BUILT_IN) + [p for p in plugins() if isinstance(p, ControllerEntry)]
+
+
 def names() -> list[str]:
-    return [e.name for e in REGISTRY]
+    """The names of ``entries()``, built-ins first."""
+    return [e.name for e in entries()]
 
 
 def lookup(name: str) -> ControllerEntry:
-    """The entry for a name or alias; ``UserError`` with a suggestion for an unknown one."""
-    for entry in REGISTRY:
-        if name == entry.name or name in entry.aliases:
+    """The entry for a name, an alias or an import path; ``UserError`` with a suggestion for an unknown one."""
+    if ":" in name:
+        return _import_path(name)
+    for entry in BUILT_IN:
+        if entry.matches(name):
             return entry
-    known = names() + [a for e in REGISTRY for a in e.aliases]
-    hint = difflib.get_close_matches(name, known, n=1)
-    suggestion = f" (did you mean {hint[0]!r}?)" if hint else ""
-    raise UserError(f"unknown controller {name!r}{suggestion}; available: {', '.join(names())}")
+    for point in _plugin_points():
+        if point.name.casefold() == name.casefold():
+            return _load_plugin(point)
+    known = entries()
+    for entry in known:
+        if entry.matches(name):
+            return entry
+    spellings = [s for e in known for s in (e.name, *e.aliases)]
+    listing = ", ".join(e.name + (f" ({', '.join(e.aliases)})" if e.aliases else "") for e in known)
+    raise UserError(f"unknown controller {name!r}{did_you_mean(name, spellings)}; available: {listing}; or an "
+                    "import path module:factory")
 
 
-def parse_options(entry: ControllerEntry, options: Mapping[str, Any], where: str, prefix: str) -> BaseModel:
+def _import_path(path: str) -> ControllerEntry:
+    module_name, _, attribute = path.partition(":")
+    if not module_name or not attribute:
+        raise UserError(f"controller {path!r}: an import path is module:factory, e.g. mypkg.ctrl:make_pd")
+    try:
+        target: Any = importlib.import_module(module_name)
+    except Exception as exc:
+        raise UserError(f"controller {path!r}: cannot import {module_name!r} ({type(exc).__name__}: {exc})") from exc
+    for part in attribute.split("."):
+        if not hasattr(target, part):
+            raise UserError(f"controller {path!r}: {module_name} has no attribute {attribute!r}")
+        target = getattr(target, part)
+    return entry_for(target, path, "import path")
+
+
+def parse_options(entry: ControllerEntry, options: Mapping[str, Any], where: str, prefix: str) -> Any:
     """Validate a controller's options; errors name ``where`` (the file, or --option) and ``prefix`` + the key."""
+    options = dict(options)
+    model = entry.options
+    if model is None:
+        if options:
+            key = next(iter(options))
+            raise UserError(f"{where}: {prefix}{key}: unknown key ({entry.name} takes no options)")
+        return None
+    schema = model if issubclass(model, BaseModel) else _dataclass_schema(model)
+    fields = list(schema.model_fields)
+    for key in options:
+        if key not in fields:
+            raise UserError(f"{where}: {prefix}{key}: unknown key"
+                            f"{did_you_mean(key, fields) or f' (expected one of: {chr(44).join(fields)})'}")
     try:
-        return entry.options.model_validate(dict(options))
+        value = schema.model_validate(options)
     except ValidationError as exc:
-        raise UserError(f"{where}: {prefix}{describe_error(exc, entry.options)}") from None
+        raise UserError(f"{where}: {prefix}{describe_error(exc, schema)}") from None
+    return value if schema is model else model(**dict(value))
 
 
-def build(name: str, ctx: DesignContext, where: str = "controller") -> Controller:
+@functools.cache
+def _dataclass_schema(dc: type) -> type[BaseModel]:
+    """A pydantic model of a dataclass's fields, validated as strictly as the built-ins' options (types exact,
+    numbers finite, unknown keys refused)."""
+    hints = typing.get_type_hints(dc)
+    fields = {}
+    for f in dataclasses.fields(dc):
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = Field(default_factory=f.default_factory)
+        else:
+            default = ...
+        fields[f.name] = (hints.get(f.name, Any), default)
+    config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
+    return create_model(f"{dc.__name__}Schema", __config__=config, **fields)
+
+
+DESIGN_FAILURES = (DesignError, ArithmeticError, ValueError, np.linalg.LinAlgError)
+"""What a built-in design raises when its options make it uncomputable (a plugin's factory may raise anything)."""
+
+
+def build(entry: ControllerEntry, ctx: DesignContext, where: str = "controller") -> Controller:
     """Design a controller; a design that cannot be computed is a ``UserError`` saying why."""
-    entry = lookup(name)
     try:
-        return entry.factory(ctx)
-    except DesignError as exc:
-        raise UserError(f"{where}: controller {entry.name}: design failed: {exc}") from None
+        controller = entry.factory(ctx)
+    except KeyboardInterrupt:
+        raise
+    except DESIGN_FAILURES as exc:
+        raise UserError(f"{where}: controller {entry.name}: design failed: {_reason(exc)}") from exc
+    except Exception as exc:
+        if entry.source == "built-in":
+            raise  # a bug of ours: its traceback is what is needed
+        raise UserError(f"{where}: controller {entry.name}: its factory raised {type(exc).__name__}: {exc}") from exc
+    if not callable(getattr(controller, "update", None)):
+        raise UserError(f"{where}: controller {entry.name}: its factory returned {controller!r}, which has no "
+                        "update(j, t, y)")
+    return controller
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc) or type(exc).__name__
+    return text if isinstance(exc, DesignError) else f"{type(exc).__name__}: {text}"

@@ -143,7 +143,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     for warning in flight.warnings:
         print(f"quadsim: warning: {warning}", file=sys.stderr)
     out = _out_dir(args, f"{scenario.title}-{flight.controller_name}-{flight.plant.kind}")
-    outputs = RunOutputs(out, flight, record=not args.no_recording)
+    outputs = RunOutputs.for_flight(out, flight, record=not args.no_recording)
     viewer = LiveViewer(flight.plant.model, flight.plant.data, flight.sample_dt) if args.viewer else None
     bar = _progress_bar(flight.n_samples, f"{flight.controller_name} on {flight.plant.kind}")
     last = [0]
@@ -321,10 +321,15 @@ def _first_comment(path: Path) -> str:
 def cmd_controllers(args: argparse.Namespace) -> int:
     from quadsim.controllers import registry
 
-    width = max(len(e.name) for e in registry.REGISTRY)
-    for e in registry.REGISTRY:
+    listed = list(registry.BUILT_IN) + registry.plugins()
+    width = max(len(e.name) for e in listed if isinstance(e, registry.ControllerEntry))
+    for e in listed:
+        if isinstance(e, UserError):  # a plugin that does not load is listed with the reason
+            print(f"quadsim: warning: {e}", file=sys.stderr)
+            continue
         aliases = f" (also: {', '.join(e.aliases)})" if e.aliases else ""
-        print(f"{e.name:<{width}}  {e.summary}, {e.default_rate_hz:g} Hz by default{aliases}")
+        origin = "" if e.source == "built-in" else f" [{e.source}]"
+        print(f"{e.name:<{width}}  {e.summary}, {e.default_rate_hz:g} Hz by default{aliases}{origin}")
     return 0
 
 
@@ -345,7 +350,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", parents=[common], help="fly one scenario with one controller")
     run.add_argument("scenario", help="scenario file or shipped scenario name (see 'quadsim scenarios')")
-    run.add_argument("--controller", help="controller name (default: the scenario's; see 'quadsim controllers')")
+    run.add_argument("--controller", help="controller name, alias or import path module:factory (default: the "
+                     "scenario's; see 'quadsim controllers')")
     run.add_argument("--plant", choices=("mujoco", "nonlinear", "linear"), help="plant (default: the scenario's)")
     run.add_argument("--viewer", action="store_true", help="watch live in MuJoCo's viewer (needs a display)")
     run.set_defaults(func=cmd_run)

@@ -25,6 +25,11 @@ class DesignError(ValueError):
     """A controller design that cannot be computed; the message says why."""
 
 
+class ControllerError(UserError):
+    """A controller that broke its contract (``quadsim.controllers.base``): it raised, or returned something other
+    than four finite numbers at its first update. The message names the controller and the update."""
+
+
 class PlantFault(Exception):
     """Raised by a plant when the flight cannot go on; carries the status and a one-line reason."""
 

@@ -7,7 +7,6 @@ validation failure becomes one ``UserError`` line naming the file, the key and w
 
 from __future__ import annotations
 
-import difflib
 import math
 import tomllib
 from pathlib import Path
@@ -17,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from quadsim.errors import UserError
 from quadsim.resources import scenarios_dir
-from quadsim.validation import describe_error
+from quadsim.validation import describe_error, did_you_mean
 
 _STRICT = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -273,9 +272,8 @@ def resolve_scenario(name_or_path: str) -> Path:
     shipped = available_scenarios()
     if name_or_path in shipped:
         return shipped[name_or_path]
-    hint = difflib.get_close_matches(name_or_path, shipped, n=1)
-    suggestion = f" (did you mean {hint[0]!r}?)" if hint else ""
-    raise UserError(f"unknown scenario {name_or_path!r}{suggestion}; shipped: {', '.join(shipped)}")
+    raise UserError(f"unknown scenario {name_or_path!r}{did_you_mean(name_or_path, shipped)}; shipped: "
+                    f"{', '.join(shipped)}")
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

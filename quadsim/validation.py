@@ -12,7 +12,18 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 
-def describe_error(exc: ValidationError, root: type[BaseModel]) -> str:
+def did_you_mean(name: str, choices, cutoff: float = 0.6) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``choices`` to a misspelt ``name`` (case aside), else ``""``.
+
+    The one place a suggestion is made, for keys, choices, controllers, scenarios and sweep parameters alike.
+    """
+    choices = [str(c) for c in choices]
+    folded = {c.casefold(): c for c in choices}
+    hint = difflib.get_close_matches(str(name).casefold(), list(folded), n=1, cutoff=cutoff)
+    return f" (did you mean {folded[hint[0]]!r}?)" if hint else ""
+
+
+def describe_error(exc: ValidationError, root: type[BaseModel] | None) -> str:
     """One line for the first error of a pydantic validation: ``key: what was expected``."""
     errors = exc.errors(include_url=False)
     err = errors[0]
@@ -21,15 +32,14 @@ def describe_error(exc: ValidationError, root: type[BaseModel]) -> str:
     kind, given = err["type"], err.get("input")
     if kind == "extra_forbidden":
         known = _fields_at(root, loc[:-1])
-        hint = difflib.get_close_matches(str(loc[-1]), known, n=1)
-        expected = f"did you mean {hint[0]!r}?" if hint else f"expected one of: {', '.join(known)}"
-        text = f"unknown key ({expected})"
+        hint = did_you_mean(str(loc[-1]), known)
+        text = "unknown key" + (hint or f" (expected one of: {', '.join(known)})")
     elif kind == "missing":
         text = "required key is missing"
     elif kind == "literal_error":
         choices = err.get("ctx", {}).get("expected", "")
-        hint = difflib.get_close_matches(str(given), [c.strip(" '") for c in choices.replace(" or ", ",").split(",")], n=1)
-        text = f"expected {choices}, got {given!r}" + (f" (did you mean {hint[0]!r}?)" if hint else "")
+        options = [c.strip(" '") for c in choices.replace(" or ", ",").split(",")]
+        text = f"expected {choices}, got {given!r}" + did_you_mean(str(given), options)
     elif kind == "value_error":
         text = str(err.get("ctx", {}).get("error", err["msg"]))
     elif kind in ("model_type", "dict_type"):

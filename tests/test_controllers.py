@@ -58,7 +58,7 @@ def test_model5_filter_gain_equals_python_control_dlqe(params):
 
 
 def test_every_registered_design_is_stable_on_its_design_model(params):
-    for entry in registry.REGISTRY:
+    for entry in registry.BUILT_IN:
         c = entry.factory(ctx(params, entry.default_rate_hz, entry.options()))
         if entry.name == "mpc":  # its unconstrained law: the preview law of its own QP data
             p = c.problem

@@ -32,7 +32,7 @@ from quadsim.vehicle.heading import (
 )
 from quadsim.vehicle.linear import hover_model
 
-CONTROLLERS = [e.name for e in registry.REGISTRY]
+CONTROLLERS = [e.name for e in registry.BUILT_IN]
 
 
 def test_yaw_differences_wrap_into_half_open_interval():

@@ -12,7 +12,6 @@ an interrupted sweep keeps them, and ``--resume`` flies only what is missing.
 from __future__ import annotations
 
 import csv
-import difflib
 import hashlib
 import itertools
 import json
@@ -27,7 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from quadsim.errors import UserError
 from quadsim.scenario import Scenario, load_scenario
-from quadsim.validation import describe_error
+from quadsim.validation import describe_error, did_you_mean
 
 VARIABLE = {
     "plant.mass_scale": 1, "plant.inertia_scale": 1, "plant.thrust_scale": 1, "plant.motor_tau": 1,
@@ -85,8 +84,8 @@ class SweepSpec(BaseModel):
     def _known_parameters(self) -> "SweepSpec":
         for key in self.vary:
             if key not in VARIABLE:
-                hint = difflib.get_close_matches(key, VARIABLE, n=1)
-                raise ValueError(f"vary: cannot vary {key!r}" + (f" (did you mean {hint[0]!r}?)" if hint else
+                hint = did_you_mean(key, VARIABLE)
+                raise ValueError(f"vary: cannot vary {key!r}" + (hint if hint else
                                                                  f"; it can vary {', '.join(VARIABLE)}"))
         return self
 
@@ -324,15 +323,15 @@ def summarize(rows: list[dict[str, Any]], controllers: list[str]) -> list[dict[s
 
 
 def summary_table(summary: list[dict[str, Any]]) -> str:
+    from quadsim.outputs.report import text_table
+
     head = ["controller", "runs", "success", "RMSE median [m]", "RMSE p95 [m]", "worst [m]", "crashed", "diverged",
             "error"]
     fmt = lambda v: "-" if v != v else f"{v:.3g}"
     body = [[s["controller"], str(s["runs"]), f"{100 * s['success_rate']:.0f}%", fmt(s["rmse_median_m"]),
              fmt(s["rmse_p95_m"]), fmt(s["rmse_worst_m"]), str(s["crashed"]), str(s["diverged"]), str(s["error"])]
             for s in summary]
-    widths = [max(len(r[i]) for r in [head] + body) for i in range(len(head))]
-    line = lambda r: "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
-    return "\n".join([line(head), "  ".join("-" * w for w in widths)] + [line(r) for r in body])
+    return text_table(head, body)
 
 
 @dataclass(frozen=True)

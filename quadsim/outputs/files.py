@@ -41,19 +41,41 @@ class _StreamedRecording:
 
 
 class RunOutputs:
-    """Artifacts of one flight in ``out_dir``; ``on_block`` streams the recording during the flight."""
+    """Artifacts of one flight in ``out_dir``; ``on_block`` streams the recording during the flight.
 
-    def __init__(self, out_dir: Path, flight: Flight, record: bool = True):
+    Args:
+        out_dir: the run's folder.
+        title: the recording's name; vehicle, floor_height: what the scene draws; t (K,), x_ref (K, 12) and
+            referenced: the reference over the flight (known before take-off).
+        record: write ``recording.rrd``.
+    """
+
+    def __init__(self, out_dir: Path, title: str, vehicle, floor_height: float, t, x_ref, referenced,
+                 record: bool = True):
         self.out_dir = Path(out_dir)
         self._recording = None
         if record:
             from quadsim.outputs.record import single_run_blueprint
 
-            n, traj = flight.n_samples, flight.trajectory
-            self._recording = _StreamedRecording(self.out_dir / "recording.rrd",
-                                                 f"{flight.scenario.title}: {flight.controller_name} on "
-                                                 f"{flight.plant.kind}", single_run_blueprint(traj.referenced))
-            self._recording.rec.log_scene(flight.params, flight.floor_height, traj.t[:n], traj.x[:n], traj.referenced)
+            self._recording = _StreamedRecording(self.out_dir / "recording.rrd", title,
+                                                 single_run_blueprint(referenced))
+            self._recording.rec.log_scene(vehicle, floor_height, t, x_ref, referenced)
+
+    @classmethod
+    def for_flight(cls, out_dir: Path, flight: Flight, record: bool = True) -> "RunOutputs":
+        """The outputs of a flight about to fly (its recording streamed as it flies)."""
+        n, traj = flight.n_samples, flight.trajectory
+        title = f"{flight.scenario.title}: {flight.controller_name} on {flight.plant.kind}"
+        return cls(out_dir, title, flight.params, flight.floor_height, traj.t[:n], traj.x[:n], traj.referenced, record)
+
+    @classmethod
+    def for_run(cls, out_dir: Path, run: Run, record: bool = True) -> "RunOutputs":
+        """The outputs of a flight already flown (its recording written from the Run)."""
+        outputs = cls(out_dir, f"{run.scenario}: {run.label}", run.vehicle, run.floor_height, run.t, run.x_ref,
+                      run.referenced, record)
+        if outputs.on_block is not None:
+            outputs.on_block(run, 0)
+        return outputs
 
     @property
     def on_block(self):
@@ -79,6 +101,11 @@ class RunOutputs:
         """Drop a recording whose flight never produced a Run (an error in our own code)."""
         if self._recording is not None:
             self._recording.abandon()
+
+
+def write_run(run: Run, out_dir: Path, record: bool = True) -> tuple[dict[str, Any], list[Path]]:
+    """Write a Run's metrics.json, tracking.png and (with ``record``) recording.rrd into ``out_dir``."""
+    return RunOutputs.for_run(out_dir, run, record).finish(run)
 
 
 class CompareOutputs:

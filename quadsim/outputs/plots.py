@@ -17,10 +17,10 @@ from quadsim.outputs.artifacts import atomic_write
 from quadsim.sim.run import Run
 from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import follow
+from quadsim.vehicle.state import UNITS
 
 WIDTH_IN, PANEL_IN, DPI = 12.0, 2.6, 100
 """Figure width and height per panel in inches, and resolution: 1200 px wide, 260 px per panel."""
-UNITS = {"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad"}
 PLANT_STYLES = {"linear": ":", "nonlinear": "--", "mujoco": "-"}
 MAX_POINTS = 20000
 """Most points drawn per curve: longer flights are thinned evenly (the picture is the same, the memory is not)."""

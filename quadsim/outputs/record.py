@@ -52,19 +52,6 @@ def run_prefix(run: Run | None, compare: bool) -> str:
     return f"/runs/{run.controller}/{run.plant}" if compare and run is not None else ""
 
 
-def euler_to_quaternion_xyzw(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """(K, 4) quaternions in rerun's (x, y, z, w) order for ZYX Euler angles (rad), vectorised."""
-    cr, sr = np.cos(phi / 2), np.sin(phi / 2)
-    cp, sp = np.cos(theta / 2), np.sin(theta / 2)
-    cy, sy = np.cos(psi / 2), np.sin(psi / 2)
-    return np.column_stack([
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    ])
-
-
 def single_run_blueprint(referenced: Sequence[str]) -> rrb.Blueprint:
     """3-D view beside time series: position vs reference, attitude, rotor thrusts."""
     pos = [f"/state/{a}" for a in ("x", "y", "z")] + [f"/reference/{a}" for a in ("x", "y", "z") if a in referenced]
@@ -150,7 +137,7 @@ class Recording:
         x = run.x[rows]
         rec.send_columns(f"{prefix}/world/quad", indexes=times, columns=rr.Transform3D.columns(
             translation=x[:, S.POSITION],
-            quaternion=euler_to_quaternion_xyzw(x[:, S.PHI], x[:, S.THETA], x[:, S.PSI])))
+            quaternion=_xyzw(S.euler_to_quat(x[:, S.PHI], x[:, S.THETA], x[:, S.PSI]))))
         origins = np.tile(self._rotor_positions(), (n, 1))
         vectors = np.zeros((n * 4, 3))
         vectors[:, 2] = run.thrust[rows].reshape(-1) * ARROW_M_PER_N
@@ -199,8 +186,8 @@ class Recording:
         self._rec.disconnect()
 
     def _rotor_positions(self) -> np.ndarray:
-        d = self._vehicle.arm
-        return np.array([[-d, 0.0, 0.02], [0.0, d, 0.02], [d, 0.0, 0.02], [0.0, -d, 0.02]])
+        """(4, 3) rotor thrust points in the body frame, m, as the MJCF places them."""
+        return np.array(self._vehicle.rotor_positions)
 
     def _color(self, prefix: str) -> tuple[int, int, int]:
         if prefix not in self._colors:
@@ -228,6 +215,12 @@ class Recording:
             rec.log(f"{prefix}/state/{name}", rr.SeriesLines(names=[f"{label} {name}".strip()], colors=[color]),
                     static=True)
         rec.log(f"{prefix}/wind/force", rr.SeriesLines(names=["wind x", "wind y", "wind z"]), static=True)
+
+
+def _xyzw(wxyz) -> np.ndarray:
+    """(K, 4) quaternions in rerun's (x, y, z, w) order from MuJoCo's and ours (w, x, y, z)."""
+    w, x, y, z = wxyz
+    return np.column_stack([x, y, z, w])
 
 
 def _thin(points: np.ndarray) -> np.ndarray:

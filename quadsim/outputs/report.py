@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-UNITS = {"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad", "position": "m"}
+from quadsim.vehicle.state import UNITS
 
 
 def _num(v: Any, digits: int = 3) -> str:
@@ -35,22 +35,30 @@ def run_summary(m: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def text_table(head: Sequence[str], body: Sequence[Sequence[str]], left: int = 1,
+               break_on: int | None = None) -> str:
+    """A fixed-width text table: the first ``left`` columns left-aligned, the rest right-aligned, a rule under the
+    head; a blank line wherever column ``break_on`` changes (grouping rows)."""
+    widths = [max(len(str(r[i])) for r in [head, *body]) for i in range(len(head))]
+
+    def line(r) -> str:
+        return "  ".join(str(c).ljust(w) if i < left else str(c).rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
+
+    lines = [line(head), "  ".join("-" * w for w in widths)]
+    previous = None
+    for r in body:
+        if break_on is not None and previous is not None and r[break_on] != previous:
+            lines.append("")
+        lines.append(line(r))
+        previous = r[break_on] if break_on is not None else None
+    return "\n".join(lines)
+
+
 def compare_table(rows: Sequence[dict[str, Any]], axes: Sequence[str]) -> str:
     """Controllers x plants: RMSE per referenced axis, final and largest position error, energy, status."""
     head = ["controller", "plant"] + [f"{a} RMSE [{UNITS[a]}]" for a in axes] + [
         "final pos err [m]", "max pos err [m]", "energy [J]", "sat %", "status"]
-    body = []
-    for m in rows:
-        body.append([m["controller"], m["plant"]] + [_num(m["rmse"].get(a)) for a in axes] + [
-            _num(m["final_position_error_m"]), _num(m["max_abs_error"].get("position")), _num(m["energy_J"], 4),
-            f"{100 * m['saturation_fraction']:.1f}", m["status"]])
-    widths = [max(len(str(r[i])) for r in [head] + body) for i in range(len(head))]
-    fmt = lambda r: "  ".join(str(c).ljust(w) if i < 2 else str(c).rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
-    lines = [fmt(head), "  ".join("-" * w for w in widths)]
-    previous = None
-    for r in body:
-        if previous is not None and r[0] != previous:
-            lines.append("")
-        lines.append(fmt(r))
-        previous = r[0]
-    return "\n".join(lines)
+    body = [[m["controller"], m["plant"]] + [_num(m["rmse"].get(a)) for a in axes] + [
+        _num(m["final_position_error_m"]), _num(m["max_abs_error"].get("position")), _num(m["energy_J"], 4),
+        f"{100 * m['saturation_fraction']:.1f}", m["status"]] for m in rows]
+    return text_table(head, body, left=2, break_on=0)

@@ -6,7 +6,6 @@ file and key, so that a flight that starts has nothing left to refuse.
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -15,12 +14,13 @@ from typing import Any
 import numpy as np
 
 from quadsim.controllers import registry
-from quadsim.controllers.base import Controller, DesignContext, NoiseLevels
+from quadsim.controllers.base import Controller, DesignContext, NoiseLevels, ReferenceSamples
 from quadsim.errors import UserError, VehicleModelError
 from quadsim.scenario import ReferenceSpec, Scenario
 from quadsim.sim.plant import Plant, make_plant
 from quadsim.sim.reference import FigureEight, KeyframeAxis, Reference, Trajectory
 from quadsim.sim.world import Mismatch, build_world, ground_height, resolve_model
+from quadsim.validation import did_you_mean
 from quadsim.vehicle import state as S
 from quadsim.vehicle.mixer import Mixer
 from quadsim.vehicle.params import VehicleParams
@@ -35,8 +35,9 @@ class Flight:
 
     Attributes:
         scenario: the validated scenario (with command-line overrides applied).
-        controller_name: registry name of the controller.
-        plant: the simulated vehicle; controller: designed on ``params``; mixer: nominal rotor limits.
+        controller_name: the controller's name ("" for an open loop, ``prepare_open_loop``).
+        plant: the simulated vehicle; controller: designed on ``params`` (None for an open loop); mixer: nominal
+        rotor limits.
         params: the nominal vehicle parameters.
         rate_hz: control rate; sample_dt: s between recorded samples; updates_every: samples per control update;
         physics_steps: physics steps per sample; n_samples: samples in the whole flight.
@@ -49,7 +50,7 @@ class Flight:
     scenario: Scenario
     controller_name: str
     plant: Plant
-    controller: Controller
+    controller: Controller | None
     mixer: Mixer
     params: VehicleParams
     rate_hz: float
@@ -63,6 +64,13 @@ class Flight:
     wind: np.ndarray
     floor_height: float
     warnings: tuple[str, ...] = field(default=())
+    controller_source: str = "built-in"
+
+    def reference_samples(self) -> ReferenceSamples:
+        """The reference at the control period, as a controller's ``reset`` gets it (row j: update j)."""
+        every = self.updates_every
+        return ReferenceSamples(np.ascontiguousarray(self.trajectory.x[::every]),
+                                np.ascontiguousarray(self.trajectory.u[::every]))
 
 
 def build_reference(spec: ReferenceSpec, params: VehicleParams) -> Reference:
@@ -110,21 +118,26 @@ def parse_option_value(text: str) -> Any:
 
 def _controller_options(scenario: Scenario, entry: registry.ControllerEntry,
                         cli_options: Mapping[str, Any]) -> Any:
+    """The controller's options: its table in the scenario (``[controller.NAME]``, any alias), then --option."""
     where = str(scenario.source or "<scenario>")
-    tables = scenario.controller.option_tables
-    for key in tables:
+    from_file, table_key = {}, entry.name
+    for key, table in scenario.controller.option_tables.items():
         try:
-            registry.lookup(key)
+            owner = registry.lookup(key)
         except UserError:
-            hint = difflib.get_close_matches(key, registry.names(), n=1)
-            extra = f" (did you mean {hint[0]!r}?)" if hint else f"; controllers: {', '.join(registry.names())}"
+            extra = did_you_mean(key, registry.names()) or f"; controllers: {', '.join(registry.names())}"
             raise UserError(f"{where}: controller.{key}: not a controller's option table{extra}") from None
-    from_file = tables.get(entry.name, {})
-    registry.parse_options(entry, from_file, where, f"controller.{entry.name}.")
+        if owner.name == entry.name:
+            from_file, table_key = {**from_file, **table}, key
+    registry.parse_options(entry, from_file, where, f"controller.{table_key}.")
     mine = {}
     for key, value in cli_options.items():
-        owner, _, name = key.rpartition(".")
-        if not owner or registry.lookup(owner).name == entry.name:
+        owner, _, name = key.rpartition(".") if ":" not in key.rpartition(".")[2] else ("", "", key)
+        try:
+            applies = not owner or registry.lookup(owner).name == entry.name
+        except UserError as exc:
+            raise UserError(f"--option {key}: {exc}") from None
+        if applies:
             mine[name] = value
     return registry.parse_options(entry, {**from_file, **mine}, "--option", "")
 
@@ -145,9 +158,15 @@ def _timing(scenario: Scenario, rate_hz: float, where: str) -> tuple[float, int,
     return sample_dt, per_update // per_sample, per_sample, n_samples
 
 
+ControllerSpec = Any
+"""What a flight may be given as its controller: a registered name, alias or import path (str), a
+``ControllerEntry``, a factory (a callable taking a DesignContext, such as a ``Controller`` subclass) or a
+controller already built (an object with ``update``)."""
+
+
 def prepare_flight(
     scenario: Scenario,
-    controller: str | None = None,
+    controller: ControllerSpec = None,
     plant: str | None = None,
     rate_hz: float | None = None,
     seed: int | None = None,
@@ -157,27 +176,58 @@ def prepare_flight(
 
     Args:
         scenario: the validated scenario.
-        controller: registry name; default the scenario's ``controller.name``.
+        controller: what flies (``ControllerSpec``); default the scenario's ``controller.name``.
         plant: "mujoco", "nonlinear" or "linear"; default the scenario's ``plant.kind``.
         rate_hz: control rate; default the scenario's ``controller.rate``, else the controller's own default.
         seed: random seed; default the scenario's.
         options: controller options from the command line, ``key`` or ``controller.key`` -> value.
     """
+    scenario = _overridden(scenario, plant, seed)
     where = str(scenario.source or "<scenario>")
-    overrides: dict[str, dict[str, Any]] = {}
+    if controller is None or isinstance(controller, str):
+        try:
+            entry = registry.lookup(controller or scenario.controller.name)
+        except UserError as exc:
+            raise UserError(f"--controller: {exc}" if controller else f"{where}: controller.name: {exc}") from None
+    elif isinstance(controller, registry.ControllerEntry):
+        entry = controller
+    elif isinstance(controller, type) or not callable(getattr(controller, "update", None)):
+        name = str(getattr(controller, "name", None) or getattr(controller, "__name__", type(controller).__name__))
+        entry = registry.entry_for(controller, name, "object")
+    else:  # built already: it flies as it is, options and design context aside
+        if options:
+            raise UserError("options: a controller object is already built; give its options to its constructor")
+        name = str(getattr(controller, "name", None) or type(controller).__name__)
+        rate = rate_hz or scenario.controller.rate or float(getattr(controller, "default_rate_hz", 100.0))
+        return _assemble(scenario, name, lambda ctx: controller, rate, bool(getattr(controller, "continuous", False)),
+                         source="object")
+    rate = rate_hz or scenario.controller.rate or entry.default_rate_hz
+    return _assemble(scenario, entry.name,
+                     lambda ctx: registry.build(entry, ctx, where), rate, entry.continuous,
+                     lambda: _controller_options(scenario, entry, options or {}), entry.source)
+
+
+def prepare_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float | None = None,
+                      seed: int | None = None) -> Flight:
+    """A flight with no controller, for a loop the caller writes (``quadsim.Simulator``): the control rate is
+    ``rate_hz``, else the scenario's, else 100 Hz."""
+    scenario = _overridden(scenario, plant, seed)
+    return _assemble(scenario, "", None, rate_hz or scenario.controller.rate or 100.0, False)
+
+
+def _overridden(scenario: Scenario, plant: str | None, seed: int | None) -> Scenario:
+    overrides: dict[str, Any] = {}
     if plant is not None:
         overrides["plant"] = {"kind": plant}
     if seed is not None:
-        overrides["seed"] = seed  # type: ignore[assignment]
-    if overrides:
-        scenario = scenario.with_overrides(**overrides)
+        overrides["seed"] = seed
+    return scenario.with_overrides(**overrides) if overrides else scenario
 
-    try:
-        entry = registry.lookup(controller or scenario.controller.name)
-    except UserError as exc:
-        raise UserError(f"--controller: {exc}" if controller else f"{where}: controller.name: {exc}") from None
-    rate = rate_hz or scenario.controller.rate or entry.default_rate_hz
 
+def _assemble(scenario: Scenario, name: str, design, rate: float, continuous: bool, options=lambda: None,
+              source: str = "built-in") -> Flight:
+    """The flight of a scenario at a rate; ``design(ctx)`` builds its controller (None: no controller)."""
+    where = str(scenario.source or "<scenario>")
     try:
         vehicle_path = resolve_model(scenario.vehicle.model, scenario.base_dir)
         nominal_world = build_world(vehicle_path)
@@ -188,10 +238,14 @@ def prepare_flight(
     sample_dt, updates_every, physics_steps, n_samples = _timing(scenario, rate, where)
     reference = build_reference(scenario.reference, params)
     noise_levels = NoiseLevels(**scenario.noise.model_dump())
-    ctx = DesignContext(params=params, rate_hz=rate, free=reference.free, noise=noise_levels,
-                        options=_controller_options(scenario, entry, options or {}))
-    ctrl = registry.build(entry.name, ctx, where)
-    pad = (ctrl.preview + 1) * updates_every
+    ctrl = None
+    if design is not None:
+        ctx = DesignContext(params=params, rate_hz=rate, free=reference.free, noise=noise_levels, options=options())
+        ctrl = design(ctx)
+    preview = int(getattr(ctrl, "preview", 0) or 0)
+    if preview < 0:
+        raise UserError(f"controller {name}: preview must be a whole number >= 0, got {preview}")
+    pad = (preview + 1) * updates_every
     try:
         trajectory = reference.sample(sample_dt, n_samples + pad)
     except ValueError as exc:
@@ -213,12 +267,15 @@ def prepare_flight(
     noise = rng.standard_normal((n_updates, S.NX)) * noise_levels.per_state()
     wind = wind_samples(scenario, trajectory.t[:n_samples])
 
+    warnings = feasibility_warnings(scenario, params, rate)
+    if ctrl is not None:
+        warnings += rate_warnings(name, continuous, ctrl, params, rate)
     return Flight(
-        scenario=scenario, controller_name=entry.name, plant=sim_plant, controller=ctrl,
+        scenario=scenario, controller_name=name, plant=sim_plant, controller=ctrl,
         mixer=Mixer.from_params(params), params=params, rate_hz=rate, sample_dt=sample_dt,
         updates_every=updates_every, physics_steps=physics_steps, n_samples=n_samples, trajectory=trajectory,
-        x0=x0, noise=noise, wind=wind, floor_height=ground_height(nominal_world),
-        warnings=tuple(feasibility_warnings(scenario, params, rate) + rate_warnings(entry, ctrl, params, rate)),
+        x0=x0, noise=noise, wind=wind, floor_height=ground_height(nominal_world), warnings=tuple(warnings),
+        controller_source=source,
     )
 
 
@@ -226,11 +283,11 @@ SAMPLES_PER_MODE = 5.0
 """A continuous design sampled at fewer than this many times its fastest closed-loop mode gets a warning."""
 
 
-def rate_warnings(entry: registry.ControllerEntry, controller: Controller, params: VehicleParams,
+def rate_warnings(name: str, continuous: bool, controller: Controller, params: VehicleParams,
                   rate_hz: float) -> list[str]:
     """A continuous design run too slowly for its own closed loop is said before the flight (it still flies)."""
     K = getattr(controller, "K", None)
-    if not entry.continuous or K is None:
+    if not continuous or not isinstance(K, np.ndarray) or K.shape != (S.NU, S.NX):
         return []
     from quadsim.vehicle.linear import hover_model
 
@@ -239,7 +296,7 @@ def rate_warnings(entry: registry.ControllerEntry, controller: Controller, param
     needed = SAMPLES_PER_MODE * fastest / (2.0 * math.pi)
     if rate_hz >= needed:
         return []
-    return [f"{entry.name} is a continuous design whose fastest closed-loop mode is {fastest:.3g} rad/s; at "
+    return [f"{name} is a continuous design whose fastest closed-loop mode is {fastest:.3g} rad/s; at "
             f"{rate_hz:g} Hz it is sampled too slowly to behave as designed (use at least {needed:.3g} Hz, or a "
             f"discrete design such as model4)"]
 

@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 
 import numpy as np
 
-from quadsim.controllers.base import ReferenceSamples
-from quadsim.errors import PlantFault
+from quadsim.errors import ControllerError, PlantFault
 from quadsim.sim.flight import Flight
 from quadsim.sim.run import Run
 from quadsim.sim.status import Status
@@ -44,7 +43,8 @@ class _Buffers:
         self.y = self.x if measurement_is_state else np.empty((n, S.NX))  # no noise: the measurement is the state
         self.u = np.empty((n, S.NU))
         self.thrust = np.empty((n, 4))
-        self.estimate = np.empty((n, S.NX)) if isinstance(getattr(flight.controller, "estimate", None), np.ndarray) else None
+        estimates = isinstance(getattr(flight.controller, "estimate", None), np.ndarray)
+        self.estimate = np.empty((n, S.NX)) if estimates else None
         self.saturated = np.zeros(n_updates, dtype=bool)
         self.solve = np.zeros(n_updates)
         self.fallbacks = np.zeros(n_updates, dtype=np.int64)
@@ -63,8 +63,13 @@ class _Buffers:
             thrust=self.thrust[:rows], wind=flight.wind[:rows], update_rows=np.arange(updates) * every,
             saturated=self.saturated[:updates], solve_time_s=self.solve[:updates],
             fallbacks=self.fallbacks[:updates], vehicle=flight.params, floor_height=flight.floor_height,
-            status=status, reason=reason, wall_time_s=wall, controller_stats=dict(flight.controller.stats()),
+            status=status, reason=reason, wall_time_s=wall, controller_stats=_stats(flight.controller),
         )
+
+
+def _stats(controller) -> dict[str, float]:
+    stats = getattr(controller, "stats", None)
+    return dict(stats()) if stats is not None else {}
 
 
 def fly(*args, **kwargs) -> Run:
@@ -87,7 +92,7 @@ def fly_unlimited(
     block_samples: int = 1000,
     on_sample: Callable[[int], None] | None = None,
 ) -> Run:
-    """Fly a prepared flight to its end (or until it fails) and return the Run.
+    """Fly a prepared flight with its controller to its end (or until it fails) and return the Run.
 
     Args:
         flight: from ``quadsim.sim.flight.prepare_flight``.
@@ -95,11 +100,63 @@ def fly_unlimited(
         progress_every: samples between progress calls (default: about 1% of the flight).
         on_block: called with the Run so far every ``block_samples`` samples and once at the end.
         on_sample: called with the sample index after every sample (a live viewer); None on the fast path.
+    Raises:
+        ControllerError: the controller raised, or its first command is not 4 finite numbers.
+    """
+    controller = flight.controller
+    if controller is None:
+        raise ValueError("this flight has no controller (prepare_open_loop): step it with quadsim.Simulator")
+    loop = flight_loop(flight, progress, progress_every, on_block, block_samples, on_sample)
+    update, clock = controller.update, time.perf_counter_ns
+    thrusts = getattr(controller, "command", "wrench") == "thrusts"
+    builtin = flight.controller_source == "built-in"
+    try:
+        j, t, y = next(loop)
+        while True:
+            try:
+                start = clock()
+                u = update(j, t, y)
+                solve = (clock() - start) * 1e-9
+            except KeyboardInterrupt:  # in the controller: the loop ends the flight as interrupted
+                j, t, y = loop.throw(KeyboardInterrupt)
+                continue
+            except Exception as exc:
+                loop.close()
+                if builtin:
+                    raise
+                raise ControllerError(f"controller {flight.controller_name} raised {type(exc).__name__} at update "
+                                      f"{j} (t = {t:.3f} s): {exc}") from exc
+            j, t, y = loop.send((u, thrusts, solve))
+    except StopIteration as done:
+        return done.value
+
+
+Request = tuple[int, float, np.ndarray]
+"""What the loop asks for at a control update: (update index j, time t in s, measured 12-state y)."""
+Command = tuple[np.ndarray, bool, float | None]
+"""What it is given back: (command, whether it is rotor thrusts rather than a wrench, controller time in s or None
+to time it as the wall time between asking and being answered)."""
+
+
+def flight_loop(
+    flight: Flight,
+    progress: Progress | None = None,
+    progress_every: int = 0,
+    on_block: BlockSink | None = None,
+    block_samples: int = 1000,
+    on_sample: Callable[[int], None] | None = None,
+) -> Generator[Request, Command, Run]:
+    """The closed loop of a prepared flight, as a generator: the one loop of quadsim.
+
+    It yields a ``Request`` at every control update and is sent a ``Command``; it returns the Run (as
+    ``StopIteration.value``) when the flight ends, however it ends. ``fly`` answers with the flight's controller,
+    ``quadsim.Simulator`` with whatever its caller steps it with. A KeyboardInterrupt thrown in ends the flight as
+    interrupted. Arguments as ``fly_unlimited``.
     """
     n, every, steps = flight.n_samples, flight.updates_every, flight.physics_steps
     plant, controller, mixer = flight.plant, flight.controller, flight.mixer
-    update, read_state, advance, allocate = controller.update, plant.read_state, plant.advance, mixer.allocate
-    counts_fallbacks = hasattr(controller, "fallbacks")
+    read_state, advance, allocate = plant.read_state, plant.advance, mixer.allocate
+    lo, hi = mixer.thrust_min, mixer.thrust_max
     has_noise = bool(np.any(flight.noise))
     progress_every = progress_every or max(1, n // 100)
     b = _Buffers(flight, measurement_is_state=not has_noise)
@@ -110,8 +167,8 @@ def fly_unlimited(
 
     hover = np.full(4, flight.params.hover_rotor_thrust)
     plant.reset(flight.x0, hover)
-    controller.reset(flight.x0.copy(), ReferenceSamples(np.ascontiguousarray(flight.trajectory.x[::every]),
-                                                        np.ascontiguousarray(flight.trajectory.u[::every])))
+    if controller is not None:
+        controller.reset(flight.x0.copy(), flight.reference_samples())
     if n:
         plant.set_wind(wind[0])
     y = flight.x0.copy()
@@ -123,6 +180,9 @@ def fly_unlimited(
     block_start = 0
     next_event = min(progress_every if progress is not None else n + 1, block_samples if on_block is not None else n + 1)
     clock = time.perf_counter_ns
+    self_timed = controller is None  # a Simulator's caller: its time is the wait between asking and the answer
+    asked = 0
+    name = flight.controller_name or "the caller"
     start = time.perf_counter()
     try:
         for k in range(n):
@@ -149,16 +209,31 @@ def fly_unlimited(
                     y = np.add(x, noise[j], out=Y[k])
                 else:
                     y = x
-                t0 = clock()
-                u = update(j, k * dt, y)
-                b.solve[j] = (clock() - t0) * 1e-9
-                if counts_fallbacks:
+                if self_timed:
+                    asked = clock()
+                command, as_thrusts, solve = yield j, k * dt, y
+                b.solve[j] = (clock() - asked) * 1e-9 if solve is None else solve
+                if j == 0:
+                    command = _checked(command, j, name, as_thrusts)
+                if controller is not None:
                     b.fallbacks[j] = controller.fallbacks
-                try:
-                    thrusts, b.saturated[j] = allocate(u, out=TH[k])
-                except ValueError:  # a non-finite wrench
-                    status, reason = Status.DIVERGED, f"controller returned a non-finite command at t = {k * dt:.3f} s"
-                    break
+                if as_thrusts:
+                    command = _checked(command, j, name, True)
+                    if not math.isfinite(command.sum()):
+                        status, reason = Status.DIVERGED, f"controller returned a non-finite command at t = {k * dt:.3f} s"
+                        break
+                    np.clip(command, lo, hi, out=TH[k])
+                    thrusts = TH[k]
+                    b.saturated[j] = bool(np.any(thrusts != command))
+                    u = mixer.wrench(command)
+                else:
+                    try:
+                        thrusts, b.saturated[j] = allocate(command, out=TH[k])
+                    except (ValueError, TypeError):  # a non-finite wrench, or not a wrench at all
+                        _checked(command, j, name, False)  # raises ControllerError for the wrong shape
+                        status, reason = Status.DIVERGED, f"controller returned a non-finite command at t = {k * dt:.3f} s"
+                        break
+                    u = command
             else:
                 TH[k] = thrusts
                 if has_noise:
@@ -182,6 +257,8 @@ def fly_unlimited(
         status, reason = fault.status, f"{fault.reason} at t = {rows * dt:.3f} s"
     except KeyboardInterrupt:
         status, reason = Status.INTERRUPTED, f"interrupted at t = {rows * dt:.3f} s"
+    except StopFlight as stop:
+        status, reason = Status.INTERRUPTED, f"{stop} at t = {rows * dt:.3f} s"
     wall = time.perf_counter() - start
     if progress is not None:
         try:
@@ -192,3 +269,23 @@ def fly_unlimited(
     if on_block is not None:
         on_block(run, block_start)
     return run
+
+
+class StopFlight(Exception):
+    """Thrown into ``flight_loop`` to end a flight early as interrupted; its message is the reason."""
+
+
+def _checked(command, j: int, name: str, as_thrusts: bool) -> np.ndarray:
+    """A command as a float array of 4, or a ``ControllerError`` naming the controller (checked at the first update,
+    at every update of rotor thrusts, and whenever a wrench cannot be allocated)."""
+    what = "rotor thrusts [T1, T2, T3, T4] in N" if as_thrusts else "a wrench [T, tau_x, tau_y, tau_z] in N and N m"
+    try:
+        value = np.asarray(command, dtype=float)
+    except (TypeError, ValueError):
+        raise ControllerError(f"controller {name} returned {command!r} at update {j}; expected {what}") from None
+    if value.shape != (4,):
+        raise ControllerError(f"controller {name} returned an array of shape {value.shape} at update {j}; expected "
+                              f"{what}, shape (4,)")
+    if j == 0 and not np.all(np.isfinite(value)):
+        raise ControllerError(f"controller {name} returned a non-finite first command {value.tolist()}; expected {what}")
+    return value

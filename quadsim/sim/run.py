@@ -6,7 +6,10 @@ Metrics, recordings and plots are all functions of a ``Run``. Arrays are samples
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -89,3 +92,16 @@ class Run:
     def label(self) -> str:
         """``controller on plant``."""
         return f"{self.controller} on {self.plant}"
+
+    @functools.cached_property
+    def metrics(self) -> dict[str, Any]:
+        """The metrics.json document of this run (``quadsim.outputs.metrics.metrics``), computed once."""
+        from quadsim.outputs.metrics import metrics  # outputs sit above the simulation: imported when asked for
+
+        return metrics(self)
+
+    def write(self, out_dir: str | Path, recording: bool = True) -> list[Path]:
+        """Write metrics.json, tracking.png and (with ``recording``) recording.rrd into ``out_dir``; returns them."""
+        from quadsim.outputs.files import write_run
+
+        return write_run(self, Path(out_dir), recording)[1]

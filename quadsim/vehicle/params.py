@@ -37,6 +37,8 @@ class VehicleParams:
         rotor_radius: m, for the momentum-theory power of thesis Eq. 2.24.
         air_density: kg/m^3.
         gravity: magnitude of gravitational acceleration, m/s^2 (acting along world -z).
+        rotor_positions: (x, y, z) of each rotor's thrust point (its actuator site) in the body frame, m, rotors
+            1..4.
     """
 
     mass: float
@@ -48,6 +50,7 @@ class VehicleParams:
     rotor_radius: float
     air_density: float
     gravity: float
+    rotor_positions: tuple[tuple[float, float, float], ...]
 
     @property
     def hover_thrust(self) -> float:
@@ -85,7 +88,7 @@ class VehicleParams:
             raise VehicleModelError("the vehicle must be one rigid body (a child body carries mass)")
 
         actuators = rotor_actuator_ids(model)
-        positions, cds, limits = [], [], []
+        positions, cds, limits, sites = [], [], [], []
         for i, act in enumerate(actuators):
             name = ROTOR_NAMES[i]
             if model.actuator_trntype[act] != mujoco.mjtTrn.mjTRN_SITE:
@@ -104,6 +107,7 @@ class VehicleParams:
             if not model.actuator_ctrllimited[act]:
                 raise VehicleModelError(f"actuator {name} needs a ctrlrange (its thrust limits in N)")
             positions.append(model.site_pos[site][:2])
+            sites.append(tuple(float(v) for v in model.site_pos[site]))
             cds.append(abs(gear[5]))
             limits.append(tuple(model.actuator_ctrlrange[act]))
 
@@ -137,6 +141,7 @@ class VehicleParams:
             rotor_radius=_rotor_radius(model),
             air_density=_numeric(model, "air_density", ISA_AIR_DENSITY),
             gravity=float(-gravity[2]),
+            rotor_positions=tuple(sites),
         )
 
 

@@ -22,6 +22,8 @@ STATE_NAMES: tuple[str, ...] = (
 INPUT_NAMES: tuple[str, ...] = ("T", "tau_x", "tau_y", "tau_z")
 AXES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "psi")
 """Referencable axes, in the order of the state's position-like entries."""
+UNITS = {"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad", "position": "m"}
+"""Unit of each axis (and of the 3-D ``position`` error) in tables and plots."""
 
 NX = 12
 NU = 4
@@ -47,11 +49,11 @@ def quat_to_euler(qw: float, qx: float, qy: float, qz: float) -> tuple[float, fl
     return phi, theta, psi
 
 
-def euler_to_quat(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
-    """Unit quaternion (w, x, y, z) of R = Rz(psi) Ry(theta) Rx(phi)."""
-    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
-    cp, sp = math.cos(theta / 2), math.sin(theta / 2)
-    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
+def euler_to_quat(phi, theta, psi):
+    """Unit quaternion (w, x, y, z) of R = Rz(psi) Ry(theta) Rx(phi); floats or arrays of angles (rad)."""
+    cr, sr = np.cos(np.multiply(phi, 0.5)), np.sin(np.multiply(phi, 0.5))
+    cp, sp = np.cos(np.multiply(theta, 0.5)), np.sin(np.multiply(theta, 0.5))
+    cy, sy = np.cos(np.multiply(psi, 0.5)), np.sin(np.multiply(psi, 0.5))
     return (
         cr * cp * cy + sr * sp * sy,
         sr * cp * cy - cr * sp * sy,

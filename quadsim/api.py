@@ -1,0 +1,136 @@
+"""quadsim's public API: fly a scenario, compare controllers, bring your own controller.
+
+    import quadsim
+
+    run = quadsim.fly("figure8", "model3", plant="mujoco")       # a shipped scenario, a built-in controller
+    print(run.metrics["rmse"]["position"])                       # m
+    run.write("out/figure8")                                     # metrics.json, tracking.png, recording.rrd
+
+    class Hover(quadsim.Controller):                             # your own: only update() is required
+        def __init__(self, ctx): self.m_g = ctx.params.hover_thrust
+        def update(self, j, t, y): return [self.m_g, 0.0, 0.0, 0.0]
+
+    quadsim.fly("hover", Hover, plant="nonlinear")               # a factory (a class taking a DesignContext)
+    quadsim.compare("thesis", ["model3", "mpc"], ["linear", "mujoco"], workers=2).table()
+
+A scenario is a shipped scenario's name, a TOML path or a ``Scenario``; a controller is a registered name, alias
+or import path (``mypkg.ctrl:make_pd``), a factory, or a controller object already built (``Controller``).
+Everything under ``quadsim.*`` modules other than what ``quadsim`` itself exports is internal.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from quadsim.scenario import Scenario, load_scenario
+from quadsim.sim.flight import ControllerSpec, prepare_flight
+from quadsim.sim.loop import fly as _fly
+from quadsim.sim.run import Run
+
+PLANTS = ("linear", "nonlinear", "mujoco")
+
+
+def _scenario(scenario: str | Path | Scenario) -> Scenario:
+    return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+
+
+def fly(scenario: str | Path | Scenario, controller: ControllerSpec = None, plant: str | None = None, *,
+        rate_hz: float | None = None, seed: int | None = None, options: dict[str, Any] | None = None,
+        out: str | Path | None = None, record: bool = True) -> Run:
+    """Fly one scenario with one controller on one plant and return its Run.
+
+    Args:
+        scenario: a shipped scenario's name, a TOML path or a ``Scenario``.
+        controller: a name, alias or import path, a factory, or a built controller; default the scenario's.
+        plant: ``"mujoco"``, ``"nonlinear"`` or ``"linear"``; default the scenario's.
+        rate_hz: control rate, Hz; default the scenario's, else the controller's own.
+        seed: sensor-noise seed; default the scenario's.
+        options: controller options (``key`` or ``controller.key`` -> value), validated like a scenario's.
+        out: a folder to write metrics.json, tracking.png and (with ``record``) recording.rrd into; the recording
+            is streamed while the vehicle flies.
+    Raises:
+        UserError: bad input (one line naming its source), or a controller that broke its contract.
+    """
+    flight = prepare_flight(_scenario(scenario), controller=controller, plant=plant, rate_hz=rate_hz, seed=seed,
+                            options=options)
+    if out is None:
+        return _fly(flight)
+    from quadsim.outputs.files import RunOutputs
+
+    outputs = RunOutputs.for_flight(Path(out), flight, record=record)
+    try:
+        run = _fly(flight, on_block=outputs.on_block)
+    except BaseException:
+        outputs.abandon()
+        raise
+    outputs.finish(run)
+    return run
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Every controller on every plant for one scenario: the Runs, in controller-then-plant order.
+
+    Attributes:
+        scenario: its title; controllers, plants: what was asked for; runs: what was flown (shorter after Ctrl-C).
+    """
+
+    scenario: str
+    controllers: tuple[str, ...]
+    plants: tuple[str, ...]
+    runs: tuple[Run, ...]
+
+    @property
+    def metrics(self) -> list[dict[str, Any]]:
+        """The metrics document of every run."""
+        return [r.metrics for r in self.runs]
+
+    def table(self) -> str:
+        """The controllers x plants table ``quadsim compare`` prints."""
+        from quadsim.outputs.report import compare_table
+
+        return compare_table(self.metrics, list(self.runs[0].referenced) if self.runs else [])
+
+    def document(self) -> dict[str, Any]:
+        """compare.json's content."""
+        return {"scenario": self.scenario, "controllers": list(self.controllers), "plants": list(self.plants),
+                "runs": self.metrics}
+
+
+def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpec] | None = None,
+            plants: Sequence[str] | None = None, *, rate_hz: float | None = None, seed: int | None = None,
+            options: dict[str, Any] | None = None, workers: int = 1, out: str | Path | None = None,
+            record: bool = True) -> Comparison:
+    """Fly every controller on every plant (``fly``'s arguments); ``workers`` > 1 flies them on a process pool.
+
+    ``out`` writes compare.json, compare.png and (with ``record``) compare.rrd there. Controllers given as objects
+    or factories fly on a pool only if they can be pickled (module-level factories can).
+    """
+    from quadsim.batch.compare import compare as _compare
+    from quadsim.controllers import registry
+
+    sc = _scenario(scenario)
+    chosen = list(controllers) if controllers is not None else registry.names()
+    kinds = list(plants) if plants is not None else list(PLANTS)
+    outputs = None
+    if out is not None:
+        from quadsim.outputs.files import CompareOutputs
+        from quadsim.sim.flight import referenced_axes
+
+        outputs = CompareOutputs(Path(out), sc.title, referenced_axes(sc.reference), record=record)
+    try:
+        runs = _compare(sc, chosen, kinds, rate_hz=rate_hz, seed=seed, options=options,
+                        on_run=outputs.run_done if outputs else None, sink_for=outputs.sink_for if outputs else None,
+                        workers=workers)
+    except BaseException:
+        if outputs is not None:
+            outputs.abandon()
+        raise
+    names = tuple(c if isinstance(c, str) else getattr(c, "__name__", type(c).__name__) for c in chosen)
+    result = Comparison(sc.title, names, tuple(kinds), tuple(runs))
+    if outputs is not None:
+        outputs.finish(list(runs), result.document())
+    return result

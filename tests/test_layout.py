@@ -1,0 +1,68 @@
+"""The package's layers (docs/architecture.md): every module-level import points down, and nothing sits loose."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = [
+    ["quadsim.cli", "quadsim.__main__"],
+    ["quadsim.api", "quadsim.testing", "quadsim.gym", "quadsim"],
+    ["quadsim.batch"],
+    ["quadsim.outputs"],
+    ["quadsim.sim"],
+    ["quadsim.controllers"],
+    ["quadsim.scenario", "quadsim.validation"],
+    ["quadsim.vehicle"],
+    ["quadsim.errors", "quadsim.resources"],
+]
+
+
+def layer(module: str) -> int:
+    best = None
+    for i, names in enumerate(LAYERS):
+        for name in names:
+            if (module == name or module.startswith(name + ".")) and (best is None or len(name) > len(best[1])):
+                best = (i, name)
+    assert best is not None, f"{module} belongs to no layer of docs/architecture.md"
+    return best[0]
+
+
+def modules():
+    for path in sorted((ROOT / "quadsim").rglob("*.py")):
+        parts = path.relative_to(ROOT).with_suffix("").parts
+        yield ".".join(parts[:-1] if parts[-1] == "__init__" else parts), path
+    for path in sorted((ROOT / "controllers").glob("*.py")):
+        name = path.stem
+        yield "quadsim.controllers" + ("" if name == "__init__" else f".{name}"), path
+
+
+def test_every_module_level_import_points_down():
+    upward = []
+    for module, path in modules():
+        for node in ast.parse(path.read_text()).body:  # module level only
+            targets = []
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                targets = [node.module]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            for target in targets:
+                if target.split(".")[0] != "quadsim" or target == "quadsim":
+                    continue
+                if layer(target) < layer(module):
+                    upward.append(f"{module} imports {target}")
+    assert not upward, upward
+
+
+def test_no_top_level_controllers_import_anywhere():
+    """The package is quadsim.controllers; importing 'controllers' would load a second copy of every class."""
+    offenders = []
+    for folder in ("quadsim", "controllers", "tests", "benchmarks", "docs", "examples"):
+        for path in (ROOT / folder).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text())):
+                names = [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 else \
+                    [a.name for a in node.names] if isinstance(node, ast.Import) else []
+                if any(n and (n == "controllers" or n.startswith("controllers.")) for n in names):
+                    offenders.append(str(path.relative_to(ROOT)))
+    assert offenders == ["benchmarks/loop_speed.py"], offenders  # its fallback for quadsim 0.1's layout
