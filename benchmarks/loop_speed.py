@@ -4,7 +4,7 @@
    the same physics steps in the same process (the flight's own rotor commands replayed, so both pay for the same
    contacts).
 2. Real-time factor of every controller on every plant on the thesis flight.
-3. ``quadsim compare thesis`` end to end, start-up included, with and without the recording.
+(What a user waits for end to end is ``benchmarks/end_to_end.py``.)
 
 Prints numbers; asserts nothing.   python benchmarks/loop_speed.py
 """
@@ -12,9 +12,7 @@ Prints numbers; asserts nothing.   python benchmarks/loop_speed.py
 from __future__ import annotations
 
 import platform
-import subprocess
 import sys
-import tempfile
 import time
 
 import mujoco
@@ -40,9 +38,10 @@ PEERS = [
 ]
 
 
-def overhead_ratio(scenario, repeats: int = 5) -> tuple[float, float, float]:
-    """(median ratio, loop us per sample, bare us per sample) of model 3 on MuJoCo."""
-    ratios, loops, bares = [], [], []
+def overhead_ratio(scenario, repeats: int = 7) -> tuple[float, float, float]:
+    """(ratio, loop us per sample, bare us per sample) of model 3 on MuJoCo: the best of ``repeats`` of each (the
+    machine's noise only ever adds time), bare mj_step replaying the flight's own rotor commands."""
+    loops, bares = [], []
     for _ in range(repeats):
         flight = prepare_flight(scenario, controller="model3", plant="mujoco")
         run = fly(flight)
@@ -54,19 +53,9 @@ def overhead_ratio(scenario, repeats: int = 5) -> tuple[float, float, float]:
         for row in commands:
             ctrl[:] = row
             mujoco.mj_step(model, data, steps)
-        bare = time.perf_counter() - start
-        ratios.append(run.wall_time_s / bare)
+        bares.append((time.perf_counter() - start) / run.samples * 1e6)
         loops.append(run.wall_time_s / run.samples * 1e6)
-        bares.append(bare / run.samples * 1e6)
-    return float(np.median(ratios)), float(np.median(loops)), float(np.median(bares))
-
-
-def end_to_end(*args: str) -> float:
-    with tempfile.TemporaryDirectory() as out:
-        start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "quadsim", "compare", "thesis", "--out", out, *args],
-                       check=True, capture_output=True)
-        return time.perf_counter() - start
+    return min(loops) / min(bares), min(loops), min(bares)
 
 
 def main() -> None:
@@ -81,12 +70,10 @@ def main() -> None:
     print("\n2. real-time factor on the thesis flight (100 s simulated)")
     plants = ["linear", "nonlinear", "mujoco"]
     print(f"{'controller':<12}" + "".join(f"{p:>12}" for p in plants))
-    for entry in registry.BUILT_IN:
-        factors = [100.0 / fly(prepare_flight(scenario, controller=entry.name, plant=p)).wall_time_s for p in plants]
-        print(f"{entry.name:<12}" + "".join(f"{f:>11.0f}x" for f in factors))
-    print("\n3. quadsim compare thesis (7 controllers x 3 plants, 2100 s simulated), end to end")
-    print(f"   with recording: {end_to_end():.1f} s; without: {end_to_end('--no-recording'):.1f} s; "
-          f"one worker, without recording: {end_to_end('--no-recording', '--workers', '1'):.1f} s")
+    for name in CONTROLLERS:
+        factors = [100.0 / min(fly(prepare_flight(scenario, controller=name, plant=p)).wall_time_s for _ in range(3))
+                   for p in plants]
+        print(f"{name:<12}" + "".join(f"{f:>11.0f}x" for f in factors))
     print("\npeers, for context:")
     for name, figure in PEERS:
         print(f"   {name}: {figure} real time")

@@ -16,10 +16,18 @@ import time
 
 import numpy as np
 
-from quadsim.controllers.mpc import ConstrainedMPC
 from quadsim.scenario import load_scenario
-from quadsim.sim.flight import prepare_flight
-from quadsim.sim.loop import fly
+
+try:
+    from quadsim.controllers.mpc import ConstrainedMPC
+    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
+except ImportError:  # quadsim 0.1's layout, for benchmarks/revisions.py
+    from controllers.mpc import ConstrainedMPC
+    from quadsim.flight import prepare_flight
+    from quadsim.sim import fly
+
+PIECES = ("estimator", "vectors", "solve or check", "mapping to thrusts", "prediction")
 
 
 def record_updates(scenario, horizon: int):
@@ -51,6 +59,19 @@ def time_updates(controller, x0, reference, inputs) -> np.ndarray:
         controller.update(j, t, y)
         out[i] = (clock() - start) * 1e-3
     return out
+
+
+def time_pieces(controller, x0, reference, inputs) -> np.ndarray | None:
+    """(updates, 5) time of each piece of each update, us (the controller's own marks), or None without them."""
+    if not hasattr(controller, "timings"):
+        return None
+    controller.timings = []
+    controller.reset(x0.copy(), reference)
+    for j, t, y in inputs:
+        controller.update(j, t, y)
+    pieces = np.array([m for m in controller.timings if len(m) == len(PIECES)], dtype=float) * 1e-3
+    controller.timings = None
+    return pieces
 
 
 class CvxpyMPC(ConstrainedMPC):
@@ -91,6 +112,9 @@ def main() -> None:
     parser.add_argument("--scenario", default="figure8_fast")
     parser.add_argument("--horizon", type=int, default=20)
     parser.add_argument("--updates", type=int, default=2000, help="updates replayed per configuration")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="replays per configuration; the one with the lowest median is shown (the machine's "
+                             "noise only ever adds time)")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     x0, reference, inputs = record_updates(scenario, args.horizon)
@@ -105,6 +129,8 @@ def main() -> None:
         ("DLQR, no constraints (floor)", lambda: _dlqr(scenario)),
         ("RHC preview law, no constraints (floor)", lambda: _rhc(scenario, args.horizon)),
         ("mpc daqp condensed (default)", lambda: ctrl("mpc", horizon=args.horizon)),
+        ("mpc daqp condensed, solver at every update", lambda: ctrl("mpc", horizon=args.horizon,
+                                                                    explicit_unconstrained=False)),
         ("mpc osqp sparse", lambda: ctrl("mpc", horizon=args.horizon, solver="osqp")),
         ("mpc osqp condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="osqp", formulation="condensed")),
         ("mpc qpsolvers:daqp condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="qpsolvers:daqp")),
@@ -121,10 +147,16 @@ def main() -> None:
             print(f"{label:<46} {'unavailable: ' + str(exc)[:60]}")
             continue
         n = len(inputs) if "CVXPY" not in label and "qpsolvers" not in label else min(len(inputs), 500)
-        times = time_updates(controller, x0, reference, inputs[:n])
+        times = min((time_updates(controller, x0, reference, inputs[:n]) for _ in range(args.repeats)), key=np.median)
         fallbacks = controller.stats().get("mpc_fallbacks", 0.0)
         print(f"{label:<46} {np.median(times):>10.1f} {np.percentile(times, 99):>10.1f} {times.max():>10.1f} "
               f"{fallbacks:>10.0f}")
+        if label.endswith("(default)") or label.endswith("every update"):
+            pieces = min((time_pieces(controller, x0, reference, inputs[:n]) for _ in range(args.repeats)),
+                         key=lambda p: np.median(p.sum(axis=1)) if p is not None and len(p) else 0.0)
+            if pieces is not None and len(pieces):
+                print(f"{'':<6}median per piece, us: " + ", ".join(
+                    f"{name} {v:.1f}" for name, v in zip(PIECES, np.median(pieces, axis=0))))
 
 
 def _dlqr(scenario):

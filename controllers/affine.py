@@ -105,7 +105,7 @@ class AffineLaw(Controller):
             c, s = math.cos(psi), math.sin(psi)
             frame.vehicle_state(yh, own, c, s)
             abd = self._abd[j]
-            u = abd[:4] + c * abd[4:8] + s * abd[8:] - self.K_tracking @ yh
+            u = abd[:4] + c * abd[4:8] + s * abd[8:] - self.K_tracking.dot(yh)
         e = own - self._psi_ref[j]
         if not -math.pi <= e < math.pi:  # the fold assumed y's yaw within pi of the reference's
             u += self._k_psi * (e - yaw_difference(e, 0.0))

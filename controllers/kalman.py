@@ -29,7 +29,7 @@ from quadsim.controllers.design import DesignOptions, Positive, dlqr
 from quadsim.controllers.lqr import StateFeedback
 from quadsim.errors import DesignError
 from quadsim.vehicle import state as S
-from quadsim.vehicle.heading import WORLD_PAIRS, rotate_horizontal, unrotate_horizontal, yaw_difference
+from quadsim.vehicle.heading import WORLD_PAIRS, coefficients, conjugation_terms, heading_maps, yaw_difference
 from quadsim.vehicle.linear import discretize, hover_model
 
 Channel = Literal["position", "velocity", "attitude", "rate"]
@@ -105,20 +105,36 @@ class KalmanFilter:
                  world_pairs: tuple[tuple[int, int], ...] = WORLD_PAIRS):
         self.A, self.B, self.u_op = A, B, u_op
         self.measured = np.asarray(measured)
-        C = np.zeros((len(self.measured), A.shape[0]))
-        C[np.arange(len(self.measured)), self.measured] = 1.0
+        n, m = A.shape[0], len(self.measured)
+        C = np.zeros((m, n))
+        C[np.arange(m), self.measured] = 1.0
         self.C, self.W, self.V = C, W, V
         self.L, self.P = steady_state_kalman(A, C, W, V)
         psi = np.flatnonzero(self.measured == S.PSI)
         self._psi_row = int(psi[0]) if psi.size else None
         self._all_measured = np.array_equal(self.measured, np.arange(S.NX))
         self._c = -B @ u_op
-        self._prior = np.zeros(A.shape[0])
-        self.estimate = np.zeros(A.shape[0])
+        self._prior = np.zeros(n)
+        self.estimate = np.zeros(n)
         self.heading_frame = bool(heading_frame)
-        self._state_pairs = tuple(world_pairs)
-        rows = {int(s): r for r, s in enumerate(self.measured)}  # measured state -> innovation row
-        self._innovation_pairs = tuple((rows[a], rows[b]) for a, b in world_pairs if a in rows and b in rows)
+        if self.heading_frame:
+            # the heading-frame gain and model applied to world-form vectors at any heading: five terms each
+            # (quadsim.vehicle.heading.conjugation_terms), one product per correction and per prediction
+            rows = {int(s): r for r, s in enumerate(self.measured)}  # measured state -> innovation row
+            innovation_pairs = tuple((rows[a], rows[b]) for a, b in world_pairs if a in rows and b in rows)
+            state_maps = heading_maps(world_pairs, n)
+            fixed = (np.eye(1), np.zeros((1, 1)), np.zeros((1, 1)))
+            inputs = tuple(np.kron(P, np.eye(B.shape[1])) for P in fixed)
+            self._L_terms = np.ascontiguousarray(
+                conjugation_terms(self.L, state_maps, heading_maps(innovation_pairs, m)).reshape(5 * n, m))
+            model = np.concatenate([conjugation_terms(A, state_maps, state_maps),
+                                    conjugation_terms(B, state_maps, inputs),
+                                    conjugation_terms(self._c[:, None], state_maps, fixed)], axis=2)
+            self._model_terms = np.ascontiguousarray(model.reshape(5 * n, n + B.shape[1] + 1))
+            self._k = np.ones(5)
+            self._xu = np.zeros(n + B.shape[1] + 1)
+            self._xu[-1] = 1.0
+            self._n = n
 
     def reset(self, x0: np.ndarray) -> None:
         self._prior = np.zeros(self.A.shape[0])
@@ -133,37 +149,28 @@ class KalmanFilter:
             innovation = y[self.measured] - prior[self.measured]
         if self._psi_row is not None:
             r = self._psi_row
-            innovation[r] = yaw_difference(innovation.item(r), 0.0)
+            e = innovation.item(r)
+            if not -math.pi <= e < math.pi:
+                innovation[r] = yaw_difference(e, 0.0)
         if not self.heading_frame:
-            self.estimate = prior + self.L @ innovation
+            self.estimate = prior + self.L.dot(innovation)
             return self.estimate
-        psi = prior.item(S.PSI)
-        c, s = math.cos(psi), math.sin(psi)
-        for pair in self._innovation_pairs:
-            rotate_horizontal(innovation, pair, c, s)
-        correction = self.L @ innovation
-        for pair in self._state_pairs:
-            unrotate_horizontal(correction, pair, c, s)
-        correction += prior
-        self.estimate = correction
-        return correction
+        k = coefficients(prior.item(S.PSI), self._k)  # the frame of the vehicle's believed heading
+        self.estimate = prior + k.dot(self._L_terms.dot(innovation).reshape(5, self._n))
+        return self.estimate
 
     def predict(self, u: np.ndarray) -> None:
         if not self.heading_frame:
-            prior = self.A @ self.estimate
-        else:
-            x = self.estimate.copy()
-            psi = x.item(S.PSI)
-            c, s = math.cos(psi), math.sin(psi)
-            for pair in self._state_pairs:
-                rotate_horizontal(x, pair, c, s)
-            prior = self.A @ x
-        prior += self.B @ u
-        prior += self._c
-        if self.heading_frame:
-            for pair in self._state_pairs:
-                unrotate_horizontal(prior, pair, c, s)
-        self._prior = prior
+            prior = self.A.dot(self.estimate)
+            prior += self.B.dot(u)
+            prior += self._c
+            self._prior = prior
+            return
+        xu, n = self._xu, self._n
+        xu[:n] = self.estimate
+        xu[n:-1] = u
+        k = coefficients(self.estimate.item(S.PSI), self._k)
+        self._prior = k.dot(self._model_terms.dot(xu).reshape(5, n))
 
 
 def measurement_model(ctx: DesignContext, channels, min_std: float) -> tuple[np.ndarray, np.ndarray]:

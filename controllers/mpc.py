@@ -30,7 +30,8 @@ from quadsim.controllers.base import Controller, DesignContext, ReferenceSamples
 from quadsim.controllers.design import DesignOptions, Positive, dlqr
 from quadsim.controllers.frame import law_frame
 from quadsim.controllers.kalman import Channel, KalmanFilter, measurement_model, process_noise
-from quadsim.controllers.mpc_qp import FORMULATIONS, MPCProblem
+from quadsim.controllers.mpc_fold import ReferenceFold, affine_map
+from quadsim.controllers.mpc_qp import FORMULATIONS, CondensedQP, MPCProblem, UnconstrainedStep
 from quadsim.controllers.qp_backends import make_backend
 from quadsim.errors import DesignError
 from quadsim.vehicle import state as S
@@ -65,6 +66,9 @@ class MPCOptions(DesignOptions):
     time_budget: Positive | None = None
     """s of wall time; a solve that takes longer counts as failed. Off by default: a wall-clock budget makes a
     simulated flight depend on how busy the machine is (set it to study real-time behaviour)"""
+    explicit_unconstrained: bool = True
+    """when no constraint binds, take the QP's minimiser from its closed form (the same solution, without the
+    solver); false calls the solver at every update (to compare solvers)"""
     offset_free: bool = True
     """estimate force and torque disturbances and remove their steady-state effect"""
     measure: Annotated[list[Channel], Field(min_length=1)] = ["position", "velocity", "attitude", "rate"]
@@ -138,6 +142,7 @@ class ConstrainedMPC(Controller):
         formulation = opts.formulation or ("sparse" if opts.solver == "osqp" else "condensed")
         self.qp = FORMULATIONS[formulation](self.problem)
         self.time_budget = opts.time_budget if opts.time_budget is not None else float("inf")
+        self._unbudgeted = opts.time_budget is None
         try:
             self.backend = make_backend(opts.solver, self.qp, opts.time_budget)
         except (ValueError, ImportError) as exc:
@@ -171,11 +176,29 @@ class ConstrainedMPC(Controller):
         self.rate_hz = ctx.rate_hz
         self.preview = opts.horizon
         self._free = ctx.free
-        self._plan = None
+        self._plan = None  # the last plan, normalised as UnconstrainedStep's rows ((f - mid) / half)
         self._plan_age = 0
         self.fallbacks = 0
         self.lqr_fallbacks = 0
         self.last_solve_ok = True
+        self.timings: list | None = None
+        """Set to a list to have every update append its pieces' times (estimator, vectors, solve, mapping to
+        thrusts, prediction), ns; benchmarks/mpc_solvers.py does."""
+        # Both the explicit step and the QP's vectors are affine in the state, disturbance and reference: folded
+        # (controllers.mpc_fold) they cost one small product per update at the measured heading. The reference's
+        # heading would need the state's tilt turned too: that choice, and a failed solve's fallbacks, take the
+        # direct path (_heading_form).
+        self._fold = self._fold_qp = self._explicit = None
+        if not self.frame.enabled or self.frame.measured:
+            self._fold_qp = ReferenceFold(affine_map(self.qp.vectors, opts.horizon), opts.horizon, self._free,
+                                          self.frame.enabled, self._pair)
+            if opts.explicit_unconstrained:
+                condensed = self.qp if isinstance(self.qp, CondensedQP) else CondensedQP(self.problem)
+                self._explicit = UnconstrainedStep(condensed, self.problem)
+                self._fold = ReferenceFold(self._explicit.Y, opts.horizon, self._free, self.frame.enabled,
+                                           self._pair)
+            self._cs = np.ones(self._fold_qp.terms)
+            self._xe = np.zeros(S.NX + 6)
 
     @property
     def estimate(self) -> np.ndarray:
@@ -188,6 +211,7 @@ class ConstrainedMPC(Controller):
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
         self.kf.reset(x0)
         self._psi_ref = reference.x[:, S.PSI].copy()
+        self._psi_list = self._psi_ref.tolist()
         if self.frame.enabled:  # kept in world form: any update rotates its window into its own frame
             self._ref_x, self._ref_u = reference_world_form(reference.x, reference.u, self._pair)
         else:
@@ -195,37 +219,102 @@ class ConstrainedMPC(Controller):
         self._plan = None
         self._plan_age = 0
         self.fallbacks = self.lqr_fallbacks = 0
+        for fold, eager in ((self._fold, True), (self._fold_qp, self._fold is None)):
+            if fold is not None:  # the QP's fold waits for a constraint to bind, unless it is needed every update
+                fold.bind(self._ref_x, self._ref_u, eager)
 
     def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
+        timings, clock = self.timings, time.perf_counter_ns
+        marks = [clock()] if timings is not None else None
         est = self.kf.correct(y)
-        x_hat, d_hat = est[:S.NX], est[S.NX:]
-        N = self.preview
-        if self.frame.enabled:
-            x0, d, Xr, Ur = self._heading_form(j, x_hat, d_hat)
-        else:
-            x0 = self._ref_x[j] + tracking_error(x_hat, self._ref_x[j], self._free)
-            d, Xr, Ur = d_hat, self._ref_x[j:j + N + 1], self._ref_u[j:j + N]
+        if self._fold is not None:
+            self._fold.reference(j)  # a new block of the reference's part, if this update starts one: not solve time
+        if marks is not None:
+            marks.append(clock())
         start = time.perf_counter()
-        plan = self.plan(x0, d, Xr[1:], Ur)
+        wrench = None
+        if self._fold_qp is not None:
+            xe, cs = self._xe, self._cs
+            xe[:] = est
+            own, psi_ref = est.item(S.PSI), self._psi_list[j]
+            error = own - psi_ref
+            if not -math.pi <= error < math.pi:  # within pi of the reference (yaw has no dynamics)
+                xe[S.PSI] = psi_ref + yaw_difference(own, psi_ref)
+            if len(cs) == 3:
+                cs[1], cs[2] = math.cos(own), math.sin(own)
+            if self._fold is not None:
+                normalised = self._fold.value(j, xe, cs)
+                if marks is not None:
+                    marks.append(clock())
+                checked = normalised[:self._explicit.checked]
+                on_time = self._unbudgeted or time.perf_counter() - start <= self.time_budget
+                if on_time and checked.max() <= 1.0 and checked.min() >= -1.0:  # no constraint binds: the optimum
+                    self._plan, self._plan_age = checked, 0
+                    wrench = normalised[self._explicit.checked:]
+                    self.last_solve_ok = True
+                    if marks is not None:
+                        marks += [clock(), clock()]
+        if wrench is None:
+            wrench = self._solve_and_map(j, est, marks, start)
+        self.kf.predict(wrench)
+        if marks is not None:
+            marks.append(clock())
+            timings.append(np.diff(marks))
+        return wrench
+
+    def _solve_and_map(self, j: int, est: np.ndarray, marks, start: float) -> np.ndarray:
+        """The update when a constraint binds (or the explicit step is off): the QP, its fallbacks, the wrench."""
+        clock = time.perf_counter_ns
+        if self._fold_qp is not None:
+            filling = time.perf_counter()
+            self._fold_qp.reference(j)  # a new block of the reference's part, if needed: not solve time
+            start += time.perf_counter() - filling
+            q, lower, upper = self.qp.load(self._fold_qp.value(j, self._xe, self._cs))
+        else:
+            x0, d, X, U = self._direct_vectors(j, est)
+            q, lower, upper = self.qp.vectors(x0, d, X[1:], U)
+        if marks is not None and len(marks) == 2:
+            marks.append(clock())
+        z = self.solve(q, lower, upper)
+        plan = None if z is None else self.qp.thrusts(z)
         late = time.perf_counter() - start > self.time_budget
+        if marks is not None:
+            marks.append(clock())
+        mid, half = 0.5 * (self._tmin + self._tmax), 0.5 * (self._tmax - self._tmin)
+        N = self.preview
         if plan is not None and not late:
-            self._plan = plan
-            self._plan_age = 0
-            wrench = self._M @ plan[0].clip(self._tmin, self._tmax)
+            self._plan, self._plan_age = ((plan - mid) / half).reshape(-1), 0
+            wrench = self._M.dot(plan[0].clip(self._tmin, self._tmax))
             self.last_solve_ok = True
         else:
             self.last_solve_ok = False
             self.fallbacks += 1
             self._plan_age += 1
             if self._plan is not None and self._plan_age < N:
-                wrench = self._M @ self._plan[self._plan_age].clip(self._tmin, self._tmax)
+                i = self._plan_age
+                planned = self._plan[4 * i:4 * i + 4] * half + mid
+                wrench = self._M.dot(planned.clip(self._tmin, self._tmax))
             else:
                 self.lqr_fallbacks += 1
                 self._plan = None
+                x0, d, Xr, Ur = self._direct_vectors(j, est)
                 shift = self._shift @ d
                 wrench = (Ur[0] + shift[S.NX:]) - self._K_lqr @ (x0 - Xr[0] - shift[:S.NX])
-        self.kf.predict(wrench)
+        if marks is not None:
+            marks.append(clock())
         return wrench
+
+    def _direct_vectors(self, j: int, est: np.ndarray):
+        """(x0, d, X, U) of update j computed directly (no fold), in the law's frame: the state, the disturbance,
+        the reference window X = x_j..x_j+N and U = u_j..u_j+N-1 (``qp.vectors`` takes X[1:])."""
+        x_hat, d_hat = est[:S.NX], est[S.NX:]
+        N = self.preview
+        if self.frame.enabled:
+            x0, d, X, U = self._heading_form(j, x_hat, d_hat)
+        else:
+            x0 = self._ref_x[j] + tracking_error(x_hat, self._ref_x[j], self._free)
+            d, X, U = d_hat, self._ref_x[j:j + N + 1], self._ref_u[j:j + N]
+        return x0, d, X, U
 
     def _heading_form(self, j: int, x_hat: np.ndarray, d_hat: np.ndarray):
         """(x0, d, Xr, Ur) in the frame of this update's heading: the state with its free entries on the

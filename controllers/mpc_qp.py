@@ -103,7 +103,21 @@ def prediction_matrices(A: np.ndarray, BM: np.ndarray, N: int) -> tuple[np.ndarr
     return Phi, Gamma, Lam
 
 
-class CondensedQP:
+class _Formulation:
+    """What both formulations share: the buffers ``vectors`` fills, and writing an affine map's output into them."""
+
+    def load(self, values: np.ndarray):
+        """(q, lower, upper) set from concat(q, lower, upper) (as ``controllers.mpc_fold.affine_map`` orders them),
+        in the buffers the backends read."""
+        q, lower, upper = self._q, self.lower, self.upper
+        a, b = len(q), len(q) + len(lower)
+        q[:] = values[:a]
+        lower[:] = values[a:b]
+        upper[:] = values[b:]
+        return q, lower, upper
+
+
+class CondensedQP(_Formulation):
     """z = [f_0 .. f_{N-1}, s]: the states are eliminated through the prediction matrices."""
 
     name = "condensed"
@@ -143,6 +157,8 @@ class CondensedQP:
         free = np.hstack([Phi[rows], zeros((k, N * nx)), zeros((k, N * nu)), Lam[rows] @ prob.E,
                           (Lam[rows] @ c_hover)[:, None]])
         self._W = np.ascontiguousarray(np.vstack([cost, free]))
+        self.cost_map, self.free_map, self.soft_gamma = cost, free, Gamma[rows]
+        """q_f = cost_map v, the soft rows' free response free_map v, and their dependence on the thrusts."""
         self._v = np.zeros(nx + N * nx + N * nu + nd + 1)
         self._v[-1] = 1.0
         self._slices = (slice(0, nx), slice(nx, nx + N * nx), slice(nx + N * nx, nx + N * nx + N * nu),
@@ -179,7 +195,37 @@ class CondensedQP:
         return z[:-1].reshape(self.N, 4)
 
 
-class SparseQP:
+class UnconstrainedStep:
+    """The QP's minimiser when no constraint binds, as a fixed affine map of the state, disturbance and reference.
+
+    With every bound and soft limit inactive the slack is 0 (its linear penalty is positive) and the thrusts are
+    ``z = -H_ff^-1 q_f``, affine in v = [x0, vec(Xr), vec(Ur), d, 1] like q_f itself; the soft rows' values follow
+    as ``soft_gamma z + free_map v``. ``Y`` gives both, normalised so that the solution is the QP's exact minimiser
+    if and only if every one of its first ``checked`` rows lies in [-1, 1]: thrust rows as (f - mid) / half of the
+    rotors' range, soft rows as value / limit; its last four rows are the first move's wrench M f_0
+    ([T, tau_x, tau_y, tau_z] in N and N m, not normalised). When a checked row leaves [-1, 1], a constraint binds
+    and the solver is needed.
+    """
+
+    def __init__(self, qp: CondensedQP, prob: MPCProblem):
+        N, nu = prob.N, 4
+        Z = -np.linalg.solve(qp.H[:-1, :-1], qp.cost_map)
+        soft = qp.soft_gamma @ Z + qp.free_map
+        self.mid, self.half = 0.5 * (prob.thrust_max + prob.thrust_min), 0.5 * (prob.thrust_max - prob.thrust_min)
+        scale = np.concatenate([np.full(N * nu, self.half), np.tile(prob.soft_limit, N)])
+        offset = np.concatenate([np.full(N * nu, self.mid), np.zeros(len(soft))])
+        checked = np.vstack([Z, soft])
+        checked[:, -1] -= offset
+        checked /= scale[:, None]
+        self.Y = np.vstack([checked, prob.M @ Z[:nu]])
+        self.checked, self.N = checked.shape[0], N
+
+    def thrusts(self, normalised: np.ndarray) -> np.ndarray:
+        """(N, 4) thrusts (N) of the first N * 4 normalised entries."""
+        return normalised[:4 * self.N].reshape(self.N, 4) * self.half + self.mid
+
+
+class SparseQP(_Formulation):
     """z = [f_0 .. f_{N-1}, x_1 .. x_N, s]: the dynamics are equality rows; everything is sparse."""
 
     name = "sparse"

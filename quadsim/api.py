@@ -110,20 +110,21 @@ def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpe
     or factories fly on a pool only if they can be pickled (module-level factories can).
     """
     from quadsim.batch.compare import compare as _compare
+    from quadsim.batch.compare import comparison
     from quadsim.controllers import registry
 
     sc = _scenario(scenario)
     chosen = list(controllers) if controllers is not None else registry.names()
     kinds = list(plants) if plants is not None else list(PLANTS)
+    specs = comparison(sc, chosen, kinds, rate_hz=rate_hz, seed=seed, options=options)
     outputs = None
     if out is not None:
         from quadsim.outputs.files import CompareOutputs
-        from quadsim.sim.flight import referenced_axes
+        from quadsim.sim.flight import scene
 
-        outputs = CompareOutputs(Path(out), sc.title, referenced_axes(sc.reference), record=record)
+        outputs = CompareOutputs(Path(out), sc.title, scene(sc), record=record)
     try:
-        runs = _compare(sc, chosen, kinds, rate_hz=rate_hz, seed=seed, options=options,
-                        on_run=outputs.run_done if outputs else None, sink_for=outputs.sink_for if outputs else None,
+        runs = _compare(specs, on_run=outputs.run_done if outputs else None, sink=outputs.sink if outputs else None,
                         workers=workers)
     except BaseException:
         if outputs is not None:

@@ -188,14 +188,17 @@ def _names(text: str | None, what: str) -> list[str] | None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from quadsim.batch.compare import compare
-    from quadsim.batch.parallel import default_workers
+    from quadsim.batch.parallel import default_workers, start_early
+
+    workers = args.workers or default_workers()
+    start_early(workers)  # the workers' imports run while this process does its own
+    from quadsim.batch.compare import compare, comparison
     from quadsim.controllers import registry
     from quadsim.outputs.files import CompareOutputs
     from quadsim.outputs.metrics import metrics
     from quadsim.outputs.report import compare_table
     from quadsim.scenario import load_scenario
-    from quadsim.sim.flight import referenced_axes
+    from quadsim.sim.flight import scene
     from quadsim.sim.plant import PLANT_KINDS
 
     scenario = load_scenario(args.scenario)
@@ -204,14 +207,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for p in plants:
         if p not in PLANT_KINDS:
             raise UserError(f"--plants: unknown plant {p!r} (expected {', '.join(PLANT_KINDS)})")
+    specs = comparison(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed, options=_options(args.option))
     from tqdm import tqdm
 
-    bar = tqdm(total=len(controllers) * len(plants), desc=f"compare {scenario.title}", unit="run", leave=False,
-               disable=None, file=sys.stderr)
-
-    outputs = CompareOutputs(_out_dir(args, f"compare-{scenario.title}"), scenario.title,
-                             referenced_axes(scenario.reference), record=not args.no_recording)
-
+    bar = tqdm(total=len(specs), desc=f"compare {scenario.title}", unit="run", leave=False, disable=None,
+               file=sys.stderr)
+    outputs = CompareOutputs(_out_dir(args, f"compare-{scenario.title}"), scenario.title, scene(scenario),
+                             record=not args.no_recording)
     done = [0]
 
     def on_run(run) -> None:
@@ -224,9 +226,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                   flush=True)
 
     try:
-        runs = compare(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed,
-                       options=_options(args.option), on_run=on_run, sink_for=outputs.sink_for,
-                       workers=args.workers or default_workers())
+        runs = compare(specs, on_run=on_run, sink=outputs.sink, workers=workers)
     except BaseException:
         outputs.abandon()
         raise
@@ -245,7 +245,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         axes = list(runs[0].referenced) if runs else []
         print(compare_table(rows, axes))
         print(f"\nwrote {', '.join(str(p) for p in written)}")
-    if len(runs) < len(controllers) * len(plants):  # only a Ctrl-C leaves flights unflown
+    if len(runs) < len(specs):  # only a Ctrl-C leaves flights unflown
         return 130
     return _exit_code(runs)
 

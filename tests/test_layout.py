@@ -55,14 +55,29 @@ def test_every_module_level_import_points_down():
     assert not upward, upward
 
 
+def _fallbacks(tree: ast.AST) -> set[int]:
+    """ids of the import nodes inside ``except ImportError`` handlers (a benchmark's fallback to quadsim 0.1)."""
+    inside = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Try):
+            for handler in node.handlers:
+                if isinstance(handler.type, ast.Name) and handler.type.id == "ImportError":
+                    inside |= {id(n) for n in ast.walk(handler)}
+    return inside
+
+
 def test_no_top_level_controllers_import_anywhere():
-    """The package is quadsim.controllers; importing 'controllers' would load a second copy of every class."""
+    """The package is quadsim.controllers; importing 'controllers' would load a second copy of every class (only a
+    benchmark's fallback for measuring quadsim 0.1, whose layout had it, may name it)."""
     offenders = []
     for folder in ("quadsim", "controllers", "tests", "benchmarks", "docs", "examples"):
         for path in (ROOT / folder).rglob("*.py"):
-            for node in ast.walk(ast.parse(path.read_text())):
+            tree = ast.parse(path.read_text())
+            allowed = _fallbacks(tree)
+            for node in ast.walk(tree):
                 names = [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 else \
                     [a.name for a in node.names] if isinstance(node, ast.Import) else []
-                if any(n and (n == "controllers" or n.startswith("controllers.")) for n in names):
+                if id(node) not in allowed and any(n and (n == "controllers" or n.startswith("controllers."))
+                                                   for n in names):
                     offenders.append(str(path.relative_to(ROOT)))
-    assert offenders == ["benchmarks/loop_speed.py"], offenders  # its fallback for quadsim 0.1's layout
+    assert offenders == [], offenders

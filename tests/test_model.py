@@ -78,3 +78,42 @@ def test_a_model_with_rotors_in_another_order_is_refused(tmp_path, vehicle_path)
     bad.write_text(text)
     with pytest.raises(VehicleModelError, match="rotor1 is at body"):
         VehicleParams.from_model(build_world(bad))
+
+
+def test_a_world_with_mismatch_is_the_model_compiled_with_it(vehicle_path):
+    """build_world compiles the file once per process and writes the mismatch into copies: every numeric field,
+    and a flight, equal those of the file compiled by MuJoCo with the mismatch in its spec."""
+    import mujoco
+
+    from quadsim.sim.world import FLOOR_NAME, ROTOR_NAMES, Mismatch, vehicle_body_id
+
+    mismatch = Mismatch(mass_scale=1.3, inertia_scale=0.8, thrust_scale=0.9, motor_tau=0.03)
+    spec = mujoco.MjSpec.from_file(str(vehicle_path))
+    nominal = spec.compile()
+    spec.worldbody.add_geom(name=FLOOR_NAME, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+                            pos=[0, 0, floor_height(nominal)], rgba=[0.25, 0.3, 0.35, 1])
+    spec.worldbody.add_light(pos=[0, 0, 5.0], dir=[0, 0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    body = spec.bodies[vehicle_body_id(nominal)]
+    body.mass *= mismatch.mass_scale
+    body.inertia = np.asarray(body.inertia) * mismatch.inertia_scale
+    for name in ROTOR_NAMES:
+        act = spec.actuator(name)
+        act.gear = np.asarray(act.gear) * mismatch.thrust_scale
+        act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+        act.dynprm = [mismatch.motor_tau] + [0.0] * (len(act.dynprm) - 1)
+    spec.option.timestep = 0.001
+    compiled = spec.compile()
+    copied = build_world(vehicle_path, mismatch, 0.001)
+    for name in dir(compiled):
+        a, b = getattr(compiled, name), getattr(copied, name)
+        if isinstance(a, np.ndarray) and a.dtype.kind in "fiu":
+            assert np.array_equal(a, b), name
+    states = []
+    for model in (compiled, copied):
+        data = mujoco.MjData(model)
+        data.qpos[2] = 1.0
+        data.ctrl[:] = [1.9, 1.8, 1.85, 1.9]
+        mujoco.mj_step(model, data, 1500)
+        states.append(data.qpos.copy())
+    assert np.array_equal(*states)
+    assert build_world(vehicle_path).body_mass[1] == pytest.approx(0.68)  # the cached model itself is untouched

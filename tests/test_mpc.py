@@ -107,7 +107,8 @@ def test_mismatch_and_wind_leave_no_offset_for_mpc_only():
 
 
 def test_a_failing_solver_falls_back_and_the_flight_completes(monkeypatch):
-    flight = prepare_flight(load_scenario("mismatch").with_overrides(duration=8.0), controller="mpc", plant="mujoco")
+    flight = prepare_flight(load_scenario("mismatch").with_overrides(duration=8.0), controller="mpc", plant="mujoco",
+                            options={"explicit_unconstrained": False})  # the solver at every update: it can fail
     controller = flight.controller
     real_solve = controller.solve
     calls = {"n": 0}
@@ -151,3 +152,38 @@ def test_bad_mpc_options_are_refused(tmp_path):
         prepare_flight(sc, controller="mpc", options={"solver": "qpsolvers:nonesuch"})
     with pytest.raises(UserError, match="horizon: must be greater than or equal to 1"):
         prepare_flight(sc, controller="mpc", options={"horizon": 0})
+
+
+def test_the_explicit_step_and_the_solver_fly_the_same_flights():
+    """Where no constraint binds the QP's minimiser has a closed form; where one binds (the step saturates the
+    rotors) the solver takes over: the flights agree with the solver called at every update."""
+    for name in ("figure8_fast", "step"):
+        sc = load_scenario(name).with_overrides(duration=8.0)
+        fast = flown(sc, controller="mpc", plant="mujoco")
+        solver = flown(sc, controller="mpc", plant="mujoco", options={"explicit_unconstrained": False})
+        assert np.abs(fast.x - solver.x).max() < 1e-9, name
+        assert np.abs(fast.thrust - solver.thrust).max() < 1e-9, name
+
+
+def test_the_folded_qp_vectors_equal_the_direct_ones_at_any_heading(params):
+    """The QP's linear term and bounds from the fold (state and reference pre-multiplied, controllers.mpc_fold)
+    equal those built directly from the rotated state, disturbance and reference window."""
+    sc = load_scenario("figure8_fast").with_overrides(duration=4.0).rotated(0.9)
+    flight = prepare_flight(sc, controller="mpc", plant="nonlinear")
+    c = flight.controller
+    c.reset(flight.x0.copy(), flight.reference_samples())
+    rng = np.random.default_rng(3)
+    for j in (0, 37, 250):
+        est = np.concatenate([flight.reference_samples().x[j], rng.normal(scale=0.3, size=6)])
+        est[:12] += rng.normal(scale=0.05, size=12)
+        est[S.PSI] += 2 * np.pi  # a yaw a turn away: the fold must wrap it like the direct path
+        xe = est.copy()
+        own, psi_ref = est[S.PSI], c._psi_list[j]
+        xe[S.PSI] = psi_ref + ((own - psi_ref + np.pi) % (2 * np.pi) - np.pi)
+        cs = np.array([1.0, np.cos(own), np.sin(own)])
+        folded = [v.copy() for v in c.qp.load(c._fold_qp.value(j, xe, cs))]
+        x0, d, X, U = c._direct_vectors(j, est)
+        direct = [v.copy() for v in c.qp.vectors(x0, d, X[1:], U)]
+        for a, b in zip(folded, direct):
+            finite = np.abs(b) < 1e29
+            assert a[finite] == pytest.approx(b[finite], rel=1e-9, abs=1e-9)

@@ -15,8 +15,6 @@ from helpers import quadsim, quadsim_background, scenario_file
 from matplotlib.image import imread
 from rrd import blueprints, read_recording, series
 
-from quadsim.vehicle import state as S
-
 
 @pytest.fixture(scope="module")
 def step_run(tmp_path_factory):
@@ -26,37 +24,43 @@ def step_run(tmp_path_factory):
     return out, json.loads((out / "metrics.json").read_text()), read_recording(out / "recording.rrd")
 
 
+GROUPS = ("position", "velocity", "attitude", "rate")
+
+
 def test_recording_has_the_documented_entities_and_timelines(step_run):
     out, m, rec = step_run
     expected = {"/world/quad", "/world/quad/thrust", "/world/quad/rotors", "/world/quad/arms", "/world/path",
-                "/world/reference", "/world/floor", "/wind/force", "/controller/solve_time_ms",
-                "/controller/saturated", "/controller/fallbacks"}
-    expected |= {f"/state/{n}" for n in S.STATE_NAMES} | {f"/estimate/{n}" for n in S.STATE_NAMES}
-    expected |= {f"/control/{n}" for n in S.INPUT_NAMES} | {f"/rotor/thrust/{i}" for i in range(1, 5)}
-    expected |= {f"/reference/{a}" for a in m["referenced"]}
+                "/world/reference", "/world/floor", "/controller/solve_time_ms", "/controller/saturated",
+                "/controller/fallbacks", "/control", "/rotor/thrust", "/reference/position"}
+    expected |= {f"/state/{g}" for g in GROUPS} | {f"/estimate/{g}" for g in GROUPS}
     assert expected <= set(rec)
-    assert {"sim_time", "step"} <= set(rec["/state/x"])
+    assert "/wind/force" not in rec  # the step has no wind: nothing to draw
+    assert "sim_time" in rec["/state/position"] and {"sim_time", "step"} <= set(rec["/control"])
     assert "Transform3D:quaternion" in rec["/world/quad"] and "Transform3D:translation" in rec["/world/quad"]
     assert blueprints(out / "recording.rrd")  # a default layout is stored in the file
 
 
 def test_recorded_series_reproduce_the_metrics(step_run):
     _, m, rec = step_run
-    t, x = series(rec, "/state/x")
-    t_ref, x_ref = series(rec, "/reference/x")
+    t, position = series(rec, "/state/position")
+    t_ref, reference = series(rec, "/reference/position")  # the referenced axes: x, y, z in that order
     assert len(t) == round(12.0 / 0.01) and np.array_equal(t, t_ref)
+    x, x_ref = position[:, 0], reference[:, 0]
     assert np.sqrt(np.mean((x - x_ref) ** 2)) == pytest.approx(m["rmse"]["x"], rel=1e-9)
     assert np.abs(x - x_ref).max() == pytest.approx(m["max_abs_error"]["x"], rel=1e-9)
-    _, thrust = series(rec, "/rotor/thrust/1")
-    assert thrust.min() == pytest.approx(m["rotor_thrust_min_N"], abs=0.5) or thrust.min() >= m["rotor_thrust_min_N"]
-    _, wind = series(rec, "/wind/force")
-    assert wind.shape == (len(t), 3)
+    t_u, thrust = series(rec, "/rotor/thrust")
+    assert len(t_u) == round(12.0 * 10)  # model 5 updates at 10 Hz: one row per update
+    assert thrust.min() == pytest.approx(m["rotor_thrust_min_N"], abs=1e-12)
+    assert thrust.max() == pytest.approx(m["rotor_thrust_max_N"], abs=1e-12)
 
 
 def test_quaternions_are_xyzw_and_match_the_attitude(step_run):
     _, _, rec = step_run
     quats = np.array([q for c in rec["/world/quad"]["Transform3D:quaternion"] for q in c.to_pylist()]).reshape(-1, 4)
-    _, theta = series(rec, "/state/theta")
+    t_pose = np.concatenate([np.asarray(c.cast("int64")) for c in rec["/world/quad"]["sim_time"]]) * 1e-9
+    t, attitude = series(rec, "/state/attitude")
+    theta = attitude[np.searchsorted(t, t_pose), 1]  # the state at the pose's times (poses are logged at 20 Hz)
+    assert np.median(np.diff(t_pose)) == pytest.approx(0.05)
     # pure pitch: (x, y, z, w) = (0, sin(theta/2), 0, cos(theta/2)) up to the small roll and yaw of the flight
     k = int(np.argmax(np.abs(theta)))
     assert abs(theta[k]) > 0.1
@@ -77,9 +81,10 @@ def test_plot_images_have_the_expected_size(step_run, tmp_path):
     rec = read_recording(tmp_path / "compare.rrd")
     for c in ("model3", "mpc"):
         for p in ("linear", "mujoco"):
-            assert f"/runs/{c}/{p}/state/z" in rec and f"/runs/{c}/{p}/world/quad" in rec
-    t, z = series(rec, "/runs/mpc/mujoco/state/z")
-    assert z[-1] == pytest.approx(1.0, abs=1e-3) and t[-1] == pytest.approx(9.99)
+            assert f"/runs/{c}/{p}/state/position" in rec and f"/runs/{c}/{p}/world/quad" in rec
+            assert f"/runs/{c}/{p}/estimate/position" not in rec  # a comparison keeps what is compared
+    t, position = series(rec, "/runs/mpc/mujoco/state/position")
+    assert position[-1, 2] == pytest.approx(1.0, abs=1e-3) and t[-1] == pytest.approx(9.99)
 
 
 def test_a_crashed_run_exits_3_and_leaves_metrics_and_a_recording_that_loads(tmp_path):
@@ -96,8 +101,8 @@ def test_a_crashed_run_exits_3_and_leaves_metrics_and_a_recording_that_loads(tmp
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert m["status"] == "crashed" and m["duration_s"] < 5.0
     rec = read_recording(tmp_path / "out" / "recording.rrd")
-    t, z = series(rec, "/state/z")
-    assert 0.5 < t[-1] < 1.5 and z[0] == pytest.approx(3.0)
+    t, position = series(rec, "/state/position")
+    assert 0.5 < t[-1] < 1.5 and position[0, 2] == pytest.approx(3.0)
     assert "/outcome" in rec
 
 
@@ -116,7 +121,7 @@ def test_an_interrupted_run_stops_writes_and_loads(tmp_path):
     assert time.monotonic() - stopped < 10.0  # the flight stops at once; the rest is writing the artifacts
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert m["status"] == "interrupted" and 0 < m["duration_s"] < 3600
-    t, _ = series(read_recording(tmp_path / "out" / "recording.rrd"), "/state/x")
+    t, _ = series(read_recording(tmp_path / "out" / "recording.rrd"), "/state/position")
     assert t[-1] == pytest.approx(m["duration_s"] - 0.01, abs=0.02)
     assert not [p for p in os.listdir(tmp_path / "out") if p.endswith(".tmp")]
 

@@ -33,7 +33,7 @@ def test_a_runaway_flight_is_diverged_with_exit_3_and_valid_artifacts(tmp_path):
     assert proc.returncode == 3, proc.stderr
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert m["status"] == "diverged" and "finite range" in m["reason"] and m["duration_s"] < 5.0
-    t, x = series(read_recording(tmp_path / "out" / "recording.rrd"), "/state/x")
+    t, x = series(read_recording(tmp_path / "out" / "recording.rrd"), "/state/position")
     assert len(t) == round(m["duration_s"] / 0.01) and np.isfinite(x).all()
     assert (tmp_path / "out" / "tracking.png").stat().st_size > 10_000
 
@@ -75,7 +75,7 @@ def test_interrupted_compare_keeps_the_runs_flown(tmp_path):
     assert 1 < len(statuses) <= 3 and statuses[-1] == "interrupted"
     assert all(s == "completed" for s in statuses[:-1])
     rec = read_recording(out / "compare.rrd")  # loads, with the interrupted run's samples so far
-    t, _ = series(rec, f"/runs/{doc['runs'][-1]['controller']}/linear/state/x")
+    t, _ = series(rec, f"/runs/{doc['runs'][-1]['controller']}/linear/state/position")
     assert t[-1] == pytest.approx(doc["runs"][-1]["duration_s"] - 0.01, abs=0.02)
 
 

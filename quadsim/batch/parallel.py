@@ -44,6 +44,16 @@ def _init_worker(stop) -> None:
     global _stop
     _stop = stop
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop, through the flag
+    one_blas_thread()
+
+
+def one_blas_thread() -> None:
+    """Limit this process's BLAS libraries to one thread for good. A worker beside other workers gains nothing
+    from more, and a BLAS thread left busy-waiting after a design's products takes a core from the next flight
+    (measured: two flights at once each ran 40-70 % slower before this)."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
 
 
 def stop_if_requested(done: int = 0, total: int = 0) -> None:
@@ -57,6 +67,7 @@ def fly_spec(spec: FlightSpec):
     from quadsim.sim.flight import prepare_flight
     from quadsim.sim.loop import fly
 
+    one_blas_thread()  # on a Dask worker too, which has no initializer of ours
     return fly(prepare_flight(spec.scenario, controller=spec.controller, plant=spec.plant, rate_hz=spec.rate_hz,
                               seed=spec.seed, options=spec.options), progress=stop_if_requested)
 
@@ -75,15 +86,19 @@ def run_all(
     workers: int = 1,
     on_result: Callable[[int, Any], None] | None = None,
     cluster: str | None = None,
+    order: Sequence[int] | None = None,
 ) -> list[Any]:
     """``[work(item) for item in items]``, on ``workers`` processes (1: in this process) or a Dask cluster.
 
     ``work`` must be a module-level function (it is pickled by name). ``on_result(index, result)`` is called in
-    this process as each result arrives. An exception raised by ``work`` propagates; callers that must survive
-    a failing item catch it inside ``work``. After Ctrl-C the list holds None for items that never ran.
+    this process as each result arrives. ``order`` is the order in which items are handed out (indices; default
+    their own); results are returned in the items' order whatever it is. An exception raised by ``work``
+    propagates; callers that must survive a failing item catch it inside ``work``. After Ctrl-C the list holds
+    None for items that never ran.
     """
+    order = list(range(len(items))) if order is None else list(order)
     if cluster is not None:
-        return _run_dask(items, work, cluster, on_result)
+        return _run_dask(items, work, cluster, on_result, order)
     results: list[Any] = [None] * len(items)
     if workers <= 1 or len(items) <= 1:
         try:
@@ -108,8 +123,8 @@ def run_all(
             future.cancel()
 
     try:
-        for i, item in enumerate(items):
-            pending[pool.submit(work, item)] = i
+        for i in order:
+            pending[pool.submit(work, items[i])] = i
     except KeyboardInterrupt:
         stop_all()
     try:
@@ -151,12 +166,22 @@ def _context():
     return multiprocessing.get_context("spawn")
 
 
+def start_early(workers: int) -> None:
+    """Start the fork server now (for ``workers`` > 1), so that it imports quadsim while this process goes on with
+    its own start-up; a pool created later forks its workers from it at once."""
+    context = _context()
+    if workers > 1 and context.get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
 def _interrupted(result: Any) -> bool:
     status = getattr(result, "status", None)
     return getattr(status, "value", status) == "interrupted"
 
 
-def _run_dask(items, work, address: str, on_result) -> list[Any]:
+def _run_dask(items, work, address: str, on_result, order: list[int]) -> list[Any]:
     """The same on a Dask distributed cluster (``tcp://scheduler:8786``); needs the ``cluster`` extra."""
     try:
         from distributed import Client, as_completed
@@ -166,7 +191,7 @@ def _run_dask(items, work, address: str, on_result) -> list[Any]:
         raise UserError("--cluster needs Dask distributed: pip install 'quadsim[cluster]'") from None
     results: list[Any] = [None] * len(items)
     with Client(address) as client:
-        futures = {client.submit(work, item, pure=False): i for i, item in enumerate(items)}
+        futures = {client.submit(work, items[i], pure=False): i for i in order}
         try:
             for future in as_completed(futures):
                 i = futures[future]

@@ -231,11 +231,12 @@ class SampleTask:
 
 def run_task(task: SampleTask) -> dict[str, Any]:
     """Fly one task and make its row; any exception becomes an ``error`` row (it never stops the sweep)."""
-    from quadsim.batch.parallel import stop_if_requested
+    from quadsim.batch.parallel import one_blas_thread, stop_if_requested
     from quadsim.outputs.metrics import metrics
     from quadsim.sim.flight import prepare_flight
     from quadsim.sim.loop import fly
 
+    one_blas_thread()  # on a Dask worker too, which has no initializer of ours
     row: dict[str, Any] = {"sample": task.index, "controller": task.controller, **task.parameters, "row_end": 1}
     if task.error:
         return {**row, "status": "error", "reason": task.error}

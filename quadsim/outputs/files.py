@@ -15,18 +15,18 @@ from typing import Any
 
 from quadsim.outputs.artifacts import temporary_beside, write_json
 from quadsim.outputs.metrics import metrics
-from quadsim.sim.flight import Flight
+from quadsim.sim.flight import Flight, Scene
 from quadsim.sim.run import Run
 
 
 class _StreamedRecording:
     """A recording written to a temporary name and renamed into place by ``commit``."""
 
-    def __init__(self, path: Path, name: str, blueprint):
+    def __init__(self, path: Path, name: str, blueprint, details: bool = True):
         from quadsim.outputs.record import Recording  # rerun is imported only when recording
 
         self.path, self._tmp = path, temporary_beside(path)
-        self.rec = Recording(self._tmp, name, blueprint)
+        self.rec = Recording(self._tmp, name, blueprint, details)
 
     def commit(self) -> Path:
         self.rec.close()
@@ -109,30 +109,31 @@ def write_run(run: Run, out_dir: Path, record: bool = True) -> tuple[dict[str, A
 
 
 class CompareOutputs:
-    """Artifacts of a comparison in ``out_dir``: one recording with an entity tree per run."""
+    """Artifacts of a comparison in ``out_dir``: one recording with an entity tree per run.
 
-    def __init__(self, out_dir: Path, title: str, referenced: Sequence[str], record: bool = True):
+    Args:
+        scene: what the recording draws before any run (``quadsim.sim.flight.scene``); title: the scenario's.
+    """
+
+    def __init__(self, out_dir: Path, title: str, scene: Scene, record: bool = True):
         self.out_dir = Path(out_dir)
         self._title = title
         self._recording = None
-        self._scene_logged = False
         if record:
             from quadsim.outputs.record import compare_blueprint
 
             self._recording = _StreamedRecording(self.out_dir / "compare.rrd", f"compare {title}",
-                                                 compare_blueprint(referenced))
+                                                 compare_blueprint(scene.referenced), details=False)
+            self._recording.rec.log_scene(scene.params, scene.floor_height, scene.t, scene.x_ref, scene.referenced)
 
-    def sink_for(self, flight: Flight):
-        """The block sink of one flight of the comparison (None without recording)."""
+    @property
+    def sink(self):
+        """The block sink of every flight of the comparison (None without recording): each run has its tree."""
         if self._recording is None:
             return None
         from quadsim.outputs.record import run_prefix
 
         rec = self._recording.rec
-        if not self._scene_logged:
-            n, traj = flight.n_samples, flight.trajectory
-            rec.log_scene(flight.params, flight.floor_height, traj.t[:n], traj.x[:n], traj.referenced)
-            self._scene_logged = True
 
         def sink(run: Run, start: int) -> None:
             rec.log_block(run, start, run_prefix(run, compare=True))

@@ -11,21 +11,29 @@ interface; ``{run}`` is empty for ``quadsim run`` and ``/runs/<controller>/<plan
     {run}/world/quad/hull|arms|rotors     the vehicle, drawn in its body frame (static)
     {run}/world/quad/thrust               one arrow per rotor along body z, 0.1 m per newton
     {run}/world/path                      flown path (line strip, written at the end)
-    {run}/state/<name>                    the 12 states (x, xdot, ..., psidot)
-    /reference/<axis>                     the referenced axes
-    {run}/estimate/<name>                 the controller's state estimate, where it has one
-    {run}/control/<T|tau_x|tau_y|tau_z>   the wrench the controller asked for
-    {run}/rotor/thrust/<1..4>             rotor thrust commands after the mixer
+    {run}/state/<group>                   the 12 states as four entities of three series each: position
+                                          (x, y, z), velocity (xdot, ydot, zdot), attitude (phi, theta, psi),
+                                          rate (phidot, thetadot, psidot); every sample
+    /reference/position, /reference/attitude   the referenced axes of each (x, y, z; phi, theta, psi)
+    {run}/estimate/<group>                the controller's state estimate, where it has one, grouped as the state
+    {run}/control                         the wrench the controller asked for: T, tau_x, tau_y, tau_z; at updates
+    {run}/rotor/thrust                    rotor thrust commands after the mixer: 1, 2, 3, 4; at updates
     {run}/controller/solve_time_ms        controller update time, at each update
-    {run}/controller/saturated            1 where the mixer had to clip, at each update
-    {run}/controller/fallbacks            cumulative fallback count (MPC), at each update
-    {run}/wind/force                      world-frame wind force, three series
+    {run}/controller/saturated            1 while the mixer clips (where it changes)
+    {run}/controller/fallbacks            cumulative fallback count of the MPC (where it changes)
+    {run}/wind/force                      world-frame wind force, three series (where it changes; absent if none)
 
-Timelines: ``sim_time`` (a duration, s) and ``step`` (the control-update index in effect, a sequence).
+The body pose and the thrust arrows are logged at up to ``POSE_HZ`` (the eye needs no more), series that only
+change at control updates at the updates, and step-like series where they change: grouping series into entities
+and logging each at the rate it has keeps a recording small (each entity row carries its own time columns).
+
+Timelines: ``sim_time`` (a duration, s) on everything, and ``step`` (the control-update index, a sequence) on the
+series logged at control updates.
 """
 
 from __future__ import annotations
 
+import math
 import uuid
 from collections.abc import Sequence
 from pathlib import Path
@@ -39,9 +47,15 @@ from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import follow
 from quadsim.vehicle.params import VehicleParams
 
+REFERENCE_GROUPS = (("position", ("x", "y", "z")), ("attitude", ("phi", "theta", "psi")))
+"""The reference's entities: the referenced axes of each, in this order."""
+STATE_GROUPS = (("position", S.POSITION), ("velocity", S.VELOCITY), ("attitude", S.ATTITUDE), ("rate", S.RATE))
+"""The state's entities and the state indices each holds, in series order."""
+POSE_HZ = 20.0
+"""Most poses (and thrust arrows) per simulated second in a recording."""
 ARROW_M_PER_N = 0.1
 """Length of a thrust arrow per newton of rotor thrust, m."""
-PATH_POINTS = 20000
+PATH_POINTS = 2000
 """Most points drawn for a flown path (longer paths are thinned evenly)."""
 PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
            (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
@@ -54,9 +68,8 @@ def run_prefix(run: Run | None, compare: bool) -> str:
 
 def single_run_blueprint(referenced: Sequence[str]) -> rrb.Blueprint:
     """3-D view beside time series: position vs reference, attitude, rotor thrusts."""
-    pos = [f"/state/{a}" for a in ("x", "y", "z")] + [f"/reference/{a}" for a in ("x", "y", "z") if a in referenced]
-    att = [f"/state/{a}" for a in ("phi", "theta", "psi")] + [f"/reference/{a}" for a in ("phi", "theta", "psi")
-                                                             if a in referenced]
+    pos = ["/state/position", "/reference/position"]
+    att = ["/state/attitude", "/reference/attitude"]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(origin="/world", name="vehicle"),
@@ -71,9 +84,9 @@ def single_run_blueprint(referenced: Sequence[str]) -> rrb.Blueprint:
 
 
 def compare_blueprint(referenced: Sequence[str]) -> rrb.Blueprint:
-    """3-D view of every run beside one panel per referenced axis with every run overlaid."""
-    panels = [rrb.TimeSeriesView(origin="/", contents=[f"/runs/**/state/{a}", f"/reference/{a}"], name=a)
-              for a in referenced]
+    """3-D view of every run beside a position and an attitude panel with every run and the reference overlaid."""
+    panels = [rrb.TimeSeriesView(origin="/", name=group, contents=[f"/runs/**/state/{group}", f"/reference/{group}"])
+              for group in ("position", "attitude")]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(origin="/", contents=["/world/**", "/runs/**/world/**"], name="all runs"),
@@ -90,13 +103,17 @@ class Recording:
         path: the .rrd to write (callers write to a temporary name and rename it when done).
         name: recording name shown in the viewer.
         blueprint: the default layout stored in the file.
+        details: also the estimate, the wrench asked for and the update times (a comparison leaves them out: it
+            is for comparing flights, and each run's own recording has them).
     """
 
-    def __init__(self, path: Path, name: str, blueprint: rrb.Blueprint):
+    def __init__(self, path: Path, name: str, blueprint: rrb.Blueprint, details: bool = True):
         self._rec = rr.RecordingStream("quadsim", recording_id=str(uuid.uuid4()))
         self._rec.save(str(path), default_blueprint=blueprint)
         self._rec.send_recording_name(name)
         self._styled: set[str] = set()
+        self._windy: set[str] = set()
+        self._details = details
         self._colors: dict[str, tuple[int, int, int]] = {}
 
     def log_scene(self, vehicle: VehicleParams, floor_height: float, t: np.ndarray, x_ref: np.ndarray,
@@ -116,10 +133,15 @@ class Recording:
         rec.log("/world/reference", rr.LineStrips3D([_thin(reference)], colors=[(200, 200, 200)], radii=[0.005]),
                 static=True)
         times = [rr.TimeColumn("sim_time", duration=t)]
-        for axis in referenced:
-            path = f"/reference/{axis}"
-            rec.log(path, rr.SeriesLines(names=[f"{axis} ref"], colors=[(160, 160, 160)]), static=True)
-            rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=x_ref[:, S.AXIS_INDEX[axis]]))
+        for group, axes in REFERENCE_GROUPS:
+            mine = [a for a in axes if a in referenced]
+            if not mine:
+                continue
+            rec.log(f"/reference/{group}", rr.SeriesLines(names=[f"{a} ref" for a in mine],
+                                                          colors=[(160, 160, 160)] * len(mine)), static=True)
+            values = x_ref[:, [S.AXIS_INDEX[a] for a in mine]]
+            rec.send_columns(f"/reference/{group}", indexes=times,
+                             columns=rr.Scalars.columns(scalars=values.reshape(-1)).partition([len(mine)] * len(t)))
         self._vehicle = vehicle
 
     def log_block(self, run: Run, start: int, prefix: str = "") -> None:
@@ -128,47 +150,73 @@ class Recording:
             return
         rec = self._rec
         self._style(run, prefix)
-        rows = slice(start, run.samples)
-        t = run.t[rows]
-        n = len(t)
         every = max(1, round(1.0 / (run.control_rate_hz * run.sample_dt)))
-        step = np.arange(start, run.samples) // every
-        times = [rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("step", sequence=step)]
-        x = run.x[rows]
-        rec.send_columns(f"{prefix}/world/quad", indexes=times, columns=rr.Transform3D.columns(
-            translation=x[:, S.POSITION],
-            quaternion=_xyzw(S.euler_to_quat(x[:, S.PHI], x[:, S.THETA], x[:, S.PSI]))))
-        origins = np.tile(self._rotor_positions(), (n, 1))
-        vectors = np.zeros((n * 4, 3))
-        vectors[:, 2] = run.thrust[rows].reshape(-1) * ARROW_M_PER_N
-        rec.send_columns(f"{prefix}/world/quad/thrust", indexes=times,
-                         columns=rr.Arrows3D.columns(vectors=vectors, origins=origins).partition([4] * n))
-        psi_ref = run.x_ref[rows, S.PSI]
-        for i, name in enumerate(S.STATE_NAMES):
-            value = follow(x[:, i], psi_ref) if i == S.PSI else x[:, i]  # a wrapped yaw follows its reference
-            rec.send_columns(f"{prefix}/state/{name}", indexes=times, columns=rr.Scalars.columns(scalars=value))
-            if run.estimate is not None:
-                value = run.estimate[rows, i]
-                value = follow(value, psi_ref) if i == S.PSI else value
-                rec.send_columns(f"{prefix}/estimate/{name}", indexes=times, columns=rr.Scalars.columns(scalars=value))
-        for i, name in enumerate(S.INPUT_NAMES):
-            rec.send_columns(f"{prefix}/control/{name}", indexes=times,
-                             columns=rr.Scalars.columns(scalars=run.u[rows, i]))
-        for i in range(4):
-            rec.send_columns(f"{prefix}/rotor/thrust/{i + 1}", indexes=times,
-                             columns=rr.Scalars.columns(scalars=run.thrust[rows, i]))
-        rec.send_columns(f"{prefix}/wind/force", indexes=times,
-                         columns=rr.Scalars.columns(scalars=run.wind[rows].reshape(-1)).partition([3] * n))
+        rows = np.arange(start, run.samples)
+        self._send(f"{prefix}/world/quad", run, rows[(rows % self._pose_every(run) == 0) | (rows == rows[-1])],
+                   every, self._pose)
+        x = run.x[start:]
+        psi = follow(x[:, S.PSI], run.x_ref[start:, S.PSI])  # a wrapped yaw follows its reference
+        for group, index in STATE_GROUPS:
+            values = x[:, index]
+            if group == "attitude":
+                values = values.copy()
+                values[:, 2] = psi
+            self._series(f"{prefix}/state/{group}", run.t[start:], None, values)
+            if run.estimate is not None and self._details:
+                values = run.estimate[start:, index]
+                if group == "attitude":
+                    values = values.copy()
+                    values[:, 2] = follow(values[:, 2], run.x_ref[start:, S.PSI])
+                self._series(f"{prefix}/estimate/{group}", run.t[start:], None, values)
         updates = np.flatnonzero((run.update_rows >= start) & (run.update_rows < run.samples))
         if updates.size:
             at = run.update_rows[updates]
-            utimes = [rr.TimeColumn("sim_time", duration=run.t[at]), rr.TimeColumn("step", sequence=updates)]
-            for name, values in (("solve_time_ms", run.solve_time_s[updates] * 1e3),
-                                 ("saturated", run.saturated[updates].astype(float)),
-                                 ("fallbacks", run.fallbacks[updates].astype(float))):
-                rec.send_columns(f"{prefix}/controller/{name}", indexes=utimes,
-                                 columns=rr.Scalars.columns(scalars=values))
+            self._series(f"{prefix}/rotor/thrust", run.t[at], updates, run.thrust[at])
+            if self._details:
+                self._series(f"{prefix}/control", run.t[at], updates, run.u[at])
+                self._series(f"{prefix}/controller/solve_time_ms", run.t[at], updates,
+                             run.solve_time_s[updates] * 1e3)
+            for name, values in (("saturated", run.saturated.astype(float)), ("fallbacks", run.fallbacks.astype(float))):
+                keep = _changes(values, updates)
+                self._series(f"{prefix}/controller/{name}", run.t[run.update_rows[keep]], keep, values[keep])
+        if np.any(run.wind[:run.samples]):
+            if prefix not in self._windy:  # the first wind of this run: its style, and every row since take-off
+                self._windy.add(prefix)
+                rec.log(f"{prefix}/wind/force", rr.SeriesLines(names=["wind x", "wind y", "wind z"]), static=True)
+                rows = np.arange(run.samples)
+            keep = _changes(run.wind, rows)
+            self._series(f"{prefix}/wind/force", run.t[keep], None, run.wind[keep])
         rec.flush()
+
+    def _series(self, path: str, t: np.ndarray, step: np.ndarray | None, values: np.ndarray) -> None:
+        """Scalar series at times t (s) and, for per-update series, steps: one series, or one per column of a 2-D
+        ``values``."""
+        values = np.asarray(values, dtype=float)
+        times = [rr.TimeColumn("sim_time", duration=t)]
+        if step is not None:
+            times.append(rr.TimeColumn("step", sequence=step))
+        column = rr.Scalars.columns(scalars=values.reshape(-1))
+        if values.ndim == 2:
+            column = column.partition([values.shape[1]] * values.shape[0])
+        self._rec.send_columns(path, indexes=times, columns=column)
+
+    def _pose_every(self, run: Run) -> int:
+        return max(1, math.ceil(1.0 / (POSE_HZ * run.sample_dt)))
+
+    def _send(self, path: str, run: Run, rows: np.ndarray, every: int, columns) -> None:
+        times = [rr.TimeColumn("sim_time", duration=run.t[rows])]
+        for entity, cols in columns(path, run, rows):
+            self._rec.send_columns(entity, indexes=times, columns=cols)
+
+    def _pose(self, path: str, run: Run, rows: np.ndarray):
+        """The body pose and the thrust arrows at ``rows``."""
+        x = run.x[rows]
+        n = len(rows)
+        yield path, rr.Transform3D.columns(translation=x[:, S.POSITION],
+                                           quaternion=_xyzw(S.euler_to_quat(x[:, S.PHI], x[:, S.THETA], x[:, S.PSI])))
+        vectors = np.zeros((n * 4, 3))
+        vectors[:, 2] = run.thrust[rows].reshape(-1) * ARROW_M_PER_N
+        yield f"{path}/thrust", rr.Arrows3D.columns(vectors=vectors).partition([4] * n)  # origins: static
 
     def finish(self, run: Run, prefix: str = "") -> None:
         """The flown path and the run's outcome, once the flight has ended."""
@@ -208,19 +256,36 @@ class Recording:
         rec.log(f"{prefix}/world/quad/rotors", rr.Cylinders3D(
             lengths=[0.004] * 4, radii=[r] * 4, centers=self._rotor_positions(),
             colors=[(60, 130, 230, 110), (60, 200, 100, 110), (230, 60, 50, 110), (60, 200, 100, 110)]), static=True)
-        rec.log(f"{prefix}/world/quad/thrust", rr.Arrows3D.from_fields(colors=[(250, 200, 40)], radii=[0.004]),
+        rec.log(f"{prefix}/world/quad/thrust", rr.Arrows3D.from_fields(
+            origins=self._rotor_positions(), colors=[(250, 200, 40)], radii=[0.004]), static=True)
+        label = f"{run.controller} on {run.plant} " if prefix else ""
+        for group, index in STATE_GROUPS:
+            names = [f"{label}{S.STATE_NAMES[i]}" for i in index]
+            colors = [color] * len(index) if prefix else None  # in a comparison a run has one colour
+            rec.log(f"{prefix}/state/{group}", rr.SeriesLines(names=names, colors=colors), static=True)
+            if run.estimate is not None and self._details:
+                rec.log(f"{prefix}/estimate/{group}", rr.SeriesLines(names=[f"{n} estimate" for n in names]),
+                        static=True)
+        rec.log(f"{prefix}/control", rr.SeriesLines(names=[f"{label}{n}" for n in S.INPUT_NAMES]), static=True)
+        rec.log(f"{prefix}/rotor/thrust", rr.SeriesLines(names=[f"{label}rotor {i}" for i in range(1, 5)]),
                 static=True)
-        label = f"{run.controller} on {run.plant}" if prefix else ""
-        for name in S.STATE_NAMES:
-            rec.log(f"{prefix}/state/{name}", rr.SeriesLines(names=[f"{label} {name}".strip()], colors=[color]),
-                    static=True)
-        rec.log(f"{prefix}/wind/force", rr.SeriesLines(names=["wind x", "wind y", "wind z"]), static=True)
 
 
 def _xyzw(wxyz) -> np.ndarray:
     """(K, 4) quaternions in rerun's (x, y, z, w) order from MuJoCo's and ours (w, x, y, z)."""
     w, x, y, z = wxyz
     return np.column_stack([x, y, z, w])
+
+
+def _changes(values: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The rows of ``rows`` where ``values`` (indexed by row) differs from the row before, with the row before each
+    change (so a line drawn through them keeps its steps) and the first and last rows."""
+    if not rows.size:
+        return rows
+    previous = np.maximum(rows - 1, 0)
+    changed = np.any((values[rows] != values[previous]).reshape(len(rows), -1), axis=1)
+    keep = set(rows[changed].tolist()) | set(previous[changed].tolist()) | {int(rows[0]), int(rows[-1])}
+    return np.array(sorted(k for k in keep if k >= rows[0]), dtype=int)
 
 
 def _thin(points: np.ndarray) -> np.ndarray:

@@ -207,6 +207,63 @@ def prepare_flight(
                      lambda: _controller_options(scenario, entry, options or {}), entry.source)
 
 
+def validate_flight(scenario: Scenario, controller: ControllerSpec = None, plant: str | None = None,
+                    rate_hz: float | None = None, seed: int | None = None,
+                    options: Mapping[str, Any] | None = None) -> None:
+    """Refuse (UserError) what ``prepare_flight`` would refuse of the input itself, without building anything:
+    the controller's name and options, the rate, the vehicle file. A batch checks every flight this way before
+    any flies, and prepares each only in the process that flies it (a design that cannot be computed is still
+    found there, as it is designed)."""
+    scenario = _overridden(scenario, plant, seed)
+    where = str(scenario.source or "<scenario>")
+    if controller is None or isinstance(controller, str):
+        try:
+            entry = registry.lookup(controller or scenario.controller.name)
+        except UserError as exc:
+            raise UserError(f"--controller: {exc}" if controller else f"{where}: controller.name: {exc}") from None
+    elif isinstance(controller, registry.ControllerEntry):
+        entry = controller
+    else:
+        return  # a factory or an object: nothing to check before it is built
+    _controller_options(scenario, entry, options or {})
+    _timing(scenario, rate_hz or scenario.controller.rate or entry.default_rate_hz, where)
+    try:
+        resolve_model(scenario.vehicle.model, scenario.base_dir)
+    except FileNotFoundError as exc:
+        raise UserError(f"{where}: vehicle.model: {exc}") from None
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """What a recording of a scenario draws before any flight: the vehicle, the floor and the reference.
+
+    Attributes:
+        params: the nominal vehicle; floor_height: m; t: (K,) s; x_ref: (K, 12); referenced: the named axes.
+    """
+
+    params: VehicleParams
+    floor_height: float
+    t: np.ndarray
+    x_ref: np.ndarray
+    referenced: tuple[str, ...]
+
+
+def scene(scenario: Scenario) -> Scene:
+    """The scene of a scenario, its reference sampled every ``SAMPLE_DT_TARGET`` s over the flight."""
+    where = str(scenario.source or "<scenario>")
+    try:
+        world = build_world(resolve_model(scenario.vehicle.model, scenario.base_dir))
+        params = VehicleParams.from_model(world)
+    except (FileNotFoundError, VehicleModelError, ValueError) as exc:
+        raise UserError(f"{where}: vehicle.model: {exc}") from None
+    n = max(1, math.ceil(scenario.duration / SAMPLE_DT_TARGET - 1e-9))
+    try:
+        trajectory = build_reference(scenario.reference, params).sample(SAMPLE_DT_TARGET, n)
+    except ValueError as exc:
+        raise UserError(f"{where}: reference: {exc}") from None
+    return Scene(params, ground_height(world), trajectory.t, trajectory.x, trajectory.referenced)
+
+
 def prepare_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float | None = None,
                       seed: int | None = None) -> Flight:
     """A flight with no controller, for a loop the caller writes (``quadsim.Simulator``): the control rate is

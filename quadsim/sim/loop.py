@@ -103,32 +103,14 @@ def fly_unlimited(
     Raises:
         ControllerError: the controller raised, or its first command is not 4 finite numbers.
     """
-    controller = flight.controller
-    if controller is None:
+    if flight.controller is None:
         raise ValueError("this flight has no controller (prepare_open_loop): step it with quadsim.Simulator")
     loop = flight_loop(flight, progress, progress_every, on_block, block_samples, on_sample)
-    update, clock = controller.update, time.perf_counter_ns
-    thrusts = getattr(controller, "command", "wrench") == "thrusts"
-    builtin = flight.controller_source == "built-in"
     try:
-        j, t, y = next(loop)
-        while True:
-            try:
-                start = clock()
-                u = update(j, t, y)
-                solve = (clock() - start) * 1e-9
-            except KeyboardInterrupt:  # in the controller: the loop ends the flight as interrupted
-                j, t, y = loop.throw(KeyboardInterrupt)
-                continue
-            except Exception as exc:
-                loop.close()
-                if builtin:
-                    raise
-                raise ControllerError(f"controller {flight.controller_name} raised {type(exc).__name__} at update "
-                                      f"{j} (t = {t:.3f} s): {exc}") from exc
-            j, t, y = loop.send((u, thrusts, solve))
+        next(loop)  # with a controller of its own the loop never yields: it runs to the end
     except StopIteration as done:
         return done.value
+    raise RuntimeError("the flight loop asked for a command although the flight has a controller")
 
 
 Request = tuple[int, float, np.ndarray]
@@ -148,19 +130,22 @@ def flight_loop(
 ) -> Generator[Request, Command, Run]:
     """The closed loop of a prepared flight, as a generator: the one loop of quadsim.
 
-    It yields a ``Request`` at every control update and is sent a ``Command``; it returns the Run (as
-    ``StopIteration.value``) when the flight ends, however it ends. ``fly`` answers with the flight's controller,
-    ``quadsim.Simulator`` with whatever its caller steps it with. A KeyboardInterrupt thrown in ends the flight as
-    interrupted. Arguments as ``fly_unlimited``.
+    It returns the Run (as ``StopIteration.value``) when the flight ends, however it ends. A flight with a
+    controller (``fly``) asks it for every command itself and never yields. A flight without one
+    (``quadsim.Simulator``) yields a ``Request`` at every control update and is sent a ``Command``; a
+    KeyboardInterrupt or ``StopFlight`` thrown in ends the flight as interrupted. Arguments as ``fly_unlimited``.
     """
     n, every, steps = flight.n_samples, flight.updates_every, flight.physics_steps
     plant, controller, mixer = flight.plant, flight.controller, flight.mixer
-    read_state, advance, allocate = plant.read_state, plant.advance, mixer.allocate
+    read_into, advance, allocate = plant.read_into, plant.advance, mixer.allocate_into
     lo, hi = mixer.thrust_min, mixer.thrust_max
     has_noise = bool(np.any(flight.noise))
     progress_every = progress_every or max(1, n // 100)
     b = _Buffers(flight, measurement_is_state=not has_noise)
     X, Y, U, TH, E = b.x, b.y, b.u, b.thrust, b.estimate
+    X_bytes = memoryview(X).cast("B")  # the plant packs each sample's state straight into X, the mixer its thrusts
+    TH_bytes = memoryview(TH).cast("B")  # straight into TH
+    row_bytes, thrust_bytes = X.itemsize * S.NX, TH.itemsize * 4
     # rows at which the wind changes: the plant is told only then
     wind, noise, dt = flight.wind, flight.noise, flight.sample_dt
     wind_changes = set(np.flatnonzero(np.any(np.diff(wind, axis=0) != 0.0, axis=1)) + 1) if n > 1 else set()
@@ -180,14 +165,16 @@ def flight_loop(
     block_start = 0
     next_event = min(progress_every if progress is not None else n + 1, block_samples if on_block is not None else n + 1)
     clock = time.perf_counter_ns
-    self_timed = controller is None  # a Simulator's caller: its time is the wait between asking and the answer
-    asked = 0
+    counts_fallbacks = "fallbacks" in getattr(controller, "__dict__", {})  # set by the controller, not the default
+    update = controller.update if controller is not None else None
+    controller_thrusts = getattr(controller, "command", "wrench") == "thrusts"
+    builtin = flight.controller_source == "built-in"
     name = flight.controller_name or "the caller"
     start = time.perf_counter()
     try:
         for k in range(n):
+            up = read_into(X_bytes, k * row_bytes)
             x = X[k]
-            up = read_state(x)
             if not up > 0.0 or (k % RUNAWAY_CHECK_EVERY == 0 and not x.dot(x) < limit2):
                 if not (math.isfinite(up) and x.dot(x) < limit2):  # NaN, infinity, or runaway
                     status, reason = Status.DIVERGED, f"state left the finite range at t = {k * dt:.3f} s"
@@ -209,13 +196,26 @@ def flight_loop(
                     y = np.add(x, noise[j], out=Y[k])
                 else:
                     y = x
-                if self_timed:
+                if controller is not None:
                     asked = clock()
-                command, as_thrusts, solve = yield j, k * dt, y
-                b.solve[j] = (clock() - asked) * 1e-9 if solve is None else solve
+                    try:
+                        command = update(j, k * dt, y)
+                    except KeyboardInterrupt:
+                        raise
+                    except Exception as exc:
+                        if builtin:
+                            raise  # a bug of ours: its traceback is what is needed
+                        raise ControllerError(f"controller {name} raised {type(exc).__name__} at update {j} "
+                                              f"(t = {k * dt:.3f} s): {exc}") from exc
+                    b.solve[j] = (clock() - asked) * 1e-9
+                    as_thrusts = controller_thrusts
+                else:  # the caller's command; its time is the wait between asking and the answer
+                    asked = clock()
+                    command, as_thrusts, solve = yield j, k * dt, y
+                    b.solve[j] = (clock() - asked) * 1e-9 if solve is None else solve
                 if j == 0:
                     command = _checked(command, j, name, as_thrusts)
-                if controller is not None:
+                if counts_fallbacks:
                     b.fallbacks[j] = controller.fallbacks
                 if as_thrusts:
                     command = _checked(command, j, name, True)
@@ -228,7 +228,8 @@ def flight_loop(
                     u = mixer.wrench(command)
                 else:
                     try:
-                        thrusts, b.saturated[j] = allocate(command, out=TH[k])
+                        b.saturated[j] = allocate(command, TH_bytes, k * thrust_bytes)
+                        thrusts = TH[k]
                     except (ValueError, TypeError):  # a non-finite wrench, or not a wrench at all
                         _checked(command, j, name, False)  # raises ControllerError for the wrong shape
                         status, reason = Status.DIVERGED, f"controller returned a non-finite command at t = {k * dt:.3f} s"

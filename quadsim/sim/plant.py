@@ -11,6 +11,7 @@ A plant raises ``PlantFault`` when a flight cannot go on (a hard ground impact, 
 from __future__ import annotations
 
 import math
+import struct
 from pathlib import Path
 from typing import Protocol
 
@@ -52,6 +53,21 @@ class Plant(Protocol):
     def read_state(self, out: np.ndarray) -> float:
         """Write the thesis 12-state into ``out``; return cos(tilt) = cos(phi) cos(theta), the world-z component
         of the body z axis (negative: tilted past 90 degrees; not finite: the state is not finite)."""
+
+    def read_into(self, buffer: memoryview, offset: int) -> float:
+        """``read_state`` into the 12 float64 at byte ``offset`` of ``buffer`` (the loop's fast path: packing floats
+        into a buffer costs half of assigning them to an array row)."""
+
+
+STATE_STRUCT = struct.Struct("12d")
+"""The thesis 12-state as packed into a float64 buffer."""
+
+
+def read_state(plant, out: np.ndarray) -> float:
+    """``read_state`` of a plant that implements ``read_into``: into a contiguous float64 array of 12."""
+    if out.dtype != np.float64 or not out.flags.c_contiguous or out.shape != (S.NX,):
+        raise ValueError("read_state writes into a contiguous float64 array of 12")
+    return plant.read_into(memoryview(out).cast("B"), 0)
 
 
 class MujocoPlant:
@@ -123,7 +139,7 @@ class MujocoPlant:
         self._ctrl[:] = thrusts
         self._zdot = self._qvel.item(2)  # the descent speed before any touchdown in this step
         mujoco.mj_step(self.model, d, nsteps)
-        counts = self._warning_counts
+        counts = self._warning_counts.tolist()
         if counts[self._bad_qacc] or counts[self._bad_qpos] or counts[self._bad_qvel]:
             names = [mujoco.mjtWarning(w).name for w in (self._bad_qacc, self._bad_qpos, self._bad_qvel) if counts[w]]
             raise PlantFault(Status.DIVERGED, f"MuJoCo reported {', '.join(names)} (unstable simulation)")
@@ -142,12 +158,14 @@ class MujocoPlant:
                 if self._zdot < -CRASH_SPEED:
                     raise PlantFault(Status.CRASHED, f"touched down at {-self._zdot:.1f} m/s (limit {CRASH_SPEED} m/s)")
 
-    def read_state(self, out: np.ndarray) -> float:
+    read_state = read_state
+
+    def read_into(self, buffer: memoryview, offset: int) -> float:
         px, py, pz, qw, qx, qy, qz = self._qpos.tolist()
         vx, vy, vz, p, q, r = self._qvel.tolist()
         phi, theta, psi = S.quat_to_euler(qw, qx, qy, qz)
         phidot, thetadot, psidot = S.body_rates_to_euler_rates(phi, theta, p, q, r)
-        out[:] = (px, vx, py, vy, pz, vz, phi, phidot, theta, thetadot, psi, psidot)
+        STATE_STRUCT.pack_into(buffer, offset, px, vx, py, vy, pz, vz, phi, phidot, theta, thetadot, psi, psidot)
         return 1.0 - 2.0 * (qx * qx + qy * qy)
 
 
@@ -203,8 +221,10 @@ class NonlinearPlant:
             f = cmd
         self._s, self._f = s, f
 
-    def read_state(self, out: np.ndarray) -> float:
-        thesis_state(self._s, out)
+    read_state = read_state
+
+    def read_into(self, buffer: memoryview, offset: int) -> float:
+        STATE_STRUCT.pack_into(buffer, offset, *thesis_state(self._s))
         return math.cos(self._s[6]) * math.cos(self._s[7])
 
 
@@ -277,9 +297,12 @@ class LinearPlant:
         self._v[:4] = thrusts
         self._xi = Ad @ self._xi + Bd @ self._v
 
-    def read_state(self, out: np.ndarray) -> float:
-        out[:] = self._xi[:S.NX]
-        return math.cos(out.item(S.PHI)) * math.cos(out.item(S.THETA))
+    read_state = read_state
+
+    def read_into(self, buffer: memoryview, offset: int) -> float:
+        x = self._xi[:S.NX].tolist()
+        STATE_STRUCT.pack_into(buffer, offset, *x)
+        return math.cos(x[S.PHI]) * math.cos(x[S.THETA])
 
 
 def make_plant(kind: str, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None,

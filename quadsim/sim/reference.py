@@ -22,13 +22,20 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
-from scipy.interpolate import make_interp_spline
 
 from quadsim.vehicle import state as S
 from quadsim.vehicle.params import VehicleParams
 
 INTERPOLATIONS = ("linear", "smooth", "step", "spline")
+
+
+def cumulative_trapezoid(y: np.ndarray, dx: float) -> np.ndarray:
+    """The running trapezoidal integral of samples y spaced dx apart, starting at 0 (as scipy's with initial=0,
+    the same operations in the same order, without importing scipy.integrate)."""
+    out = np.empty_like(y, dtype=float)
+    out[0] = 0.0
+    np.cumsum(dx * (y[1:] + y[:-1]) / 2.0, out=out[1:])
+    return out
 
 
 @dataclass(frozen=True)
@@ -76,6 +83,8 @@ class KeyframeAxis:
 
     def _spline(self):
         """The quintic interpolating spline, at rest (zero velocity and acceleration) at both ends."""
+        from scipy.interpolate import make_interp_spline  # scipy.interpolate only for the paths that use it
+
         at_rest = [(1, 0.0), (2, 0.0)]
         return make_interp_spline(self.times, self.values, k=5, bc_type=(at_rest, at_rest))
 
@@ -248,8 +257,8 @@ class Reference:
             acc[axis] = tilt_x if axis == "x" else tilt_y
         for axis in free:
             i = S.AXIS_INDEX[axis]
-            x[:, i + 1] = cumulative_trapezoid(acc[axis], dx=dt, initial=0.0)
-            x[:, i] = cumulative_trapezoid(x[:, i + 1], dx=dt, initial=0.0)
+            x[:, i + 1] = cumulative_trapezoid(acc[axis], dt)
+            x[:, i] = cumulative_trapezoid(x[:, i + 1], dt)
         return acc["x"], acc["y"]
 
     def initial_state(self) -> np.ndarray:

@@ -7,6 +7,8 @@ point, so that the state z = 0 means "standing on the ground" whatever the vehic
 
 from __future__ import annotations
 
+import copy
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -99,14 +101,42 @@ def geom_bottom(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> float:
 
 
 def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | None = None) -> mujoco.MjModel:
-    """Compile the world of a vehicle file with the given mismatch applied to the simulated vehicle.
+    """The world of a vehicle file with the given mismatch applied to the simulated vehicle.
+
+    The file is parsed and compiled once per process (per version of the file and kind of rotor lag,
+    ``_compiled``); every world is a copy of that model with the mismatch written into it and MuJoCo's derived
+    constants recomputed (``mj_setConst``), which is what compiling it with the mismatch gives (tested).
 
     Args:
         path: vehicle or scene MJCF.
         mismatch: scale factors and rotor lag (see ``Mismatch``).
         timestep: physics step in s; ``None`` keeps the file's.
     """
-    spec = mujoco.MjSpec.from_file(str(path))
+    stat = Path(path).stat()
+    lag = "filterexact" if mismatch.motor_tau > 0.0 else None
+    model = copy.copy(_compiled(str(Path(path).resolve()), (stat.st_mtime_ns, stat.st_size), lag))
+    body = vehicle_body_id(model)
+    model.body_mass[body] *= mismatch.mass_scale
+    model.body_inertia[body] *= mismatch.inertia_scale
+    for name in ROTOR_NAMES:
+        act = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+        if act < 0:
+            continue  # VehicleParams.from_model reports the missing actuator with a clear message
+        model.actuator_gear[act] *= mismatch.thrust_scale
+        if lag:
+            model.actuator_dynprm[act, 0] = mismatch.motor_tau
+    if timestep is not None:
+        model.opt.timestep = timestep
+    mujoco.mj_setConst(model, mujoco.MjData(model))  # the derived constants of the new mass, inertia and gear
+    return model
+
+
+@functools.lru_cache(maxsize=16)
+def _compiled(path: str, version: tuple[int, int], lag: str | None) -> mujoco.MjModel:
+    """The world of a vehicle file, compiled: a floor added where the file has no ground plane, and the rotors
+    given a first-order lag (``lag``, its time constant 1 s until ``build_world`` sets it) or none. ``version``
+    (modification time, size) makes an edited file compile again."""
+    spec = mujoco.MjSpec.from_file(path)
     nominal = spec.compile()
     if not any(g.type == mujoco.mjtGeom.mjGEOM_PLANE for g in spec.worldbody.geoms):
         spec.worldbody.add_geom(
@@ -117,20 +147,12 @@ def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | N
             rgba=[0.25, 0.3, 0.35, 1.0],
         )
         spec.worldbody.add_light(pos=[0.0, 0.0, 5.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
-
-    body = spec.bodies[vehicle_body_id(nominal)]
-    body.mass *= mismatch.mass_scale
-    body.inertia = np.asarray(body.inertia) * mismatch.inertia_scale
-    for name in ROTOR_NAMES:
-        act = spec.actuator(name)
-        if act is None:
-            continue  # VehicleParams.from_model reports the missing actuator with a clear message
-        act.gear = np.asarray(act.gear) * mismatch.thrust_scale
-        if mismatch.motor_tau > 0.0:
-            act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
-            dynprm = np.zeros(len(act.dynprm))
-            dynprm[0] = mismatch.motor_tau
-            act.dynprm = dynprm
-    if timestep is not None:
-        spec.option.timestep = timestep
+    if lag is not None:
+        for name in ROTOR_NAMES:
+            act = spec.actuator(name)
+            if act is not None:
+                act.dyntype = {"filterexact": mujoco.mjtDyn.mjDYN_FILTEREXACT, "filter": mujoco.mjtDyn.mjDYN_FILTER}[lag]
+                dynprm = np.zeros(len(act.dynprm))
+                dynprm[0] = 1.0
+                act.dynprm = dynprm
     return spec.compile()

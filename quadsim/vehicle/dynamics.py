@@ -20,8 +20,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import numpy as np
-
 from quadsim.vehicle.params import VehicleParams
 from quadsim.vehicle.state import body_rates_to_euler_rates, euler_rates_to_body_rates
 
@@ -101,14 +99,11 @@ class RigidBodyODE:
         )
 
 
-def thesis_state(s: Sequence[float], out: np.ndarray | None = None) -> np.ndarray:
+def thesis_state(s: Sequence[float]) -> tuple[float, ...]:
     """Thesis 12-state [x, xdot, y, ydot, z, zdot, phi, phidot, theta, thetadot, psi, psidot] of a rigid state."""
     x, y, z, vx, vy, vz, phi, theta, psi, p, q, r = s
     phidot, thetadot, psidot = body_rates_to_euler_rates(phi, theta, p, q, r)
-    if out is None:
-        out = np.empty(12)
-    out[:] = (x, vx, y, vy, z, vz, phi, phidot, theta, thetadot, psi, psidot)
-    return out
+    return x, vx, y, vy, z, vz, phi, phidot, theta, thetadot, psi, psidot
 
 
 def rigid_state(x: Sequence[float]) -> list[float]:

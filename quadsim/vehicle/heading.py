@@ -59,15 +59,19 @@ def follow(psi, psi_ref):
     return psi_ref + yaw_difference(psi, psi_ref)
 
 
-def heading_maps(pairs: tuple[tuple[int, int], ...] = STATE_PAIRS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(P0, P1, P2), each (12, 12): the heading form at psi_h of a state x is ``(P0 + c P1 + s P2) @ x`` with
-    c = cos(psi_h), s = sin(psi_h), the horizontal vectors of ``pairs`` rotated by Rz(-psi_h).
+def heading_maps(pairs: tuple[tuple[int, int], ...] = STATE_PAIRS,
+                 n: int = S.NX) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(P0, P1, P2), each (n, n): the heading form at psi_h of a vector x is ``(P0 + c P1 + s P2) @ x`` with
+    c = cos(psi_h), s = sin(psi_h), the horizontal vectors of ``pairs`` rotated by Rz(-psi_h); its world form
+    back is ``P0 + c P1 - s P2``.
 
-    P0 keeps what no rotation touches, P1 keeps the vectors and P2 turns them by -90 degrees.
+    P0 keeps what no rotation touches, P1 keeps the vectors and P2 turns them by -90 degrees. A pair (a, b) is the
+    vector (x[a], x[b]), or (x[a], -x[b]) for the tilt pairs of the thesis state. ``n`` may exceed 12 for a state
+    with appended entries (a disturbance force pair, say).
     """
-    P0, P1, P2 = np.eye(S.NX), np.zeros((S.NX, S.NX)), np.zeros((S.NX, S.NX))
+    P0, P1, P2 = np.eye(n), np.zeros((n, n)), np.zeros((n, n))
     for a, b in pairs:
-        sign = 1.0 if (a, b) in WORLD_PAIRS else -1.0  # the vector is (x[a], sign x[b])
+        sign = -1.0 if (a, b) in TILT_PAIRS else 1.0
         P0[a, a] = P0[b, b] = 0.0
         P1[a, a] = P1[b, b] = 1.0
         P2[a, b], P2[b, a] = sign, -sign
@@ -147,6 +151,32 @@ def projections(pair: WrenchPair) -> dict[str, Projection]:
     out = {kind: Projection(kind, P[i], W[i]) for i, kind in enumerate(("fixed", "cos", "sin"))}
     out["identity"] = Projection("identity", np.eye(S.NX), np.eye(S.NU))
     out["zero"] = Projection("zero", np.zeros((S.NX, S.NX)), np.zeros((S.NU, S.NU)))
+    return out
+
+
+def conjugation_terms(M: np.ndarray, out_maps, in_maps) -> np.ndarray:
+    """(5, m, n): the terms T of ``world(psi) M heading(psi) = T0 + c T1 + s T2 + c^2 T3 + c s T4``.
+
+    For a matrix M that acts in the heading frame (a gain, a model), this is its action on world-form vectors
+    at heading psi (c = cos psi, s = sin psi): heading form in (``in_maps``, (P0, P1, P2) of its columns' space),
+    M, world form out (``out_maps``, of its rows' space). Five fixed matrices let a hot path apply it at any heading
+    with one product (``COEFFICIENTS``); s^2 = 1 - c^2 keeps the count at five.
+    """
+    O0, O1, O2 = out_maps
+    I0, I1, I2 = in_maps
+    return np.array([
+        O0 @ M @ I0 - O2 @ M @ I2,
+        O1 @ M @ I0 + O0 @ M @ I1,
+        O0 @ M @ I2 - O2 @ M @ I0,
+        O1 @ M @ I1 + O2 @ M @ I2,
+        O1 @ M @ I2 - O2 @ M @ I1,
+    ])
+
+
+def coefficients(psi: float, out: np.ndarray) -> np.ndarray:
+    """In place: the five coefficients (1, c, s, c^2, c s) of ``conjugation_terms`` at heading psi (rad)."""
+    c, s = math.cos(psi), math.sin(psi)
+    out[1], out[2], out[3], out[4] = c, s, c * c, c * s
     return out
 
 

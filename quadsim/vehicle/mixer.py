@@ -16,12 +16,15 @@ vehicle), then collective thrust, and yaw torque is given up first.
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 
 import numpy as np
 
 from quadsim.vehicle.params import VehicleParams
 
+THRUSTS = struct.Struct("4d")
+"""Four rotor thrusts as packed into a float64 buffer."""
 SATURATION_TOLERANCE = 1e-9
 """N: a request beyond the limits by less than this (round-off) is met at the limit without counting as clipped."""
 
@@ -66,6 +69,8 @@ class Mixer:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_inverse", np.linalg.inv(self.matrix))
+        object.__setattr__(self, "_per_pair", 1.0 / (2.0 * self.arm))
+        object.__setattr__(self, "_per_yaw", 1.0 / (4.0 * self.yaw_coeff))
 
     def allocate(self, wrench: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
         """Rotor thrusts within [thrust_min, thrust_max] for a wrench, and whether it had to clip.
@@ -75,7 +80,7 @@ class Mixer:
 
         Args:
             wrench: [T, tau_x, tau_y, tau_z] in N and N m.
-            out: optional array of 4 to write the thrusts into (no allocation on the hot path).
+            out: optional array of 4 to write the thrusts into.
         Returns:
             (thrusts in N, saturated) where saturated is True when the delivered wrench differs from the request
             by more than round-off (``SATURATION_TOLERANCE``).
@@ -84,17 +89,33 @@ class Mixer:
         """
         if out is None:
             out = np.empty(4)
-        # fast path: the exact thrusts, when all are within the limits (NaN fails the test)
-        np.dot(self._inverse, wrench, out=out)
-        t1, t2, t3, t4 = out.tolist()
-        lo, hi = self.thrust_min, self.thrust_max
-        if lo <= t1 <= hi and lo <= t2 <= hi and lo <= t3 <= hi and lo <= t4 <= hi:
-            return out, False
-        return self._saturate(wrench, out)
+        saturated = self.allocate_into(wrench, memoryview(out).cast("B"), 0)
+        return out, saturated
 
-    def _saturate(self, wrench: np.ndarray, out: np.ndarray) -> tuple[np.ndarray, bool]:
+    def allocate_into(self, wrench, buffer: memoryview, offset: int) -> bool:
+        """``allocate`` packing the four thrusts (float64) at byte ``offset`` of ``buffer``; returns saturated.
+
+        The loop's hot path: in a plus layout the exact thrusts are a quarter of the collective thrust, shared by the
+        pairs as yaw asks and split within each pair by its torque (``T1 = T/4 - tau_z/(4 Cd) + tau_y/(2 d)``, ...),
+        a few float operations where a 4x4 matrix product through numpy costs several times more.
+        """
+        if type(wrench) is np.ndarray:
+            wrench = wrench.tolist()
+        T, tau_x, tau_y, tau_z = wrench
+        quarter, yaw = 0.25 * T, tau_z * self._per_yaw
+        a, b = tau_y * self._per_pair, tau_x * self._per_pair
+        t1, t2, t3, t4 = quarter - yaw + a, quarter + yaw + b, quarter - yaw - a, quarter + yaw - b
+        lo, hi = self.thrust_min, self.thrust_max
+        if lo <= t1 <= hi and lo <= t2 <= hi and lo <= t3 <= hi and lo <= t4 <= hi:  # NaN fails the test
+            THRUSTS.pack_into(buffer, offset, t1, t2, t3, t4)
+            return False
+        thrusts, saturated = self._saturate(wrench)
+        THRUSTS.pack_into(buffer, offset, *thrusts)
+        return saturated
+
+    def _saturate(self, wrench) -> tuple[tuple[float, float, float, float], bool]:
         """The prioritized allocation of a wrench that the rotors cannot deliver exactly (see ``allocate``)."""
-        T, tau_x, tau_y, tau_z = wrench.tolist() if isinstance(wrench, np.ndarray) else map(float, wrench)
+        T, tau_x, tau_y, tau_z = map(float, wrench)
         if not math.isfinite(T + tau_x + tau_y + tau_z):
             raise ValueError(f"non-finite wrench {[T, tau_x, tau_y, tau_z]}")
         lo, hi = self.thrust_min, self.thrust_max
@@ -133,8 +154,7 @@ class Mixer:
             delta, saturated = delta_hi, saturated or delta > delta_hi + tol
 
         h13, h24 = quarter - delta, quarter + delta
-        out[:] = (h13 + a, h24 + b, h13 - a, h24 - b)
-        return out, saturated
+        return (h13 + a, h24 + b, h13 - a, h24 - b), saturated
 
 
 def wrench_of(f1: float, f2: float, f3: float, f4: float, arm: float, yaw_coeff: float) -> tuple[float, float, float, float]:
