@@ -69,6 +69,8 @@ class DesignContext:
         rate_hz: control update rate; discrete designs use the period 1 / rate_hz.
         free: state indices whose error is not regulated (unreferenced positions, see quadsim.sim.reference).
         noise: measurement-noise levels of the scenario.
+        sensors: the channels the scenario's sensors provide (of ``quadsim.vehicle.state.CHANNELS``); the
+            measurement's other entries are NaN.
         options: the controller's own options (already validated by its Options model).
     """
 
@@ -76,6 +78,7 @@ class DesignContext:
     rate_hz: float
     free: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     noise: NoiseLevels = NoiseLevels()
+    sensors: tuple[str, ...] = S.ALL_CHANNELS
     options: Any = None
 
     @property
@@ -96,6 +99,8 @@ class Controller:
         default_rate_hz: the control rate when neither the scenario nor the command line sets one (100 Hz).
         continuous: designed in continuous time (the loop warns when the rate is slow for its closed loop, which
             it reads from a (4, 12) gain ``K`` if there is one).
+        measures: the sensor channels ``update`` reads (all four by default: a full-state law); a flight whose
+            scenario does not provide one of them is refused before it starts.
     """
 
     command: str = "wrench"
@@ -104,6 +109,7 @@ class Controller:
     fallbacks: int = 0
     default_rate_hz: float = 100.0
     continuous: bool = False
+    measures: tuple[str, ...] = S.ALL_CHANNELS
 
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
         """Start of a flight at the believed state x0 (12,) with the whole reference (kept as ``self.reference``)."""

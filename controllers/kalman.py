@@ -1,8 +1,8 @@
 """The thesis's model 5: discrete LQR on a steady-state Kalman filter's estimate (thesis section 2.3.2).
 
 Design model: the hover model discretized (ZOH) at the controller's period, ``x+ = Ad x + Bd (u - u_op) + w``,
-measured ``y = C x + v``, where C picks the measured entries of the state (position, attitude and Euler rates by
-default; the velocity only if asked for). Measurement covariance R from the scenario's noise levels
+measured ``y = C x + v``, where C picks the measured entries of the state (the channels the scenario's sensors
+provide, by default: ``[sensors] channels``; the ``measure`` option chooses fewer). Measurement covariance R from the scenario's noise levels
 (with a floor, so an ideal sensor does not make the filter singular); process noise W from white acceleration
 disturbances on the translational and rotational channels, discretized exactly (Van Loan's method).
 
@@ -33,14 +33,14 @@ from quadsim.vehicle.heading import WORLD_PAIRS, coefficients, conjugation_terms
 from quadsim.vehicle.linear import discretize, hover_model
 
 Channel = Literal["position", "velocity", "attitude", "rate"]
-CHANNEL_STATES = {"position": S.POSITION, "velocity": S.VELOCITY, "attitude": S.ATTITUDE, "rate": S.RATE}
 
 
 class KalmanOptions(DesignOptions):
     """Model 5's options: the LQR weights plus the filter's noise model."""
 
-    measure: Annotated[list[Channel], Field(min_length=1)] = ["position", "attitude", "rate"]
-    """which parts of the state the sensors measure"""
+    measure: Annotated[list[Channel], Field(min_length=1)] | None = None
+    """which sensor channels the filter uses (of position, velocity, attitude, rate); default: every channel the
+    scenario's sensors provide (``[sensors] channels``)"""
     min_noise_std: Positive = 1e-3
     """floor on each measurement's standard deviation (SI units), so R stays positive definite"""
     process_accel: Positive = 0.1
@@ -173,11 +173,20 @@ class KalmanFilter:
         self._prior = k.dot(self._model_terms.dot(xu).reshape(5, n))
 
 
-def measurement_model(ctx: DesignContext, channels, min_std: float) -> tuple[np.ndarray, np.ndarray]:
-    """(measured state indices, measurement covariance V) for sensor channels and the scenario's noise levels."""
-    measured = np.sort(np.concatenate([CHANNEL_STATES[c] for c in dict.fromkeys(channels)]))
+def measurement_model(ctx: DesignContext, channels, min_std: float) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """(channels, measured state indices, measurement covariance V) of a filter: the sensor ``channels`` its
+    ``measure`` option names, else (None) those the scenario provides, and the scenario's noise levels.
+
+    Raises DesignError when the option names a channel the scenario's sensors do not provide.
+    """
+    channels = tuple(dict.fromkeys(ctx.sensors if channels is None else channels))
+    missing = [c for c in channels if c not in ctx.sensors]
+    if missing:
+        raise DesignError(f"measure names {', '.join(missing)}, which the scenario's sensors do not provide "
+                          f"(sensors.channels = {list(ctx.sensors)})")
+    measured = S.measured_states(channels)
     std = np.maximum(ctx.noise.per_state()[measured], min_std)
-    return measured, np.diag(std**2)
+    return channels, measured, np.diag(std**2)
 
 
 class KalmanLQR(Controller):
@@ -194,7 +203,7 @@ class KalmanLQR(Controller):
         Q, R = opts.matrices(model.states, model.inputs)
         self.K = dlqr(model.A, model.B, Q, R)[0]
         self.law = StateFeedback(self.K, ctx)  # model 4's law, on the estimate
-        measured, V = measurement_model(ctx, opts.measure, opts.min_noise_std)
+        self.measures, measured, V = measurement_model(ctx, opts.measure, opts.min_noise_std)
         W = process_noise(continuous.A, ctx.dt, opts.process_accel, opts.process_angular_accel)
         self.kf = KalmanFilter(model.A, model.B, model.u_op, measured, W, V, opts.heading_frame)
         self.rate_hz = ctx.rate_hz

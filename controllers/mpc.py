@@ -71,7 +71,8 @@ class MPCOptions(DesignOptions):
     solver); false calls the solver at every update (to compare solvers)"""
     offset_free: bool = True
     """estimate force and torque disturbances and remove their steady-state effect"""
-    measure: Annotated[list[Channel], Field(min_length=1)] = ["position", "velocity", "attitude", "rate"]
+    measure: Annotated[list[Channel], Field(min_length=1)] | None = None
+    """the sensor channels its filter uses; default: every channel the scenario's sensors provide"""
     min_noise_std: Positive = 1e-3
     process_accel: Positive = 0.1
     process_angular_accel: Positive = 0.5
@@ -154,7 +155,7 @@ class ConstrainedMPC(Controller):
         self._M = mixer.matrix
         self._tmin, self._tmax = params.thrust_min, params.thrust_max
 
-        measured, V = measurement_model(ctx, opts.measure, opts.min_noise_std)
+        self.measures, measured, V = measurement_model(ctx, opts.measure, opts.min_noise_std)
         n = S.NX + 6
         A_aug = np.eye(n)
         A_aug[:S.NX, :S.NX] = A

@@ -36,6 +36,7 @@ from quadsim.controllers.base import Controller, DesignContext
 from quadsim.controllers.design import DesignOptions
 from quadsim.errors import DesignError, UserError
 from quadsim.validation import describe_error, did_you_mean
+from quadsim.vehicle.state import ALL_CHANNELS
 
 ENTRY_POINT_GROUP = "quadsim.controllers"
 """The entry-point group a distribution declares its controllers in."""
@@ -54,6 +55,8 @@ class ControllerEntry:
         aliases: other accepted names.
         continuous: designed in continuous time (its rate must be fast against its closed-loop modes).
         source: ``built-in``, ``plugin <distribution>`` or ``import path``.
+        needs: the sensor channels it reads, when that is known before it is designed (the built-in full-state
+            laws: all four); None when its design decides (``Controller.measures``, checked once it is built).
     """
 
     name: str
@@ -64,6 +67,7 @@ class ControllerEntry:
     aliases: tuple[str, ...] = ()
     continuous: bool = False
     source: str = "built-in"
+    needs: tuple[str, ...] | None = None
 
     def matches(self, name: str) -> bool:
         """Whether ``name`` is this entry's name or one of its aliases, without regard to case."""
@@ -76,17 +80,22 @@ THESIS_TS_HZ = 10.0
 
 BUILT_IN: tuple[ControllerEntry, ...] = (
     ControllerEntry("model1", cascade.make_model1, DesignOptions, 100.0,
-                    "thesis model 1: continuous LQR on x-y, z and attitude, cascaded", ("cascade-3",), True),
+                    "thesis model 1: continuous LQR on x-y, z and attitude, cascaded", ("cascade-3",), True,
+                    needs=ALL_CHANNELS),
     ControllerEntry("model2", cascade.make_model2, DesignOptions, 100.0,
-                    "thesis model 2: continuous LQR on translation and rotation, cascaded", ("cascade-2",), True),
+                    "thesis model 2: continuous LQR on translation and rotation, cascaded", ("cascade-2",), True,
+                    needs=ALL_CHANNELS),
     ControllerEntry("model3", lqr.make_model3, DesignOptions, 100.0,
-                    "thesis model 3: continuous LQR on all twelve states", ("lqr", "full-lqr"), True),
+                    "thesis model 3: continuous LQR on all twelve states", ("lqr", "full-lqr"), True,
+                    needs=ALL_CHANNELS),
     ControllerEntry("model4", lqr.make_model4, DesignOptions, THESIS_TS_HZ,
-                    "thesis model 4: discrete LQR on the ZOH model at the control period", ("dlqr",)),
+                    "thesis model 4: discrete LQR on the ZOH model at the control period", ("dlqr",),
+                    needs=ALL_CHANNELS),
     ControllerEntry("model5", kalman.make_model5, kalman.KalmanOptions, THESIS_TS_HZ,
                     "thesis model 5: discrete LQR on a steady-state Kalman filter's estimate", ("lqg", "dlqr-kalman")),
     ControllerEntry("model6", rhc.make_model6, rhc.RHCOptions, THESIS_TS_HZ,
-                    "thesis model 6: receding-horizon Riccati recursion with reference preview", ("rhc",)),
+                    "thesis model 6: receding-horizon Riccati recursion with reference preview", ("rhc",),
+                    needs=ALL_CHANNELS),
     ControllerEntry("mpc", mpc.make_mpc, mpc.MPCOptions, 100.0,
                     "constrained, offset-free MPC on the rotor thrusts (DAQP by default)", ("constrained-mpc",)),
 )
@@ -188,6 +197,14 @@ def _import_path(path: str) -> ControllerEntry:
     return entry_for(target, path, "import path")
 
 
+def option_names(entry: ControllerEntry) -> list[str]:
+    """The option keys a controller takes (none when it has no options type)."""
+    if entry.options is None:
+        return []
+    schema = entry.options if issubclass(entry.options, BaseModel) else _dataclass_schema(entry.options)
+    return list(schema.model_fields)
+
+
 def parse_options(entry: ControllerEntry, options: Mapping[str, Any], where: str, prefix: str) -> Any:
     """Validate a controller's options; errors name ``where`` (the file, or --option) and ``prefix`` + the key."""
     options = dict(options)
@@ -198,15 +215,10 @@ def parse_options(entry: ControllerEntry, options: Mapping[str, Any], where: str
             raise UserError(f"{where}: {prefix}{key}: unknown key ({entry.name} takes no options)")
         return None
     schema = model if issubclass(model, BaseModel) else _dataclass_schema(model)
-    fields = list(schema.model_fields)
-    for key in options:
-        if key not in fields:
-            raise UserError(f"{where}: {prefix}{key}: unknown key"
-                            f"{did_you_mean(key, fields) or f' (expected one of: {chr(44).join(fields)})'}")
     try:
         value = schema.model_validate(options)
     except ValidationError as exc:
-        raise UserError(f"{where}: {prefix}{describe_error(exc, schema)}") from None
+        raise UserError(describe_error(exc, schema, where, prefix)) from None
     return value if schema is model else model(**dict(value))
 
 

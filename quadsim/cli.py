@@ -128,12 +128,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from quadsim.outputs.report import run_summary
     from quadsim.outputs.viewer import LiveViewer, has_display
     from quadsim.scenario import load_scenario
-    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.flight import COMMAND_LINE, prepare_flight
     from quadsim.sim.loop import fly
 
     scenario = load_scenario(args.scenario)
     flight = prepare_flight(scenario, controller=args.controller, plant=args.plant, rate_hz=args.rate,
-                            seed=args.seed, options=_options(args.option))
+                            seed=args.seed, options=_options(args.option), sources=COMMAND_LINE)
     if args.viewer:
         if flight.plant.kind != "mujoco":
             raise UserError("--viewer shows MuJoCo's own viewer: it needs --plant mujoco")
@@ -198,7 +198,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from quadsim.outputs.metrics import metrics
     from quadsim.outputs.report import compare_table
     from quadsim.scenario import load_scenario
-    from quadsim.sim.flight import scene
+    from quadsim.sim.flight import COMPARE_COMMAND_LINE, scene
     from quadsim.sim.plant import PLANT_KINDS
 
     scenario = load_scenario(args.scenario)
@@ -207,7 +207,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for p in plants:
         if p not in PLANT_KINDS:
             raise UserError(f"--plants: unknown plant {p!r} (expected {', '.join(PLANT_KINDS)})")
-    specs = comparison(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed, options=_options(args.option))
+    specs = comparison(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed, options=_options(args.option),
+                       sources=COMPARE_COMMAND_LINE)
     from tqdm import tqdm
 
     bar = tqdm(total=len(specs), desc=f"compare {scenario.title}", unit="run", leave=False, disable=None,
@@ -302,20 +303,29 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
+    from quadsim.batch.sweep import available_sweeps
     from quadsim.scenario import available_scenarios
 
-    shipped = available_scenarios()
-    width = max(len(n) for n in shipped) if shipped else 0
-    for name, path in shipped.items():
-        print(f"{name:<{width}}  {_first_comment(path)}")
+    scenarios, sweeps = available_scenarios(), available_sweeps()
+    width = max(len(n) for n in [*scenarios, *sweeps])
+    print("scenarios (quadsim run NAME, quadsim compare NAME):")
+    for name, path in scenarios.items():
+        print(f"  {name:<{width}}  {_first_comment(path)}")
+    print("sweeps (quadsim sweep NAME):")
+    for name, path in sweeps.items():
+        print(f"  {name:<{width}}  {_first_comment(path)}")
     return 0
 
 
 def _first_comment(path: Path) -> str:
+    """The first sentence of a file's leading comment (its description)."""
+    lines = []
     for line in path.read_text(encoding="utf-8").splitlines():
-        if line.startswith("#"):
-            return line.lstrip("# ").strip()
-    return ""
+        if not line.startswith("#"):
+            break
+        lines.append(line.lstrip("# ").strip())
+    text = " ".join(lines)
+    return text.split(". ")[0].rstrip(".") + "." if text else ""
 
 
 def cmd_controllers(args: argparse.Namespace) -> int:
@@ -333,30 +343,45 @@ def cmd_controllers(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad argument is one line (``quadsim: error: ...``, exit 2) instead of the usage block."""
+
+    def error(self, message: str):
+        self.exit(2, f"quadsim: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from quadsim import __version__
+
+    parser = _Parser(
         prog="quadsim",
         description="Fly linear quadrotor controllers on the hover model, its nonlinear ODE and MuJoCo physics.",
+        epilog="exit codes: 0 done; 2 bad input (one line naming the flag or the file and key); 3 a flight of run or "
+               "compare crashed or diverged (a sweep counts them instead); 130 interrupted (Ctrl-C; what was flown "
+               "is written); 1 replay found no display (use --web)",
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    parser.add_argument("--version", action="version", version=f"quadsim {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
 
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--rate", type=_positive_float, help="control rate in Hz (default: scenario, else controller)")
     common.add_argument("--seed", type=_non_negative_int, help="random seed (default: the scenario's)")
-    common.add_argument("--out", help="output folder (default: runs/<name>)")
     common.add_argument("--no-recording", action="store_true", help="do not write the rerun recording")
     common.add_argument("--option", action="append", metavar="KEY=VALUE",
                         help="controller option, e.g. max_position=0.05 or model3.max_position=0.05 (repeatable)")
 
     run = sub.add_parser("run", parents=[common], help="fly one scenario with one controller")
+    run.add_argument("--out", help="output folder (default: runs/<scenario>-<controller>-<plant>/)")
     run.add_argument("scenario", help="scenario file or shipped scenario name (see 'quadsim scenarios')")
     run.add_argument("--controller", help="controller name, alias or import path module:factory (default: the "
                      "scenario's; see 'quadsim controllers')")
-    run.add_argument("--plant", choices=("mujoco", "nonlinear", "linear"), help="plant (default: the scenario's)")
+    run.add_argument("--plant", choices=("mujoco", "nonlinear", "linear"), help="mujoco, nonlinear or linear "
+                     "(default: the scenario's)")
     run.add_argument("--viewer", action="store_true", help="watch live in MuJoCo's viewer (needs a display)")
     run.set_defaults(func=cmd_run)
 
     cmp = sub.add_parser("compare", parents=[common], help="fly every controller on every plant, print a table")
+    cmp.add_argument("--out", help="output folder (default: runs/compare-<scenario>/)")
     cmp.add_argument("scenario", help="scenario file or shipped scenario name")
     cmp.add_argument("--controllers", help="comma-separated controller names (default: all)")
     cmp.add_argument("--plants", help="comma-separated plants (default: linear,nonlinear,mujoco)")
@@ -365,19 +390,20 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.set_defaults(func=cmd_compare)
 
     sw = sub.add_parser("sweep", help="Monte Carlo over model mismatch: controllers x samples, with a summary")
-    sw.add_argument("sweep", help="a sweep file (see scenarios/sweeps/)")
+    sw.add_argument("sweep", help="a sweep file or shipped sweep name (see 'quadsim scenarios')")
     sw.add_argument("--workers", type=_positive_int, help="local processes (default: every core)")
     sw.add_argument("--cluster", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://scheduler:8786")
     sw.add_argument("--out", help="output folder (default: runs/sweep-<name>)")
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
     sw.set_defaults(func=cmd_sweep)
 
-    rp = sub.add_parser("replay", help="open a recording in the rerun viewer")
+    rp = sub.add_parser("replay", help="open a recording in the rerun viewer (exit 1 if there is no display and no "
+                        "--web)")
     rp.add_argument("file", help="a .rrd recording (e.g. runs/<name>/recording.rrd)")
     rp.add_argument("--web", action="store_true", help="serve rerun's web viewer instead (works without a display)")
     rp.set_defaults(func=cmd_replay)
 
-    sc = sub.add_parser("scenarios", help="list the shipped scenarios")
+    sc = sub.add_parser("scenarios", help="list the shipped scenarios and sweeps")
     sc.set_defaults(func=cmd_scenarios)
     ct = sub.add_parser("controllers", help="list the controllers")
     ct.set_defaults(func=cmd_controllers)

@@ -14,7 +14,8 @@ if TYPE_CHECKING:
 
 
 class UserError(Exception):
-    """Bad input from the user: a file, a key or a command-line value. The message is one line."""
+    """Bad input from the user: a file, a key or a command-line value. The message's first line names the source
+    (``file: key: ...``, ``--flag: ...``); a document with several problems lists the others on the lines after."""
 
 
 class VehicleModelError(ValueError):

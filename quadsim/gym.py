@@ -6,7 +6,9 @@
 
 **Observation** (24 float64): the measured 12-state y (thesis order: x, xdot, y, ydot, z, zdot, phi, phidot, theta,
 thetadot, psi, psidot; m, m/s, rad, rad/s; sensor noise included), then the tracking error y - x_ref (the same
-units, the yaw error wrapped into [-pi, pi), zero on axes the scenario does not reference).
+units, the yaw error wrapped into [-pi, pi), zero on axes the scenario does not reference). The entries of channels
+the scenario's sensors do not provide (``[sensors] channels``) are 0; the reward is computed from the observation, so
+a scenario to learn on should provide position.
 
 **Action** (4 float64 in [-1, 1], clipped): with ``action="thrusts"`` (default) the rotor thrusts, -1 for the
 rotors' least and +1 for their most; with ``action="wrench"`` the wrench about hover,
@@ -93,7 +95,7 @@ class QuadsimEnv(gymnasium.Env):
         e = y - x_ref
         e[S.PSI] = yaw_difference(y[S.PSI], x_ref[S.PSI])
         e[self._free] = 0.0
-        return np.concatenate([y, e])
+        return np.nan_to_num(np.concatenate([y, e]), nan=0.0)  # channels the sensors do not provide read 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

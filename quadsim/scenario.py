@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from quadsim.errors import UserError
 from quadsim.resources import scenarios_dir
-from quadsim.validation import describe_error, did_you_mean
+from quadsim.validation import describe_error, resolve_named_file
 
 _STRICT = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -169,6 +169,27 @@ class NoiseSpec(BaseModel):
     """rad/s"""
 
 
+Channel = Literal["position", "velocity", "attitude", "rate"]
+
+
+class SensorsSpec(BaseModel):
+    """``[sensors]``: which parts of the state the sensors measure (their noise is ``[noise]``).
+
+    A controller sees the channels listed; the entries of the others are NaN in its measurement. Every built-in
+    design uses the channels provided (model 5 and the MPC estimate the rest); a full-state law is refused before
+    the flight when a channel is missing.
+    """
+
+    model_config = _STRICT
+    channels: Annotated[list[Channel], Field(min_length=1)] = ["position", "velocity", "attitude", "rate"]
+
+    @model_validator(mode="after")
+    def _unique(self) -> "SensorsSpec":
+        if len(set(self.channels)) != len(self.channels):
+            raise ValueError(f"channels: each channel once, got {self.channels}")
+        return self
+
+
 class InitialSpec(BaseModel):
     """``[initial]``: where the vehicle starts relative to the reference at t = 0."""
 
@@ -195,6 +216,7 @@ class Scenario(BaseModel):
     reference: ReferenceSpec
     wind: WindSpec = WindSpec()
     noise: NoiseSpec = NoiseSpec()
+    sensors: SensorsSpec = SensorsSpec()
     initial: InitialSpec = InitialSpec()
     source: Annotated[Path | None, Field(exclude=True)] = None
     """The file it was read from (not a TOML key)."""
@@ -264,16 +286,7 @@ def available_scenarios() -> dict[str, Path]:
 
 def resolve_scenario(name_or_path: str) -> Path:
     """A scenario file from a path, or a shipped scenario's name (``thesis``)."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise UserError(f"{path}: no such scenario file")
-        return path
-    shipped = available_scenarios()
-    if name_or_path in shipped:
-        return shipped[name_or_path]
-    raise UserError(f"unknown scenario {name_or_path!r}{did_you_mean(name_or_path, shipped)}; shipped: "
-                    f"{', '.join(shipped)}")
+    return resolve_named_file(name_or_path, "scenario", available_scenarios(), "quadsim scenarios")
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -292,4 +305,4 @@ def _validate(data: dict[str, Any], path: Path | None) -> Scenario:
     try:
         return Scenario.model_validate({**data, "source": path})
     except ValidationError as exc:
-        raise UserError(f"{path or '<scenario>'}: {describe_error(exc, Scenario)}") from None
+        raise UserError(describe_error(exc, Scenario, str(path or "<scenario>"))) from None

@@ -7,9 +7,12 @@ same wherever the value came from.
 from __future__ import annotations
 
 import difflib
+from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
+
+from quadsim.errors import UserError
 
 
 def did_you_mean(name: str, choices, cutoff: float = 0.6) -> str:
@@ -23,40 +26,86 @@ def did_you_mean(name: str, choices, cutoff: float = 0.6) -> str:
     return f" (did you mean {folded[hint[0]]!r}?)" if hint else ""
 
 
-def describe_error(exc: ValidationError, root: type[BaseModel] | None) -> str:
-    """One line for the first error of a pydantic validation: ``key: what was expected``."""
-    errors = exc.errors(include_url=False)
-    err = errors[0]
-    loc = [p for p in err["loc"] if p not in ("function-after",)]
-    key = _key_path(loc)
+def resolve_named_file(text: str, what: str, shipped: dict[str, Path], listing: str) -> Path:
+    """A file from a path, or the name of a shipped one (``thesis``, ``mass``): the one resolution rule of scenarios
+    and sweeps. A path that does not exist, or a name that is not shipped, is refused with the nearest shipped name
+    and the command that lists them (``listing``)."""
+    path = Path(text)
+    if path.suffix == ".toml" or path.exists() or "/" in text:
+        if path.is_file():
+            return path
+        if path.exists():
+            raise UserError(f"{path}: not a {what} file (it is a folder)")
+        hint = did_you_mean(path.stem, shipped)
+        if path.stem in shipped:
+            hint = f" (the shipped {what} {path.stem!r} is named without a path: {path.stem})"
+        raise UserError(f"{path}: no such {what} file{hint}; shipped ones are listed by '{listing}'")
+    if text in shipped:
+        return shipped[text]
+    raise UserError(f"unknown {what} {text!r}{did_you_mean(text, shipped)}; shipped: {', '.join(shipped)} "
+                    f"(or give a path to a .toml file)")
+
+
+MAX_PROBLEMS = 10
+"""Most problems listed for one refused document (the rest are counted)."""
+
+
+def describe_error(exc: ValidationError, root: type[BaseModel] | None, where: str, prefix: str = "") -> str:
+    """The refusal of a document: ``where: key: what was expected`` for one problem; for several, a first line
+    ``where: N problems`` and then one indented line each, unknown keys (with their "did you mean") first."""
+    problems = describe_problems(exc, root)
+    if len(problems) == 1:
+        return f"{where}: {prefix}{problems[0]}"
+    listed = problems[:MAX_PROBLEMS]
+    more = [f"  (and {len(problems) - len(listed)} more)"] if len(problems) > len(listed) else []
+    return "\n".join([f"{where}: {len(problems)} problems"] + [f"  {prefix}{p}" for p in listed] + more)
+
+
+def describe_problems(exc: ValidationError, root: type[BaseModel] | None) -> list[str]:
+    """Every problem of a pydantic validation, one ``key: what was expected`` each, unknown keys first."""
+    seen, unknown, other = set(), [], []
+    for err in exc.errors(include_url=False):
+        loc = [p for p in err["loc"] if p not in ("function-after",)]
+        key = _key_path(loc)
+        if key in seen:  # a union reports each of its members: the first says it
+            continue
+        seen.add(key)
+        text = _problem(err, loc, root)
+        (unknown if err["type"] == "extra_forbidden" else other).append(f"{key}: {text}" if key else text)
+    return unknown + other
+
+
+def _problem(err: dict, loc: list[Any], root: type[BaseModel] | None) -> str:
     kind, given = err["type"], err.get("input")
     if kind == "extra_forbidden":
         known = _fields_at(root, loc[:-1])
         hint = did_you_mean(str(loc[-1]), known)
-        text = "unknown key" + (hint or f" (expected one of: {', '.join(known)})")
-    elif kind == "missing":
-        text = "required key is missing"
-    elif kind == "literal_error":
+        return "unknown key" + (hint or f" (expected one of: {', '.join(known)})")
+    if kind == "missing":
+        return "required key is missing"
+    if kind == "literal_error":
         choices = err.get("ctx", {}).get("expected", "")
         options = [c.strip(" '") for c in choices.replace(" or ", ",").split(",")]
-        text = f"expected {choices}, got {given!r}" + did_you_mean(str(given), options)
-    elif kind == "value_error":
-        text = str(err.get("ctx", {}).get("error", err["msg"]))
-    elif kind in ("model_type", "dict_type"):
-        text = f"must be a table ([section] or {{ key = value }}), got {given!r}"
-    elif kind in ("too_short", "too_long"):
+        return f"expected {choices}, got {_short(given)}" + did_you_mean(str(given), options)
+    if kind == "value_error":
+        return str(err.get("ctx", {}).get("error", err["msg"]))
+    if kind in ("model_type", "dict_type"):
+        return f"must be a table ([section] or {{ key = value }}), got {_short(given)}"
+    if kind in ("too_short", "too_long"):
         ctx = err.get("ctx", {})
         size = _declared_length(root, loc)
         if size:
-            text = f"must have {size} items, got {given!r}"
-        elif kind == "too_short":
-            text = f"must have at least {ctx.get('min_length')} item(s), got {given!r}"
-        else:
-            text = f"must have at most {ctx.get('max_length')} item(s), got {given!r}"
-    else:
-        text = f"{err['msg'].replace('Input should be', 'must be')}, got {given!r}"
-    more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
-    return f"{key}: {text}{more}" if key else f"{text}{more}"
+            return f"must have {size} items, got {_short(given)}"
+        if kind == "too_short":
+            return f"must have at least {ctx.get('min_length')} item(s), got {_short(given)}"
+        return f"must have at most {ctx.get('max_length')} item(s), got {_short(given)}"
+    return f"{err['msg'].replace('Input should be', 'must be')}, got {_short(given)}"
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    """A value as it is quoted in a message: its repr, cut to ``limit`` characters (a value may be huge)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def _declared_length(root: type[BaseModel], loc: list[Any]) -> int | None:

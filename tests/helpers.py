@@ -43,3 +43,12 @@ def quadsim_background(*args: str) -> subprocess.Popen:
     """``quadsim ARGS`` started and left running (to be signalled), its output captured as text."""
     return subprocess.Popen([sys.executable, "-m", "quadsim", *map(str, args)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
+
+
+def assert_clean_refusal(text: str, source: str = "") -> None:
+    """A refusal as quadsim words one: a first line naming the source (``source``, if given), then only the
+    indented lines of further problems; never a traceback."""
+    lines = text.split("\n")
+    assert text and "Traceback" not in text
+    assert lines[0].startswith(source) and not lines[0].startswith(" ")
+    assert all(line.startswith("  ") for line in lines[1:]), text

@@ -139,7 +139,7 @@ class WithOptions(Hover):
 def test_a_factorys_options_and_rate_are_validated_and_used():
     run = api.fly("hover", WithOptions, plant="linear", options={"gain": 2.0})
     assert run.control_rate_hz == 50.0
-    with pytest.raises(UserError, match=r"--option: gian: unknown key \(did you mean 'gain'\?\)"):
+    with pytest.raises(UserError, match=r"options: gian: unknown key for WithOptions \(did you mean 'gain'\?\)"):
         api.fly("hover", WithOptions, options={"gian": 2.0})
     with pytest.raises(UserError, match=r"gain: must be a valid number"):
         api.fly("hover", WithOptions, options={"gain": "high"})

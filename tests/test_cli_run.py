@@ -26,7 +26,7 @@ def test_run_with_overrides_and_options(tmp_path):
 
 def test_run_refuses_a_bad_option_and_rate(tmp_path):
     proc = quadsim("run", "hover", "--option", "max_positon=0.05", "--out", tmp_path / "x")
-    assert proc.returncode == 2 and "--option: max_positon: unknown key (did you mean 'max_position'?)" in proc.stderr
+    assert proc.returncode == 2 and "--option: max_positon: unknown key for model3 (did you mean 'max_position'?)" in proc.stderr
     proc = quadsim("run", "hover", "--rate", "-3")
     assert proc.returncode == 2 and "--rate" in proc.stderr
     proc = quadsim("run", "hovr")

@@ -6,6 +6,7 @@ import copy
 import tomllib
 
 import pytest
+from helpers import assert_clean_refusal
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -68,7 +69,7 @@ def outcome(doc):
         return "valid"
     except UserError as exc:
         text = str(exc)
-        assert text and "\n" not in text and "Traceback" not in text
+        assert_clean_refusal(text, "<scenario>: ")
         return text
 
 
@@ -86,7 +87,7 @@ def test_random_text_is_refused_cleanly(tmp_path_factory, text):
     try:
         load_scenario(path)
     except UserError as exc:
-        assert str(exc).startswith(f"{path}: ") and "\n" not in str(exc)
+        assert_clean_refusal(str(exc), f"{path}: ")
 
 
 @pytest.mark.parametrize("doc, message", [

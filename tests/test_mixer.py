@@ -72,3 +72,12 @@ def test_impossible_roll_is_clipped_on_its_own_pair(mixer, params):
     assert got[1] == pytest.approx(params.arm * params.thrust_max)  # the largest roll torque one pair can give
     assert got[2] == pytest.approx(0.01)  # pitch untouched
     assert np.all(out >= -1e-12) and np.all(out <= params.thrust_max + 1e-12)
+
+
+def test_allocations_out_of_reach_stay_exactly_within_the_rotor_limits(mixer):
+    """The prioritised allocation's sums leave round-off of order 1e-16 N; it must not show as a thrust below 0 or
+    above Tmax (the run summary printed ``rotors -4.44e-16..6 N``)."""
+    rng = np.random.default_rng(0)
+    for wrench in rng.uniform([-2.0, -1.0, -1.0, -0.1], [30.0, 1.0, 1.0, 0.1], size=(2000, 4)):
+        thrusts, _ = mixer.allocate(wrench)
+        assert mixer.thrust_min <= thrusts.min() and thrusts.max() <= mixer.thrust_max

@@ -35,7 +35,7 @@ def test_a_comparison_refuses_bad_input_before_any_flight_or_file(tmp_path):
 
     proc = quadsim("compare", "hover", "--controllers", "model3,mpc", "--plants", "linear",
                    "--option", "mpc.horizn=5", "--out", tmp_path / "out")
-    assert proc.returncode == 2 and "horizn: unknown key (did you mean 'horizon'?)" in proc.stderr
+    assert proc.returncode == 2 and "--option: horizn: unknown key for mpc (did you mean 'horizon'?)" in proc.stderr
     assert not (tmp_path / "out").exists()
 
 

@@ -54,7 +54,7 @@ def test_the_plugin_is_listed_and_flies_a_run(plugin, tmp_path):
 def test_the_plugins_options_are_validated_like_the_built_ins(plugin, tmp_path):
     proc = cli(plugin, tmp_path, "run", "hover", "--controller", "pd", "--option", "pd.kpp=5.0", "--out", "x")
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
-    assert "kpp: unknown key (did you mean 'kp'?)" in proc.stderr and not (tmp_path / "x").exists()
+    assert "--option: kpp: unknown key for pd (did you mean 'kp'?)" in proc.stderr and not (tmp_path / "x").exists()
     proc = cli(plugin, tmp_path, "run", "hover", "--controller", "pd", "--option", "pd.kp='fast'", "--out", "x")
     assert proc.returncode == 2 and "kp: must be a valid number" in proc.stderr
     proc = cli(plugin, tmp_path, "run", "hover", "--controller", "pd", "--option", "pd.kp=6.0", "--plant", "linear",

@@ -68,16 +68,19 @@ def test_quaternions_are_xyzw_and_match_the_attitude(step_run):
     assert quats[k, 3] == pytest.approx(np.cos(theta[k] / 2), abs=0.02)
 
 
-def test_plot_images_have_the_expected_size(step_run, tmp_path):
+def test_a_run_and_a_compare_write_their_plots(step_run, tmp_path):
+    """The PNGs exist, are the size of their panels (``quadsim.outputs.plots``) and are not blank canvases."""
+    from quadsim.outputs.plots import DPI, ROW_IN, WIDTH_IN
+
     out, m, _ = step_run
     img = imread(out / "tracking.png")
-    panels = len(m["referenced"]) + 1  # one per referenced axis, plus rotor thrusts
-    assert img.shape[:2] == (260 * panels, 1200)
-    assert img[..., :3].std() > 0.05  # not a blank canvas
+    rows = len(m["referenced"]) + 1  # one per referenced axis, plus rotor thrusts
+    assert img.shape[1] == WIDTH_IN * DPI and img.shape[0] > rows * ROW_IN * DPI
+    assert img[..., :3].std() > 0.05
     proc = quadsim("compare", "hover", "--controllers", "model3,mpc", "--plants", "linear,mujoco", "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     img = imread(tmp_path / "compare.png")
-    assert img.shape[:2] == (260 * 4, 1200) and img[..., :3].std() > 0.05  # x, y, z, psi
+    assert img.shape[1] == WIDTH_IN * DPI and img.shape[0] > 4 * ROW_IN * DPI and img[..., :3].std() > 0.05
     rec = read_recording(tmp_path / "compare.rrd")
     for c in ("model3", "mpc"):
         for p in ("linear", "mujoco"):

@@ -7,20 +7,21 @@ from typing import Any
 
 from quadsim.batch.parallel import FlightSpec, fly_spec, run_all
 from quadsim.scenario import Scenario
-from quadsim.sim.flight import prepare_flight, validate_flight
+from quadsim.sim.flight import Sources, prepare_flight, validate_flight
 from quadsim.sim.loop import BlockSink, fly
 from quadsim.sim.run import Run
 
 
 def comparison(scenario: Scenario, controllers: Sequence[Any], plants: Sequence[str], rate_hz: float | None = None,
-               seed: int | None = None, options: dict[str, Any] | None = None) -> list[FlightSpec]:
+               seed: int | None = None, options: dict[str, Any] | None = None,
+               sources: Sources = Sources()) -> list[FlightSpec]:
     """Every controller x plant flight of a comparison, in that order, each one's input checked
-    (``validate_flight``): bad input is refused here, before any flight or file."""
+    (``validate_flight``): bad input is refused here, before any flight or file, naming its ``sources``."""
     options = dict(options or {})
     specs = [FlightSpec(scenario, c, p, rate_hz, seed, options) for c in controllers for p in plants]
     for s in specs:
         validate_flight(s.scenario, controller=s.controller, plant=s.plant, rate_hz=s.rate_hz, seed=s.seed,
-                        options=s.options)
+                        options=s.options, sources=sources)
     return specs
 
 

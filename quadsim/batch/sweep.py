@@ -25,8 +25,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from quadsim.errors import UserError
-from quadsim.scenario import Scenario, load_scenario
-from quadsim.validation import describe_error, did_you_mean
+from quadsim.resources import scenarios_dir
+from quadsim.scenario import Scenario, load_scenario, resolve_scenario
+from quadsim.validation import describe_error, did_you_mean, resolve_named_file
 
 VARIABLE = {
     "plant.mass_scale": 1, "plant.inertia_scale": 1, "plant.thrust_scale": 1, "plant.motor_tau": 1,
@@ -35,6 +36,13 @@ VARIABLE = {
     "initial.position_offset": 3, "initial.velocity": 3, "initial.attitude_offset": 3,
 }
 """The scenario keys a sweep may vary, and how many numbers each holds."""
+UNITS = {
+    "plant.mass_scale": "x nominal", "plant.inertia_scale": "x nominal", "plant.thrust_scale": "x nominal",
+    "plant.motor_tau": "s", "wind.force": "N",
+    "noise.position": "m", "noise.velocity": "m/s", "noise.attitude": "rad", "noise.rate": "rad/s",
+    "initial.position_offset": "m", "initial.velocity": "m/s", "initial.attitude_offset": "rad",
+}
+"""The unit of each parameter a sweep may vary (for plots and tables)."""
 COMPONENTS = ("x", "y", "z")
 
 Bound = float | Annotated[list[float], Field(min_length=3, max_length=3)]
@@ -109,21 +117,26 @@ class Sweep:
         return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and validate a sweep file and its scenario; problems are one-line ``UserError``s naming file and key."""
-    path = Path(path)
-    if not path.is_file():
-        raise UserError(f"{path}: no such sweep file")
+def available_sweeps() -> dict[str, Path]:
+    """Shipped sweeps by name (``scenarios/sweeps/*.toml``)."""
+    return {p.stem: p for p in sorted((scenarios_dir() / "sweeps").glob("*.toml"))}
+
+
+def load_sweep(name_or_path: str | Path) -> Sweep:
+    """Read and validate a sweep (a file, or a shipped sweep's name) and its scenario; problems are ``UserError``s
+    naming the file and key."""
+    path = resolve_named_file(str(name_or_path), "sweep", available_sweeps(), "quadsim scenarios")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise UserError(f"{path}: invalid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path}: cannot read: {exc}") from None
     try:
         spec = SweepSpec.model_validate(data)
     except ValidationError as exc:
-        raise UserError(f"{path}: {describe_error(exc, SweepSpec)}") from None
-    candidate = path.parent / spec.scenario
-    scenario = load_scenario(candidate if candidate.suffix == ".toml" and candidate.is_file() else spec.scenario)
+        raise UserError(describe_error(exc, SweepSpec, str(path))) from None
+    scenario = load_scenario(_sweep_scenario(path, spec.scenario))
     from quadsim.controllers import registry
 
     for name in spec.controllers:
@@ -134,12 +147,36 @@ def load_sweep(path: str | Path) -> Sweep:
     return Sweep(spec=spec, scenario=scenario, source=path)
 
 
+def _sweep_scenario(path: Path, name: str) -> Path:
+    """A sweep's ``scenario``: a path relative to the sweep file, else a shipped scenario's name; refused naming the
+    sweep file and its key."""
+    try:
+        return resolve_scenario(str(path.parent / name) if name.endswith(".toml") or "/" in name else name)
+    except UserError as exc:
+        raise UserError(f"{path}: scenario: {exc}") from None
+
+
 def parameter_columns(spec: SweepSpec) -> list[str]:
     """Column names of the varied parameters (vectors get one column per component)."""
     cols = []
     for key in sorted(spec.vary):
         cols += [key] if VARIABLE[key] == 1 else [f"{key}.{c}" for c in COMPONENTS]
     return cols
+
+
+@dataclass(frozen=True)
+class SweptParameter:
+    """A varied parameter as the rows hold it: its key, its columns (one, or x, y, z of a vector) and its unit."""
+
+    key: str
+    columns: tuple[str, ...]
+    unit: str
+
+
+def swept_parameters(spec: SweepSpec) -> list[SweptParameter]:
+    """The varied parameters, each with its row columns and unit (for plots)."""
+    return [SweptParameter(key, tuple(c for c in parameter_columns(spec) if c == key or c.startswith(f"{key}.")),
+                           UNITS[key]) for key in sorted(spec.vary)]
 
 
 def _vector(value: Bound, size: int) -> np.ndarray:
@@ -393,9 +430,10 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
     files = [log.path, write_json(out_dir / "summary.json", {"sweep": sweep.title, "complete": complete,
                                                              "summary": summary})]
     files += _write_tables(out_dir, typed, summary, row_columns(sweep.spec))
-    from quadsim.outputs.plots import save_png, sweep_figures
+    from quadsim.outputs.plots import save_png
+    from quadsim.outputs.sweep_plots import sweep_figures
 
-    for name, fig in sweep_figures(typed, sweep.spec.controllers, parameter_columns(sweep.spec)).items():
+    for name, fig in sweep_figures(typed, sweep.spec.controllers, swept_parameters(sweep.spec)).items():
         files.append(save_png(fig, out_dir / f"{name}.png"))
     return SweepResult(rows=typed, summary=summary, complete=complete, files=files)
 

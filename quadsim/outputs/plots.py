@@ -1,8 +1,11 @@
-"""Plain images for reports, rendered headless (matplotlib's Agg canvas, no pyplot state).
+"""Plain images of flights for reports, rendered headless (matplotlib's Agg canvas, no pyplot state).
 
-``tracking_figure``: each referenced axis against its reference, and the rotor thrusts with their limits, for one
-run. ``compare_figure``: the referenced axes of every run overlaid, one panel per axis, like the thesis's figures
-4.2-4.12. Both are written atomically as PNG.
+``tracking_figure`` (one run, ``tracking.png``): each referenced axis against its reference beside its tracking
+error, then the rotor thrusts against their limits and, when the vehicle moves in both x and y, the path seen from
+above. ``compare_figure`` (``compare.png``): the tracking error of every run, one row per referenced axis and one
+column per plant, a colour per controller. A flight that crashed or diverged is marked where it ended. Errors are
+the flown state minus the reference (the yaw's difference wrapped into [-pi, pi)), in mm or mrad when they are
+small. Written atomically as PNG (``save_png``).
 """
 
 from __future__ import annotations
@@ -10,29 +13,48 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from quadsim.outputs.artifacts import atomic_write
 from quadsim.sim.run import Run
 from quadsim.vehicle import state as S
-from quadsim.vehicle.heading import follow
+from quadsim.vehicle.heading import follow, yaw_difference
 from quadsim.vehicle.state import UNITS
 
-WIDTH_IN, PANEL_IN, DPI = 12.0, 2.6, 100
-"""Figure width and height per panel in inches, and resolution: 1200 px wide, 260 px per panel."""
-PLANT_STYLES = {"linear": ":", "nonlinear": "--", "mujoco": "-"}
-MAX_POINTS = 20000
-"""Most points drawn per curve: longer flights are thinned evenly (the picture is the same, the memory is not)."""
+WIDTH_IN, ROW_IN, DPI = 13.0, 2.3, 100
+"""Figure width and height per row of panels in inches, and resolution (1300 px wide, 230 px a row)."""
+LEFT_IN, TOP_IN, BOTTOM_IN = 0.85, 0.75, 0.55
+"""Margins in inches: the y labels, the title (and a legend above the first panel), the x label."""
+MAX_POINTS = 3000
+"""Most points drawn per curve (about two per pixel column): longer flights are thinned evenly."""
 MIN_SPAN = 0.02
-"""Smallest y-range of an axis panel (m or rad), so that round-off is not magnified into curves."""
+"""Smallest y-range of a value panel (m or rad), so that round-off is not magnified into curves."""
+SMALL = 0.1
+"""Errors whose largest magnitude is below this (m or rad) are drawn in mm or mrad."""
+ROUND_OFF = 1e-9
+"""m or rad: an error never larger than this is said to be zero to round-off."""
+MOVES = 0.05
+"""m: a horizontal axis whose reference spans more than this counts as moving (for the top view)."""
+VEHICLE, REFERENCE, FAILURE = "tab:blue", "black", "tab:red"
+ROTOR_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
+"""Rotors 1-4; red is kept for failures, grey for the limits."""
+LIMIT = "dimgray"
+NEAR_LIMIT = 0.2
+"""Fraction of the rotors' range: thrusts that come this close to a limit are drawn on the whole range."""
+FAILED = ("crashed", "diverged")
 
 
-def _figure(panels: int) -> tuple[Figure, list]:
-    fig = Figure(figsize=(WIDTH_IN, PANEL_IN * panels), dpi=DPI, layout="constrained")
+def _canvas(rows: int, cols: int, right_in: float = 0.25, wspace: float = 0.22, **kw) -> tuple[Figure, np.ndarray]:
+    """A figure of rows x cols panels with fixed margins (in inches: room for the title, the labels and, with
+    ``right_in``, a legend at the right). Fixed margins draw in half the time of matplotlib's constrained layout."""
+    height = ROW_IN * rows + TOP_IN + BOTTOM_IN
+    fig = Figure(figsize=(WIDTH_IN, height), dpi=DPI)
     FigureCanvasAgg(fig)
-    axes = fig.subplots(panels, 1, sharex=True, squeeze=False)[:, 0]
-    return fig, list(axes)
+    fig.subplots_adjust(left=LEFT_IN / WIDTH_IN, right=1.0 - right_in / WIDTH_IN, top=1.0 - TOP_IN / height,
+                        bottom=BOTTOM_IN / height, hspace=0.42, wspace=wspace)
+    return fig, fig.subplots(rows, cols, squeeze=False, **kw)
 
 
 def _thin(run: Run) -> slice:
@@ -40,9 +62,135 @@ def _thin(run: Run) -> slice:
     return slice(None, None, max(1, run.samples // MAX_POINTS))
 
 
-def _shown(run: Run, rows: slice, i: int):
-    """State entry i of a run as drawn: a wrapped yaw is unwrapped to follow its (possibly multi-turn) reference."""
+def _value(run: Run, rows: slice, i: int) -> np.ndarray:
+    """State entry i as drawn: a wrapped yaw is unwrapped to follow its (possibly multi-turn) reference."""
     return follow(run.x[rows, i], run.x_ref[rows, i]) if i == S.PSI else run.x[rows, i]
+
+
+def tracking_error(run: Run, rows: slice, i: int) -> np.ndarray:
+    """Flown minus reference of state entry i (m or rad), the yaw's wrapped into [-pi, pi)."""
+    if i == S.PSI:
+        return np.array([yaw_difference(a, b) for a, b in zip(run.x[rows, i], run.x_ref[rows, i])])
+    return run.x[rows, i] - run.x_ref[rows, i]
+
+
+def error_scale(axis: str, largest: float) -> tuple[float, str]:
+    """(factor, unit) to draw an axis's error in: mm or mrad below ``SMALL``, else m or rad."""
+    unit = UNITS[axis]
+    return (1e3, "m" + unit) if largest < SMALL else (1.0, unit)
+
+
+def _failed(run: Run) -> bool:
+    return str(run.status) in FAILED
+
+
+def _mark_end(ax, run: Run, label: bool) -> None:
+    """A vertical line where a failed flight ended (labelled on the first panel)."""
+    t_end = run.t[-1] if run.samples else 0.0
+    ax.axvline(t_end, color=FAILURE, linewidth=1.2, linestyle="-.")
+    if label:
+        ax.annotate(f"{run.status} at {t_end:.2f} s", xy=(t_end, 1.0), xycoords=("data", "axes fraction"),
+                    xytext=(-4, -12), textcoords="offset points", ha="right", color=FAILURE, fontsize=9)
+
+
+def _moves_in_plane(run: Run) -> bool:
+    return all(a in run.referenced and np.ptp(run.x_ref[:, S.AXIS_INDEX[a]]) > MOVES for a in ("x", "y")) or (
+        np.ptp(run.x[:, S.X]) > MOVES and np.ptp(run.x[:, S.Y]) > MOVES)
+
+
+def _tracking_grid(n_axes: int) -> np.ndarray:
+    """(n_axes + 1, 2) panels: an axis a row, then the thrust row set apart, leaving room for its legend."""
+    gap = 0.65  # in: above the thrust row, for its legend and the time label of the error column
+    height = ROW_IN * (n_axes + 1) + TOP_IN + BOTTOM_IN + gap
+    fig = Figure(figsize=(WIDTH_IN, height), dpi=DPI)
+    FigureCanvasAgg(fig)
+    left, right = LEFT_IN / WIDTH_IN, 1.0 - 0.25 / WIDTH_IN
+    split = (BOTTOM_IN + ROW_IN) / height
+    upper = fig.add_gridspec(n_axes, 2, width_ratios=(3, 2), left=left, right=right, top=1.0 - TOP_IN / height,
+                             bottom=split + gap / height, hspace=0.18, wspace=0.2)
+    lower = fig.add_gridspec(1, 2, width_ratios=(3, 2), left=left, right=right, top=split,
+                             bottom=BOTTOM_IN / height, wspace=0.2)
+    thrust = fig.add_subplot(lower[0, 0])
+    grid = np.empty((n_axes + 1, 2), dtype=object)
+    for r in range(n_axes):
+        grid[r, 0] = fig.add_subplot(upper[r, 0], sharex=thrust)
+        grid[r, 1] = fig.add_subplot(upper[r, 1], sharex=thrust)
+    grid[-1, 0], grid[-1, 1] = thrust, fig.add_subplot(lower[0, 1])
+    return grid
+
+
+def tracking_figure(run: Run) -> Figure:
+    """One row per referenced axis (value and reference | error), then rotor thrusts (| the x-y path)."""
+    axes_names = list(run.referenced)
+    grid = _tracking_grid(len(axes_names))
+    fig = grid[0, 0].figure
+    rows = _thin(run)
+    t = run.t[rows]
+    failed = _failed(run)
+    errors = {axis: tracking_error(run, rows, S.AXIS_INDEX[axis]) for axis in axes_names}
+    largest = {}  # per unit, so that every position error is drawn in the same unit (and every angle's)
+    for axis, e in errors.items():
+        largest[UNITS[axis]] = max(largest.get(UNITS[axis], 0.0), float(np.nanmax(np.abs(e))) if e.size else 0.0)
+    for r, axis in enumerate(axes_names):
+        i = S.AXIS_INDEX[axis]
+        ax, ex = grid[r]
+        ax.plot(t, _value(run, rows, i), color=VEHICLE, linewidth=1.6, label="flown")
+        ax.plot(t, run.x_ref[rows, i], color=REFERENCE, linestyle="--", linewidth=1.0, label="reference")
+        _at_least(ax, MIN_SPAN)
+        ax.set_ylabel(f"{axis} [{UNITS[axis]}]")
+        factor, unit = error_scale(axis, largest[UNITS[axis]])
+        ex.plot(t, factor * errors[axis], color=VEHICLE, linewidth=1.0)
+        ex.axhline(0.0, color=REFERENCE, linewidth=0.8)
+        ex.set_ylabel(f"{axis} error [{unit}]")
+        if errors[axis].size and float(np.nanmax(np.abs(errors[axis]))) < ROUND_OFF:
+            ex.text(0.5, 0.6, "zero to round-off", transform=ex.transAxes, ha="center", fontsize=9, color=LIMIT)
+        for a in (ax, ex):
+            a.grid(alpha=0.3)
+            if failed:
+                _mark_end(a, run, label=(r == 0 and a is ax))
+        if r == 0:
+            ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncols=2, fontsize=8, frameon=False)
+            ex.set_title("flown - reference", fontsize=9, loc="left")
+    thrust_ax, plane_ax = grid[-1]
+    for k in range(4):
+        thrust_ax.plot(t, run.thrust[rows, k], color=ROTOR_COLORS[k], linewidth=1.0, label=f"rotor {k + 1}")
+    lo, hi = run.thrust_limits
+    span = hi - lo
+    shown = run.thrust[rows]
+    low, high = (float(np.nanmin(shown)), float(np.nanmax(shown))) if shown.size else (lo, hi)
+    near_limit = low < lo + NEAR_LIMIT * span or high > hi - NEAR_LIMIT * span
+    label = f"limits {lo:.3g} and {hi:.3g} N" + ("" if near_limit else " (beyond the panel)")
+    for value in (lo, hi):
+        thrust_ax.axhline(value, color=LIMIT, linestyle=":", linewidth=1.4, label=label if value == lo else None)
+    if near_limit:
+        thrust_ax.set_ylim(lo - 0.08 * span, hi + 0.08 * span)
+    else:  # far from both limits: the panel is the thrusts' own range, so that their changes can be read
+        pad = max(0.1 * (high - low), 0.02 * span)
+        thrust_ax.set_ylim(low - pad, high + pad)
+    thrust_ax.set_ylabel("rotor thrust [N]")
+    thrust_ax.set_xlabel("time [s]")
+    thrust_ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncols=5, fontsize=8, frameon=False)
+    thrust_ax.grid(alpha=0.3)
+    if failed:
+        _mark_end(thrust_ax, run, label=False)
+    if _moves_in_plane(run):
+        plane_ax.plot(run.x_ref[rows, S.X], run.x_ref[rows, S.Y], color=REFERENCE, linestyle="--", linewidth=1.0)
+        plane_ax.plot(run.x[rows, S.X], run.x[rows, S.Y], color=VEHICLE, linewidth=1.2)
+        if failed:
+            plane_ax.plot(run.x[-1, S.X], run.x[-1, S.Y], marker="x", color=FAILURE, markersize=9)
+        plane_ax.set_aspect("equal", adjustable="datalim")
+        plane_ax.set_xlabel("x [m]")
+        plane_ax.set_ylabel("y [m]")
+        plane_ax.set_title("seen from above", fontsize=9, loc="left")
+        plane_ax.grid(alpha=0.3)
+    else:
+        plane_ax.set_visible(False)
+    for a in grid[:-1].flat:
+        a.tick_params(labelbottom=False)
+    grid[-2, 1].tick_params(labelbottom=True)
+    grid[-2, 1].set_xlabel("time [s]")
+    fig.suptitle(f"{run.scenario}: {run.label}, {run.status}" + (f" ({run.reason})" if run.reason else ""))
+    return fig
 
 
 def _at_least(ax, span: float) -> None:
@@ -52,55 +200,52 @@ def _at_least(ax, span: float) -> None:
         ax.set_ylim(mid - span / 2, mid + span / 2)
 
 
-def tracking_figure(run: Run) -> Figure:
-    """One panel per referenced axis (state and reference against time), then the rotor thrusts."""
-    axes_names = list(run.referenced)
-    fig, axes = _figure(len(axes_names) + 1)
-    rows = _thin(run)
-    t = run.t[rows]
-    for ax, axis in zip(axes, axes_names):
-        i = S.AXIS_INDEX[axis]
-        ax.plot(t, _shown(run, rows, i), color="tab:blue", linewidth=1.6, label=axis)
-        ax.plot(t, run.x_ref[rows, i], color="black", linestyle="--", linewidth=1.0, label="reference")
-        _at_least(ax, MIN_SPAN)
-        ax.set_ylabel(f"{axis} [{UNITS[axis]}]")
-        ax.legend(loc="upper right", fontsize=8)
-        ax.grid(alpha=0.3)
-    ax = axes[-1]
-    for k in range(4):
-        ax.plot(t, run.thrust[rows, k], linewidth=1.0, label=f"rotor {k + 1}")
-    lo, hi = run.thrust_limits
-    for limit in (lo, hi):
-        ax.axhline(limit, color="tab:red", linestyle="--", linewidth=1.0)
-    ax.set_ylabel("thrust [N]")
-    ax.set_xlabel("time [s]")
-    ax.legend(loc="upper right", fontsize=8, ncols=4)
-    ax.grid(alpha=0.3)
-    fig.suptitle(f"{run.scenario}: {run.label}, {run.status}" + (f" ({run.reason})" if run.reason else ""))
-    return fig
-
-
 def compare_figure(runs: Sequence[Run], title: str) -> Figure:
-    """The referenced axes of every run overlaid, one panel per axis; colour per controller, line per plant."""
+    """The tracking error of every run: a row per referenced axis, a column per plant, a colour per controller.
+
+    The rows share their y-range across plants, so that a plant's larger error reads as larger; that range is set
+    by the flights that completed (a failed flight's error runs off it, and is marked where it ended).
+    """
     referenced = list(runs[0].referenced) if runs else []
-    fig, axes = _figure(max(1, len(referenced)))
-    colors = {}
-    for ax, axis in zip(axes, referenced):
+    plants = list(dict.fromkeys(r.plant for r in runs))
+    controllers = list(dict.fromkeys(r.controller for r in runs))
+    colors = {c: f"C{k % 10}" for k, c in enumerate(controllers)}
+    # earlier controllers drawn wider, so that two that fly alike (models 1 and 2) both stay visible
+    widths = {c: 1.0 + 1.6 * (len(controllers) - 1 - k) / max(1, len(controllers) - 1) for k, c in enumerate(controllers)}
+    failures = {p: [f"{r.controller} {r.status}" for r in runs if r.plant == p and _failed(r)] for p in plants}
+    fig, grid = _canvas(max(1, len(referenced)), max(1, len(plants)), right_in=1.5, wspace=0.06, sharex=True,
+                        sharey="row")
+    for r, axis in enumerate(referenced):
         i = S.AXIS_INDEX[axis]
-        longest = max(runs, key=lambda r: r.samples)
-        rows = _thin(longest)
-        ax.plot(longest.t[rows], longest.x_ref[rows, i], color="black", linestyle="--", linewidth=1.2, label="reference")
-        for run in runs:
-            color = colors.setdefault(run.controller, f"C{len(colors) % 10}")
-            rows = _thin(run)
-            ax.plot(run.t[rows], _shown(run, rows, i), color=color, linestyle=PLANT_STYLES.get(run.plant, "-"),
-                    linewidth=1.0, label=run.label)
-        _at_least(ax, MIN_SPAN)
-        ax.set_ylabel(f"{axis} [{UNITS[axis]}]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper left", fontsize=7, ncols=3)
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(title)
+        errors = {(run.controller, run.plant): tracking_error(run, _thin(run), i) for run in runs}
+        good = [np.nanmax(np.abs(errors[(run.controller, run.plant)])) for run in runs
+                if not _failed(run) and run.samples]
+        largest = max(good) if good else max((np.nanmax(np.abs(e)) for e in errors.values() if e.size), default=0.0)
+        factor, unit = error_scale(axis, largest)
+        for c, plant in enumerate(plants):
+            ax = grid[r, c]
+            ax.axhline(0.0, color=REFERENCE, linewidth=0.8)
+            for run in (x for x in runs if x.plant == plant):
+                rows = _thin(run)
+                e = factor * errors[(run.controller, run.plant)]
+                ax.plot(run.t[rows], e, color=colors[run.controller], linewidth=widths[run.controller])
+                if _failed(run) and run.samples:
+                    ax.plot(run.t[-1], np.clip(e[-1], -1.05 * factor * largest, 1.05 * factor * largest),
+                            marker="x", color=colors[run.controller], markersize=9, markeredgewidth=2)
+            ax.grid(alpha=0.3)
+            if r == 0:
+                note = f"\n{', '.join(failures[plant])}" if failures[plant] else ""
+                ax.set_title(f"on {plant}{note}", fontsize=10, color=FAILURE if note else "black")
+            if c == 0:
+                ax.set_ylabel(f"{axis} error [{unit}]")
+            if r == len(referenced) - 1:
+                ax.set_xlabel("time [s]")
+        if largest > 0:
+            grid[r, 0].set_ylim(-1.1 * factor * largest, 1.1 * factor * largest)
+    handles = [grid[0, 0].plot([], [], color=colors[c], linewidth=2)[0] for c in controllers]
+    fig.legend(handles, controllers, loc="upper right", bbox_to_anchor=(1.0, 1.0 - TOP_IN / fig.get_figheight()),
+               fontsize=9, title="controller", frameon=False)
+    fig.suptitle(f"{title}: tracking error, flown - reference (x: where a failed flight ended)")
     return fig
 
 
@@ -113,54 +258,3 @@ def image_size(fig: Figure) -> tuple[int, int]:
     """(width, height) in pixels that ``save_png`` produces."""
     w, h = fig.get_size_inches() * fig.dpi
     return int(round(w)), int(round(h))
-
-
-def sweep_figures(rows, controllers: Sequence[str], parameters: Sequence[str]) -> dict[str, Figure]:
-    """``rmse_vs_parameters``: position RMSE against each varied parameter, per controller (failures marked at
-    the top); ``success_region``: which runs completed over the first two varied parameters, one panel per
-    controller (only with two or more parameters)."""
-    figures = {}
-    if not rows or not parameters:
-        return figures
-    fig = Figure(figsize=(WIDTH_IN, PANEL_IN * len(parameters)), dpi=DPI, layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(len(parameters), 1, squeeze=False)[:, 0]
-    completed_rmse = [r["rmse_position"] for r in rows if r["status"] == "completed" and r["rmse_position"] == r["rmse_position"]]
-    top = max(completed_rmse) * 1.5 if completed_rmse else 1.0
-    for ax, param in zip(axes, parameters):
-        for k, name in enumerate(controllers):
-            ok = [(r[param], r["rmse_position"]) for r in rows if r["controller"] == name and r["status"] == "completed"]
-            bad = [r[param] for r in rows if r["controller"] == name and r["status"] != "completed"]
-            if ok:
-                ax.scatter(*zip(*ok), s=14, color=f"C{k}", label=name)
-            if bad:
-                ax.scatter(bad, [top] * len(bad), s=30, marker="x", color=f"C{k}")
-        ax.set_xlabel(param)
-        ax.set_ylabel("position RMSE [m]")
-        ax.set_yscale("log")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, ncols=min(len(controllers), 6))
-    fig.suptitle("position RMSE against each varied parameter (x at the top: crashed, diverged or error)")
-    figures["rmse_vs_parameters"] = fig
-    if len(parameters) >= 2:
-        px, py = parameters[0], parameters[1]
-        n = len(controllers)
-        fig = Figure(figsize=(WIDTH_IN, 3.2 * ((n + 2) // 3)), dpi=DPI, layout="constrained")
-        FigureCanvasAgg(fig)
-        grid = fig.subplots((n + 2) // 3, 3, squeeze=False)
-        for ax, name in zip(grid.flat, controllers):
-            mine = [r for r in rows if r["controller"] == name]
-            for ok, color, label in ((True, "tab:green", "completed"), (False, "tab:red", "failed")):
-                pts = [(r[px], r[py]) for r in mine if (r["status"] == "completed") == ok]
-                if pts:
-                    ax.scatter(*zip(*pts), s=14, color=color, label=label)
-            ax.set_title(name)
-            ax.set_xlabel(px)
-            ax.set_ylabel(py)
-            ax.grid(alpha=0.3)
-        for ax in list(grid.flat)[n:]:
-            ax.set_visible(False)
-        grid.flat[0].legend(fontsize=8)
-        fig.suptitle(f"success region over {px} and {py}")
-        figures["success_region"] = fig
-    return figures

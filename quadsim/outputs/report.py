@@ -28,8 +28,12 @@ def run_summary(m: dict[str, Any]) -> str:
     ]
     if m.get("estimate_rmse"):
         e, y = m["estimate_rmse"], m["measurement_rmse"]
-        lines.append(f"  estimate error position {_num(e['position'])} m (measured {_num(y['position'])} m), "
-                     f"attitude {_num(e['attitude'])} rad (measured {_num(y['attitude'])} rad)")
+        if y["position"] or y["attitude"]:
+            lines.append(f"  estimate error position {_num(e['position'])} m (measured {_num(y['position'])} m), "
+                         f"attitude {_num(e['attitude'])} rad (measured {_num(y['attitude'])} rad)")
+        else:
+            lines.append(f"  estimate error position {_num(e['position'])} m, attitude {_num(e['attitude'])} rad "
+                         "(the sensors are exact)")
     if "mpc_fallbacks" in m:
         lines.append(f"  MPC fallbacks: {m['mpc_fallbacks']:g}")
     return "\n".join(lines)

@@ -7,7 +7,7 @@ file and key, so that a flight that starts has nothing left to refuse.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,7 +17,7 @@ from quadsim.controllers import registry
 from quadsim.controllers.base import Controller, DesignContext, NoiseLevels, ReferenceSamples
 from quadsim.errors import UserError, VehicleModelError
 from quadsim.scenario import ReferenceSpec, Scenario
-from quadsim.sim.plant import Plant, make_plant
+from quadsim.sim.plant import PLANT_KINDS, Plant, make_plant
 from quadsim.sim.reference import FigureEight, KeyframeAxis, Reference, Trajectory
 from quadsim.sim.world import Mismatch, build_world, ground_height, resolve_model
 from quadsim.validation import did_you_mean
@@ -116,8 +116,28 @@ def parse_option_value(text: str) -> Any:
         return text
 
 
+@dataclass(frozen=True)
+class Sources:
+    """Where each override of a flight came from, so that an error names it: a command-line flag, a key of a file,
+    or an argument of ``quadsim.fly`` (the default)."""
+
+    controller: str = "controller"
+    rate: str = "rate_hz"
+    options: str = "options"
+    plant: str = "plant"
+    seed: str = "seed"
+
+
+COMMAND_LINE = Sources(controller="--controller", rate="--rate", options="--option", plant="--plant", seed="--seed")
+"""The flags of ``quadsim run``."""
+
+COMPARE_COMMAND_LINE = Sources(controller="--controllers", rate="--rate", options="--option", plant="--plants",
+                               seed="--seed")
+"""The flags of ``quadsim compare``."""
+
+
 def _controller_options(scenario: Scenario, entry: registry.ControllerEntry,
-                        cli_options: Mapping[str, Any]) -> Any:
+                        cli_options: Mapping[str, Any], sources: Sources = Sources()) -> Any:
     """The controller's options: its table in the scenario (``[controller.NAME]``, any alias), then --option."""
     where = str(scenario.source or "<scenario>")
     from_file, table_key = {}, entry.name
@@ -136,21 +156,28 @@ def _controller_options(scenario: Scenario, entry: registry.ControllerEntry,
         try:
             applies = not owner or registry.lookup(owner).name == entry.name
         except UserError as exc:
-            raise UserError(f"--option {key}: {exc}") from None
+            raise UserError(f"{sources.options}: {key}: {exc}") from None
         if applies:
             mine[name] = value
-    return registry.parse_options(entry, {**from_file, **mine}, "--option", "")
+    known = registry.option_names(entry)
+    for name in mine:
+        if name not in known:
+            listing = f"its options: {', '.join(known)}" if known else "it takes no options"
+            raise UserError(f"{sources.options}: {name}: unknown key for {entry.name}"
+                            f"{did_you_mean(name, known) or f' ({listing})'}")
+    return registry.parse_options(entry, {**from_file, **mine}, sources.options, "")
 
 
 def _timing(scenario: Scenario, rate_hz: float, where: str) -> tuple[float, int, int, int]:
-    """(sample_dt, updates_every, physics_steps per sample, n_samples) for a rate; refuses impossible rates."""
+    """(sample_dt, updates_every, physics_steps per sample, n_samples) for a rate; refuses impossible rates, naming
+    ``where`` the rate came from."""
     dt = scenario.plant.physics_dt
     steps = 1.0 / (rate_hz * dt)
     per_update = round(steps)
     if per_update < 1 or abs(steps - per_update) > 1e-6 * steps:
         raise UserError(
             f"{where}: controller rate {rate_hz:g} Hz is not a whole number of physics steps of {dt:g} s "
-            f"(1 / (rate * physics_dt) = {steps:.4g}); try {1.0 / (max(per_update, 1) * dt):g} Hz"
+            f"(plant.physics_dt; 1 / (rate * physics_dt) = {steps:.4g}); try {1.0 / (max(per_update, 1) * dt):g} Hz"
         )
     per_sample = math.gcd(per_update, max(1, round(SAMPLE_DT_TARGET / dt)))
     sample_dt = per_sample * dt
@@ -164,31 +191,25 @@ ControllerSpec = Any
 controller already built (an object with ``update``)."""
 
 
-def prepare_flight(
-    scenario: Scenario,
-    controller: ControllerSpec = None,
-    plant: str | None = None,
-    rate_hz: float | None = None,
-    seed: int | None = None,
-    options: Mapping[str, Any] | None = None,
-) -> Flight:
-    """Everything a flight needs, from a scenario and optional command-line overrides.
+@dataclass(frozen=True)
+class _Choice:
+    """A flight's controller and rate, resolved: a registry entry, or an object already built."""
 
-    Args:
-        scenario: the validated scenario.
-        controller: what flies (``ControllerSpec``); default the scenario's ``controller.name``.
-        plant: "mujoco", "nonlinear" or "linear"; default the scenario's ``plant.kind``.
-        rate_hz: control rate; default the scenario's ``controller.rate``, else the controller's own default.
-        seed: random seed; default the scenario's.
-        options: controller options from the command line, ``key`` or ``controller.key`` -> value.
-    """
-    scenario = _overridden(scenario, plant, seed)
+    name: str
+    entry: registry.ControllerEntry | None
+    built: Any
+    rate: float
+    rate_from: str
+
+
+def _choose(scenario: Scenario, controller: ControllerSpec, rate_hz: float | None, options, sources: Sources) -> _Choice:
     where = str(scenario.source or "<scenario>")
+    built, entry = None, None
     if controller is None or isinstance(controller, str):
         try:
             entry = registry.lookup(controller or scenario.controller.name)
         except UserError as exc:
-            raise UserError(f"--controller: {exc}" if controller else f"{where}: controller.name: {exc}") from None
+            raise UserError(f"{sources.controller}: {exc}" if controller else f"{where}: controller.name: {exc}") from None
     elif isinstance(controller, registry.ControllerEntry):
         entry = controller
     elif isinstance(controller, type) or not callable(getattr(controller, "update", None)):
@@ -196,37 +217,68 @@ def prepare_flight(
         entry = registry.entry_for(controller, name, "object")
     else:  # built already: it flies as it is, options and design context aside
         if options:
-            raise UserError("options: a controller object is already built; give its options to its constructor")
-        name = str(getattr(controller, "name", None) or type(controller).__name__)
-        rate = rate_hz or scenario.controller.rate or float(getattr(controller, "default_rate_hz", 100.0))
-        return _assemble(scenario, name, lambda ctx: controller, rate, bool(getattr(controller, "continuous", False)),
-                         source="object")
-    rate = rate_hz or scenario.controller.rate or entry.default_rate_hz
-    return _assemble(scenario, entry.name,
-                     lambda ctx: registry.build(entry, ctx, where), rate, entry.continuous,
-                     lambda: _controller_options(scenario, entry, options or {}), entry.source)
+            raise UserError(f"{sources.options}: a controller object is already built; give its options to its "
+                            "constructor")
+        built = controller
+    name = entry.name if entry is not None else str(getattr(built, "name", None) or type(built).__name__)
+    if rate_hz:
+        rate, rate_from = float(rate_hz), sources.rate
+    elif scenario.controller.rate:
+        rate, rate_from = float(scenario.controller.rate), f"{where}: controller.rate"
+    else:
+        rate = entry.default_rate_hz if entry is not None else float(getattr(built, "default_rate_hz", 100.0))
+        rate_from = f"controller {name} (its default rate)"
+    return _Choice(name, entry, built, rate, rate_from)
+
+
+def prepare_flight(
+    scenario: Scenario,
+    controller: ControllerSpec = None,
+    plant: str | None = None,
+    rate_hz: float | None = None,
+    seed: int | None = None,
+    options: Mapping[str, Any] | None = None,
+    sources: Sources = Sources(),
+) -> Flight:
+    """Everything a flight needs, from a scenario and optional overrides.
+
+    Args:
+        scenario: the validated scenario.
+        controller: what flies (``ControllerSpec``); default the scenario's ``controller.name``.
+        plant: "mujoco", "nonlinear" or "linear"; default the scenario's ``plant.kind``.
+        rate_hz: control rate; default the scenario's ``controller.rate``, else the controller's own default.
+        seed: random seed; default the scenario's.
+        options: controller options, ``key`` or ``controller.key`` -> value (over the scenario's tables).
+        sources: where the overrides came from, for the errors.
+    """
+    scenario = _overridden(scenario, plant, seed, sources)
+    where = str(scenario.source or "<scenario>")
+    choice = _choose(scenario, controller, rate_hz, options, sources)
+    if choice.built is not None:
+        built = choice.built
+        return _assemble(scenario, choice.name, lambda ctx: built, choice.rate, choice.rate_from,
+                         bool(getattr(built, "continuous", False)), source="object")
+    entry = choice.entry
+    return _assemble(scenario, entry.name, lambda ctx: registry.build(entry, ctx, where), choice.rate,
+                     choice.rate_from, entry.continuous,
+                     lambda: _controller_options(scenario, entry, options or {}, sources), entry.source)
 
 
 def validate_flight(scenario: Scenario, controller: ControllerSpec = None, plant: str | None = None,
                     rate_hz: float | None = None, seed: int | None = None,
-                    options: Mapping[str, Any] | None = None) -> None:
+                    options: Mapping[str, Any] | None = None, sources: Sources = Sources()) -> None:
     """Refuse (UserError) what ``prepare_flight`` would refuse of the input itself, without building anything:
     the controller's name and options, the rate, the vehicle file. A batch checks every flight this way before
     any flies, and prepares each only in the process that flies it (a design that cannot be computed is still
     found there, as it is designed)."""
-    scenario = _overridden(scenario, plant, seed)
+    scenario = _overridden(scenario, plant, seed, sources)
     where = str(scenario.source or "<scenario>")
-    if controller is None or isinstance(controller, str):
-        try:
-            entry = registry.lookup(controller or scenario.controller.name)
-        except UserError as exc:
-            raise UserError(f"--controller: {exc}" if controller else f"{where}: controller.name: {exc}") from None
-    elif isinstance(controller, registry.ControllerEntry):
-        entry = controller
-    else:
-        return  # a factory or an object: nothing to check before it is built
-    _controller_options(scenario, entry, options or {})
-    _timing(scenario, rate_hz or scenario.controller.rate or entry.default_rate_hz, where)
+    choice = _choose(scenario, controller, rate_hz, options, sources)
+    if choice.entry is not None:
+        _controller_options(scenario, choice.entry, options or {}, sources)
+        if choice.entry.needs is not None:
+            check_sensors(scenario, choice.name, choice.entry.needs)
+    _timing(scenario, choice.rate, choice.rate_from)
     try:
         resolve_model(scenario.vehicle.model, scenario.base_dir)
     except FileNotFoundError as exc:
@@ -265,24 +317,36 @@ def scene(scenario: Scenario) -> Scene:
 
 
 def prepare_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float | None = None,
-                      seed: int | None = None) -> Flight:
+                      seed: int | None = None, sources: Sources = Sources()) -> Flight:
     """A flight with no controller, for a loop the caller writes (``quadsim.Simulator``): the control rate is
     ``rate_hz``, else the scenario's, else 100 Hz."""
-    scenario = _overridden(scenario, plant, seed)
-    return _assemble(scenario, "", None, rate_hz or scenario.controller.rate or 100.0, False)
+    scenario = _overridden(scenario, plant, seed, sources)
+    where = str(scenario.source or "<scenario>")
+    if rate_hz:
+        rate, rate_from = float(rate_hz), sources.rate
+    elif scenario.controller.rate:
+        rate, rate_from = float(scenario.controller.rate), f"{where}: controller.rate"
+    else:
+        rate, rate_from = 100.0, "the default rate of a Simulator"
+    return _assemble(scenario, "", None, rate, rate_from, False)
 
 
-def _overridden(scenario: Scenario, plant: str | None, seed: int | None) -> Scenario:
+def _overridden(scenario: Scenario, plant: str | None, seed: int | None, sources: Sources = Sources()) -> Scenario:
     overrides: dict[str, Any] = {}
     if plant is not None:
+        if plant not in PLANT_KINDS:
+            raise UserError(f"{sources.plant}: unknown plant {plant!r} (expected {', '.join(PLANT_KINDS)})"
+                            f"{did_you_mean(str(plant), PLANT_KINDS)}")
         overrides["plant"] = {"kind": plant}
     if seed is not None:
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise UserError(f"{sources.seed}: a seed is a whole number >= 0, got {seed!r}")
         overrides["seed"] = seed
     return scenario.with_overrides(**overrides) if overrides else scenario
 
 
-def _assemble(scenario: Scenario, name: str, design, rate: float, continuous: bool, options=lambda: None,
-              source: str = "built-in") -> Flight:
+def _assemble(scenario: Scenario, name: str, design, rate: float, rate_from: str, continuous: bool,
+              options=lambda: None, source: str = "built-in") -> Flight:
     """The flight of a scenario at a rate; ``design(ctx)`` builds its controller (None: no controller)."""
     where = str(scenario.source or "<scenario>")
     try:
@@ -292,13 +356,16 @@ def _assemble(scenario: Scenario, name: str, design, rate: float, continuous: bo
     except (FileNotFoundError, VehicleModelError, ValueError) as exc:
         raise UserError(f"{where}: vehicle.model: {exc}") from None
 
-    sample_dt, updates_every, physics_steps, n_samples = _timing(scenario, rate, where)
+    sample_dt, updates_every, physics_steps, n_samples = _timing(scenario, rate, rate_from)
     reference = build_reference(scenario.reference, params)
     noise_levels = NoiseLevels(**scenario.noise.model_dump())
+    sensors = tuple(scenario.sensors.channels)
     ctrl = None
     if design is not None:
-        ctx = DesignContext(params=params, rate_hz=rate, free=reference.free, noise=noise_levels, options=options())
+        ctx = DesignContext(params=params, rate_hz=rate, free=reference.free, noise=noise_levels, sensors=sensors,
+                            options=options())
         ctrl = design(ctx)
+        check_sensors(scenario, name, tuple(getattr(ctrl, "measures", S.ALL_CHANNELS)))
     preview = int(getattr(ctrl, "preview", 0) or 0)
     if preview < 0:
         raise UserError(f"controller {name}: preview must be a whole number >= 0, got {preview}")
@@ -322,6 +389,8 @@ def _assemble(scenario: Scenario, name: str, design, rate: float, continuous: bo
     rng = np.random.default_rng(scenario.seed)
     n_updates = math.ceil(n_samples / updates_every)
     noise = rng.standard_normal((n_updates, S.NX)) * noise_levels.per_state()
+    unmeasured = np.setdiff1d(np.arange(S.NX), S.measured_states(sensors))
+    noise[:, unmeasured] = np.nan  # what the sensors do not provide, the controller does not see
     wind = wind_samples(scenario, trajectory.t[:n_samples])
 
     warnings = feasibility_warnings(scenario, params, rate)
@@ -338,6 +407,18 @@ def _assemble(scenario: Scenario, name: str, design, rate: float, continuous: bo
 
 SAMPLES_PER_MODE = 5.0
 """A continuous design sampled at fewer than this many times its fastest closed-loop mode gets a warning."""
+
+
+def check_sensors(scenario: Scenario, name: str, reads: Sequence[str]) -> None:
+    """Refuse (UserError, naming the scenario's ``sensors.channels``) a controller that reads a sensor channel the
+    scenario does not provide."""
+    missing = [c for c in reads if c not in scenario.sensors.channels]
+    if missing:
+        where = str(scenario.source or "<scenario>")
+        estimators = " and ".join(e.name for e in registry.BUILT_IN if e.needs is None)
+        raise UserError(f"{where}: sensors.channels: {name} reads {', '.join(missing)}, which the sensors do not "
+                        f"provide (they provide {', '.join(scenario.sensors.channels)}); {estimators} estimate "
+                        f"what is not measured")
 
 
 def rate_warnings(name: str, continuous: bool, controller: Controller, params: VehicleParams,
@@ -369,4 +450,9 @@ def feasibility_warnings(scenario: Scenario, params: VehicleParams, rate_hz: flo
                    f"(thrust_scale {p.thrust_scale:g}, mass_scale {p.mass_scale:g}): the vehicle cannot fly")
     elif available < 1.3 * needed:
         out.append(f"thrust margin is only {available / needed:.2f}x the hover thrust: expect saturation")
+    if p.integrator != "euler" and p.kind != "mujoco":
+        where = str(scenario.source or "<scenario>")
+        how = "integrates with RK4 at plant.physics_dt" if p.kind == "nonlinear" else "is stepped exactly (ZOH)"
+        out.append(f"{where}: plant.integrator = {p.integrator!r} is MuJoCo's integrator and applies to the mujoco "
+                   f"plant only; the {p.kind} plant {how}")
     return out

@@ -257,7 +257,7 @@ def flight_loop(
     except PlantFault as fault:
         status, reason = fault.status, f"{fault.reason} at t = {rows * dt:.3f} s"
     except KeyboardInterrupt:
-        status, reason = Status.INTERRUPTED, f"interrupted at t = {rows * dt:.3f} s"
+        status, reason = Status.INTERRUPTED, f"stopped at t = {rows * dt:.3f} s"
     except StopFlight as stop:
         status, reason = Status.INTERRUPTED, f"{stop} at t = {rows * dt:.3f} s"
     wall = time.perf_counter() - start

@@ -154,7 +154,9 @@ class Mixer:
             delta, saturated = delta_hi, saturated or delta > delta_hi + tol
 
         h13, h24 = quarter - delta, quarter + delta
-        return (h13 + a, h24 + b, h13 - a, h24 - b), saturated
+        # the limits hold exactly (the sums above leave rounding of order 1e-16 N either side)
+        thrusts = tuple(min(max(t, lo), hi) for t in (h13 + a, h24 + b, h13 - a, h24 - b))
+        return thrusts, saturated
 
 
 def wrench_of(f1: float, f2: float, f3: float, f4: float, arm: float, yaw_coeff: float) -> tuple[float, float, float, float]:

@@ -36,6 +36,15 @@ RATE = np.array([PHIDOT, THETADOT, PSIDOT])
 AXIS_INDEX = {"x": X, "y": Y, "z": Z, "phi": PHI, "theta": THETA, "psi": PSI}
 """State index of each axis's value; its rate is the next index."""
 
+CHANNELS = {"position": POSITION, "velocity": VELOCITY, "attitude": ATTITUDE, "rate": RATE}
+"""The sensor channels a scenario may provide (``[sensors] channels``), and the state entries each one measures."""
+ALL_CHANNELS: tuple[str, ...] = tuple(CHANNELS)
+
+
+def measured_states(channels) -> np.ndarray:
+    """Sorted state indices that sensor ``channels`` (names of ``CHANNELS``) measure."""
+    return np.sort(np.concatenate([CHANNELS[c] for c in dict.fromkeys(channels)]))
+
 
 def quat_to_euler(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
     """ZYX Euler angles (phi, theta, psi) in rad of the body-to-world rotation given by a unit quaternion.
