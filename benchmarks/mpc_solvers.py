@@ -100,11 +100,16 @@ class CvxpyMPC(ConstrainedMPC):
             cons.append(cp.abs(x[1:, i]) <= limit + s)
         self._problem = cp.Problem(cp.Minimize(cost), cons)
         self._f = f
+        self._fold = self._fold_qp = None  # every update plans through CVXPY, from the state and the references
 
     def plan(self, x0, d, Xr, Ur):
         self._x0.value, self._d.value, self._Xr.value, self._Ur.value = x0, d, Xr, Ur
         self._problem.solve(warm_start=True)
         return None if self._f.value is None else self._f.value
+
+
+EVERY = {"explicit_unconstrained": False}
+"""Options that make the MPC call its solver at every update (the solver comparison)."""
 
 
 def main() -> None:
@@ -131,14 +136,18 @@ def main() -> None:
         ("mpc daqp condensed (default)", lambda: ctrl("mpc", horizon=args.horizon)),
         ("mpc daqp condensed, solver at every update", lambda: ctrl("mpc", horizon=args.horizon,
                                                                     explicit_unconstrained=False)),
-        ("mpc osqp sparse", lambda: ctrl("mpc", horizon=args.horizon, solver="osqp")),
-        ("mpc osqp condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="osqp", formulation="condensed")),
-        ("mpc qpsolvers:daqp condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="qpsolvers:daqp")),
+        ("mpc osqp sparse", lambda: ctrl("mpc", horizon=args.horizon, solver="osqp", **EVERY)),
+        ("mpc osqp condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="osqp", formulation="condensed",
+                                            **EVERY)),
+        ("mpc qpsolvers:daqp condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="qpsolvers:daqp", **EVERY)),
         ("mpc qpsolvers:osqp sparse", lambda: ctrl("mpc", horizon=args.horizon, solver="qpsolvers:osqp",
-                                                   formulation="sparse")),
-        ("mpc qpsolvers:quadprog condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="qpsolvers:quadprog")),
+                                                   formulation="sparse", **EVERY)),
+        ("mpc qpsolvers:quadprog condensed", lambda: ctrl("mpc", horizon=args.horizon, solver="qpsolvers:quadprog",
+                                                          **EVERY)),
         ("CVXPY, same problem (parameters, warm start)", lambda: _cvxpy(scenario, args.horizon)),
     ]
+    print("rows after the second call their solver at every update (explicit_unconstrained = false), to compare "
+          "solvers")
     print(f"{'configuration':<46} {'median us':>10} {'p99 us':>10} {'max us':>10} {'fallbacks':>10}")
     for label, make in configs:
         try:
@@ -174,7 +183,8 @@ def _cvxpy(scenario, horizon):
 
     flight = prepare_flight(scenario, controller="mpc", plant="mujoco", options={"horizon": horizon})
     ctx = DesignContext(params=flight.params, rate_hz=flight.rate_hz, free=flight.trajectory.free,
-                        noise=NoiseLevels(**scenario.noise.model_dump()), options=MPCOptions(horizon=horizon))
+                        noise=NoiseLevels(**scenario.noise.model_dump()),
+                        options=MPCOptions(horizon=horizon, **EVERY))
     return CvxpyMPC(ctx)
 
 

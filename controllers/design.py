@@ -24,7 +24,8 @@ class BrysonWeights(BaseModel):
     position error costs as much as a 2 N thrust deviation or a 0.3 N m roll torque.
     """
 
-    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False,
+                              use_attribute_docstrings=True)
     max_position: Positive = 0.1
     """m, x y z error"""
     max_velocity: Positive = 0.5

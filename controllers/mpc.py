@@ -61,8 +61,9 @@ class MPCOptions(DesignOptions):
     rate_limit: Positive | None = None
     """rad/s, optional soft limit on the Euler rates"""
     slack_quadratic: Positive = 1.0e4
+    """rho_q of the penalty rho_q s^2 + rho_l s on the soft constraints' slack s (rad or rad/s)"""
     slack_linear: Positive = 1.0e3
-    """penalty rho_q s^2 + rho_l s on the soft constraints' slack (s in rad or rad/s)"""
+    """rho_l of that penalty"""
     time_budget: Positive | None = None
     """s of wall time; a solve that takes longer counts as failed. Off by default: a wall-clock budget makes a
     simulated flight depend on how busy the machine is (set it to study real-time behaviour)"""
@@ -74,8 +75,11 @@ class MPCOptions(DesignOptions):
     measure: Annotated[list[Channel], Field(min_length=1)] | None = None
     """the sensor channels its filter uses; default: every channel the scenario's sensors provide"""
     min_noise_std: Positive = 1e-3
+    """floor on each measurement's standard deviation (SI units), so R stays positive definite"""
     process_accel: Positive = 0.1
+    """m/s^2, standard deviation (per sqrt(s)) of the white acceleration disturbance the filter expects"""
     process_angular_accel: Positive = 0.5
+    """rad/s^2, the same on the angular channels"""
     disturbance_force: Positive = 0.5
     """N per sqrt(s): how fast the filter lets the force disturbance wander"""
     disturbance_torque: Positive = 0.01
@@ -271,13 +275,15 @@ class ConstrainedMPC(Controller):
             self._fold_qp.reference(j)  # a new block of the reference's part, if needed: not solve time
             start += time.perf_counter() - filling
             q, lower, upper = self.qp.load(self._fold_qp.value(j, self._xe, self._cs))
-        else:
+            if marks is not None and len(marks) == 2:
+                marks.append(clock())
+            z = self.solve(q, lower, upper)
+            plan = None if z is None else self.qp.thrusts(z)
+        else:  # the reference not folded: the plan from the state and the reference window as they are
             x0, d, X, U = self._direct_vectors(j, est)
-            q, lower, upper = self.qp.vectors(x0, d, X[1:], U)
-        if marks is not None and len(marks) == 2:
-            marks.append(clock())
-        z = self.solve(q, lower, upper)
-        plan = None if z is None else self.qp.thrusts(z)
+            if marks is not None and len(marks) == 2:
+                marks.append(clock())
+            plan = self.plan(x0, d, X[1:], U)
         late = time.perf_counter() - start > self.time_budget
         if marks is not None:
             marks.append(clock())

@@ -1,4 +1,5 @@
-"""Regenerate the measured tables of the README and docs/: every number in them comes from here, never typed.
+"""Regenerate the generated blocks of the README and docs/: every measured number in them comes from here, and
+every reference table from the code it describes; none is typed.
 
 A generated block in a Markdown file sits between two marker lines::
 
@@ -6,15 +7,15 @@ A generated block in a Markdown file sits between two marker lines::
     ...
     <!-- end generated: NAME -->
 
-and ``python docs/generate.py [NAME ...]`` flies what the block needs and rewrites what is between the markers
-(every block when no name is given; ``--list`` names them with what each costs). A block's text is written only
-when its whole computation has succeeded, so an interrupted run leaves the files as they were.
+and ``python docs/generate.py [NAME ...]`` computes what the block shows (``docs/blocks.py``) and rewrites what is
+between the markers (every block when no name is given; ``--list`` names them with what each costs). A block's
+text is written only when its whole computation has succeeded, so an interrupted run leaves the files as they were.
+The benchmarks need the bench extra (``pip install -e ".[bench]"``).
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import re
 import sys
 import time
@@ -22,8 +23,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import blocks as B
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
 @dataclass(frozen=True)
@@ -31,84 +33,32 @@ class Block:
     """A generated block: where it lives, what it costs, and the function that writes its Markdown."""
 
     name: str
-    files: tuple[str, ...]
+    file: str
     cost: str
     make: Callable[[], str]
 
 
-def markdown_table(head: list[str], rows: list[list[str]], align: str = "") -> str:
-    """A Markdown table; ``align`` has one letter per column, l or r (default: first left, the rest right)."""
-    align = align or "l" + "r" * (len(head) - 1)
-    rule = ["---:" if a == "r" else "---" for a in align]
-    lines = ["| " + " | ".join(head) + " |", "| " + " | ".join(rule) + " |"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
-def num(v: float, digits: int = 3) -> str:
-    return "-" if v is None or v != v else f"{v:.{digits}g}"
-
-
-# --------------------------------------------------------------------------------------------- any heading
-HEADING_STEP = 0.05
-"""rad between the headings tried when looking for the first that crashes a world-frame law."""
-
-
-def _heading_flight(heading: float, controller: str, world_law: bool):
-    from quadsim.scenario import load_scenario
-    from quadsim.sim.flight import prepare_flight
-    from quadsim.sim.loop import fly
-
-    scenario = load_scenario("figure8").rotated(heading)
-    options = {"heading_frame": False} if world_law else {}
-    return fly(prepare_flight(scenario, controller=controller, plant="mujoco", options=options))
-
-
-def heading_crash() -> str:
-    """The heading at which each thesis design's world-frame law first crashes on the figure-eight, against the
-    heading-aware law at every heading."""
-    from quadsim.outputs import metrics as M
-
-    headings = [k * HEADING_STEP for k in range(int(math.pi / HEADING_STEP) + 1)]
-    spot = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
-    rows = []
-    for controller in ("model1", "model2", "model3", "model4", "model5", "model6", "mpc"):
-        first, rmse_small = None, None
-        for h in headings:
-            run = _heading_flight(h, controller, world_law=True)
-            if h == 0.1:
-                rmse_small = M.rmse(run)["position"]
-            if run.status.value != "completed":
-                first = h
-                break
-        aware = [_heading_flight(h, controller, world_law=False) for h in spot]
-        statuses = {r.status.value for r in aware}
-        rmse = [M.rmse(r)["position"] for r in aware]
-        rows.append([controller, "none up to pi" if first is None else f"{first:.2f} rad ({math.degrees(first):.0f} deg)",
-                     num(rmse_small) if rmse_small is not None else "-",
-                     "all completed" if statuses == {"completed"} else ", ".join(sorted(statuses)),
-                     num(rmse[0]) + (" at every heading" if num(min(rmse)) == num(max(rmse)) else
-                                     f" to {num(max(rmse))}")])
-    table = markdown_table(["design", "world-frame law: first heading that crashes",
-                            "world-frame law at 0.1 rad: RMSE [m]",
-                            "heading-aware law at 0, 0.5, ..., 3 rad", "heading-aware RMSE [m]"], rows, "lrrrr")
-    return (f"The shipped `figure8` turned to heading h (`Scenario.rotated(h)`: the figure and the heading together),\n"
-            f"on MuJoCo; headings tried every {HEADING_STEP} rad:\n\n{table}")
-
-
-def heading_source() -> str:
-    """Position RMSE of the heading-aware law with the measured yaw, the reference's, and the world-frame law."""
-    import heading_source as bench
-
-    rows = [[r["flight"], r["controller"]] + [num(v) if isinstance(v, float) else v for v in
-                                              (r["measured"], r["reference"], r["world"])] for r in bench.rows()]
-    return markdown_table(["flight", "controller", "measured yaw [m]", "reference yaw [m]", "world frame [m]"],
-                          rows, "llrrr")
-
-
 BLOCKS = [
-    Block("heading-crash", ("README.md",), "about 1 min", heading_crash),
-    Block("heading-source", ("README.md",), "about 15 s", heading_source),
+    Block("quickstart-output", "README.md", "about 10 s", B.quickstart_output),
+    Block("readme-figure", "README.md", "about 10 s", B.readme_figure),
+    Block("compare-thesis", "docs/results.md", "about 10 s", B.compare_thesis),
+    Block("compare-figure8-fast", "docs/results.md", "about 5 s", B.compare_figure8_fast),
+    Block("compare-mismatch", "docs/results.md", "about 5 s", B.compare_mismatch),
+    Block("kalman", "docs/results.md", "about 5 s", B.kalman),
+    Block("sweep-mass", "docs/results.md", "about 1 min", B.sweep_mass),
+    Block("sweep-wind", "docs/results.md", "about 1 min", B.sweep_wind),
+    Block("controllers-table", "docs/controllers.md", "instant", B.controllers_table),
+    Block("controller-options", "docs/controllers.md", "instant", B.controller_options),
+    Block("heading-source", "docs/controllers.md", "about 15 s", B.heading_source),
+    Block("heading-crash", "docs/controllers.md", "about 1 min", B.heading_crash_table),
+    Block("shipped-scenarios", "docs/scenarios.md", "instant", B.shipped_scenarios),
+    Block("sweep-parameters", "docs/scenarios.md", "instant", B.sweep_parameters),
+    Block("recording-entities", "docs/recordings.md", "instant", B.recording_entities),
+    Block("speed-loop", "docs/speed.md", "about 1 min", B.speed_loop),
+    Block("speed-end-to-end", "docs/speed.md", "about 2 min", B.speed_end_to_end),
+    Block("speed-mpc", "docs/speed.md", "about 2 min", B.speed_mpc),
+    Block("speed-sweep", "docs/speed.md", "about 2 min", B.speed_sweep),
+    Block("speed-long-flight", "docs/speed.md", "about 1 min", B.speed_long_flight),
 ]
 
 
@@ -129,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     by_name = {b.name: b for b in BLOCKS}
     if args.list:
         for b in BLOCKS:
-            print(f"{b.name:<20} {', '.join(b.files):<30} {b.cost}")
+            print(f"{b.name:<22} {b.file:<22} {b.cost}")
         return 0
     unknown = [n for n in args.names if n not in by_name]
     if unknown:
@@ -138,10 +88,9 @@ def main(argv: list[str] | None = None) -> int:
     for block in [by_name[n] for n in args.names] or BLOCKS:
         start = time.perf_counter()
         body = block.make()
-        for name in block.files:
-            path = ROOT / name
-            path.write_text(replace_block(path.read_text(encoding="utf-8"), block.name, body), encoding="utf-8")
-        print(f"{block.name}: {', '.join(block.files)} ({time.perf_counter() - start:.0f} s)")
+        path = ROOT / block.file
+        path.write_text(replace_block(path.read_text(encoding="utf-8"), block.name, body), encoding="utf-8")
+        print(f"{block.name}: {block.file} ({time.perf_counter() - start:.0f} s)", flush=True)
     return 0
 
 

@@ -1,12 +1,13 @@
 <!--
   quadsim plus-configuration quadrotor (vehicle only; models/scene.xml adds the world).
 
-  This file is the single source of truth for the vehicle's parameters: quadsim.params.VehicleParams reads
+  This file is the single source of truth for the vehicle's parameters: quadsim.vehicle.params.VehicleParams reads
   mass, inertia, arm length, yaw-torque coefficient, thrust limits and rotor radius from the compiled model.
 
   Parameters: AscTec Hummingbird as modelled by RotorS (ethz-asl/rotors_simulator,
   rotors_description/urdf/hummingbird.xacro), a plus-configuration vehicle:
-    mass                 0.68 kg
+    mass                 0.68 kg: RotorS's body without its rotors (RotorS adds four 0.009 kg rotors, 0.716 kg in
+                         all); kept so that results stay comparable with the first release
     inertia              Jx = Jy = 0.007 kg m^2, Jz = 0.012 kg m^2
     arm length d         0.17 m (rotor centre to centre of mass)
     moment constant Cd   0.016 m (yaw reaction torque per newton of thrust)
@@ -16,14 +17,15 @@
     rotor time constant  0.0125 s (up) / 0.025 s (down); not modelled here: the plant's motor_tau option adds a
                          first-order lag when a scenario asks for one.
 
-  Frames and signs (see README, "Frames and sign conventions"):
+  Frames and signs (see docs/vehicle.md, "Frames and sign conventions"):
     body frame x forward (rotor 3), y left (rotor 2), z up; world frame z up.
     rotor 1 on -x, rotor 2 on +y, rotor 3 on +x, rotor 4 on -y, so that MuJoCo's body torques equal the
     thesis mixer (Eq. 2.28-2.30):
       tau_x = d (T2 - T4)    tau_y = d (T1 - T3)    tau_z = Cd (-T1 + T2 - T3 + T4)
     and the hover linearization reads xddot = g*theta, yddot = -g*phi.
     Rotors 1 and 3 spin counter-clockwise seen from above (their reaction torque on the body is -Cd*T about z),
-    rotors 2 and 4 clockwise (+Cd*T).
+    rotors 2 and 4 clockwise (+Cd*T), as the signs of the thesis's Eq. 2.30 require. RotorS's hummingbird spins
+    each rotor the other way (mirrored): a yaw torque asks the opposite pair for more thrust there.
 
   Actuators: `motor` on each rotor site; ctrl is the rotor's thrust in newtons along the site's z axis, and the
   sixth gear entry (+/-Cd) adds the yaw reaction torque Cd*ctrl about the same axis.

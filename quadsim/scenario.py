@@ -18,7 +18,7 @@ from quadsim.errors import UserError
 from quadsim.resources import scenarios_dir
 from quadsim.validation import describe_error, resolve_named_file
 
-_STRICT = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
+_STRICT = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False, use_attribute_docstrings=True)
 
 # Bounds that no real flight approaches but that keep a run within memory and time (a flight's arrays are
 # allocated before take-off: 10 hours at 100 Hz is about 2 GB).

@@ -24,12 +24,25 @@ from quadsim.sim.status import Status
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_the_readme_example_runs(tmp_path, monkeypatch):
-    text = (ROOT / "README.md").read_text()
+def python_block(path: Path) -> str:
+    """The one Python block of a file's "## Your controller" section."""
+    text = path.read_text()
     section = text[text.index("## Your controller"):]
-    (code,) = re.findall(r"```python\n(.*?)```", section[:section.index("\n## ", 5)], re.S)
+    end = section.find("\n## ", 5)
+    (code,) = re.findall(r"```python\n(.*?)```", section[:end if end > 0 else None], re.S)
+    return code
+
+
+def test_the_readme_example_runs_and_says_what_is_true(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, "README.md", "exec"), {"__name__": "readme"})
+    exec(compile(python_block(ROOT / "README.md"), "README.md", "exec"), {"__name__": "readme"})
+    status, rmse_z = capsys.readouterr().out.split()
+    assert status == "completed" and 0.01 < float(rmse_z) < 0.1  # "completed, a few centimetres"
+
+
+def test_the_controllers_page_example_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    exec(compile(python_block(ROOT / "docs" / "controllers.md"), "docs/controllers.md", "exec"), {"__name__": "doc"})
     assert {p.name for p in (tmp_path / "out" / "figure8-model3").iterdir()} == {"metrics.json", "tracking.png",
                                                                                  "recording.rrd"}
 

@@ -37,10 +37,11 @@ def test_on_the_noisy_flight_model5_with_the_scenarios_sensors_estimates_well_an
     twice less than model 4's on the raw measurement.
 
     Its tracking stays within 15 % of model 4's. It does not come within 10 %: with model 4's gain K and these noise
-    levels the steady-state position covariance of the closed loop (discrete Lyapunov equations of the hover model,
-    scipy) is 13.7 % larger for the filter than for the raw measurement, at every process-noise setting from 0.1 to
-    1 m/s^2 (benchmarks/kalman_tradeoff.py): the estimate's error is slow and the loop follows it, while the raw
-    noise is white and the loop averages it out. The flight gives 13.6 %.
+    levels, the steady-state position RMS of the closed loops (from discrete Lyapunov equations on the hover model,
+    scipy; ``benchmarks/kalman_tradeoff.py``) is 13.7 % larger for the filter's loop than for the raw
+    measurement's, and the flight gives 13.6 %. Other process-noise settings trade it: 4 % at 3 m/s^2, where the
+    commands are only 1.5 times smoother. The estimate's error is slow and the loop follows it, while the raw
+    noise is white and the loop averages it out.
     """
     raw, lqg = flown("noisy", controller="model4"), flown("noisy", controller="model5")
     fewer = flown("noisy", controller="model5", options={"measure": ["position", "attitude", "rate"]})

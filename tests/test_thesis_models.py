@@ -37,23 +37,6 @@ def test_every_model_flies_the_thesis_flight_on_every_plant(thesis, model, plant
     assert abs(y[-1]) < 0.1
 
 
-def test_kalman_filter_smooths_the_commands_and_estimates_below_the_noise():
-    """Model 5 against model 4 on raw measurements, both seeing the same four sensor channels (noisy.toml).
-
-    Measured: estimate error 0.037 m vs 0.085 m measured, rotor-command variation 3.4x smaller, tracking RMSE
-    about 13% larger - the estimator's gain is in estimation and smoothness, not in tracking (README).
-    """
-    sc = load_scenario("noisy")
-    raw = M.metrics(flown(sc, controller="model4", plant="mujoco"))
-    lqg = M.metrics(flown(sc, controller="model5", plant="mujoco",
-                          options={"measure": ["position", "velocity", "attitude", "rate"]}))
-    assert lqg["status"] == raw["status"] == "completed"
-    assert lqg["estimate_rmse"]["position"] < 0.6 * lqg["measurement_rmse"]["position"]
-    assert lqg["estimate_rmse"]["attitude"] < 0.6 * lqg["measurement_rmse"]["attitude"]
-    assert lqg["thrust_variation_N"] < 0.5 * raw["thrust_variation_N"]
-    assert lqg["rmse"]["position"] < 1.25 * raw["rmse"]["position"]
-
-
 @pytest.mark.parametrize("model", ["model1", "model3", "model4", "model6"])
 def test_mass_mismatch_leaves_the_steady_state_error_no_integral_action_implies(model):
     """20% heavier (payload.toml): the missing weight must come from the height error, dT = K_zz * dz."""

@@ -46,14 +46,15 @@ NEAR_LIMIT = 0.2
 FAILED = ("crashed", "diverged")
 
 
-def _canvas(rows: int, cols: int, right_in: float = 0.25, wspace: float = 0.22, **kw) -> tuple[Figure, np.ndarray]:
+def _canvas(rows: int, cols: int, right_in: float = 0.25, wspace: float = 0.22, hspace: float = 0.42,
+            **kw) -> tuple[Figure, np.ndarray]:
     """A figure of rows x cols panels with fixed margins (in inches: room for the title, the labels and, with
     ``right_in``, a legend at the right). Fixed margins draw in half the time of matplotlib's constrained layout."""
     height = ROW_IN * rows + TOP_IN + BOTTOM_IN
     fig = Figure(figsize=(WIDTH_IN, height), dpi=DPI)
     FigureCanvasAgg(fig)
     fig.subplots_adjust(left=LEFT_IN / WIDTH_IN, right=1.0 - right_in / WIDTH_IN, top=1.0 - TOP_IN / height,
-                        bottom=BOTTOM_IN / height, hspace=0.42, wspace=wspace)
+                        bottom=BOTTOM_IN / height, hspace=hspace, wspace=wspace)
     return fig, fig.subplots(rows, cols, squeeze=False, **kw)
 
 
@@ -213,8 +214,8 @@ def compare_figure(runs: Sequence[Run], title: str) -> Figure:
     # earlier controllers drawn wider, so that two that fly alike (models 1 and 2) both stay visible
     widths = {c: 1.0 + 1.6 * (len(controllers) - 1 - k) / max(1, len(controllers) - 1) for k, c in enumerate(controllers)}
     failures = {p: [f"{r.controller} {r.status}" for r in runs if r.plant == p and _failed(r)] for p in plants}
-    fig, grid = _canvas(max(1, len(referenced)), max(1, len(plants)), right_in=1.5, wspace=0.06, sharex=True,
-                        sharey="row")
+    fig, grid = _canvas(max(1, len(referenced)), max(1, len(plants)), right_in=1.5, wspace=0.06, hspace=0.12,
+                        sharex=True, sharey="row")
     for r, axis in enumerate(referenced):
         i = S.AXIS_INDEX[axis]
         errors = {(run.controller, run.plant): tracking_error(run, _thin(run), i) for run in runs}

@@ -22,6 +22,7 @@ interface; ``{run}`` is empty for ``quadsim run`` and ``/runs/<controller>/<plan
     {run}/controller/saturated            1 while the mixer clips (where it changes)
     {run}/controller/fallbacks            cumulative fallback count of the MPC (where it changes)
     {run}/wind/force                      world-frame wind force, three series (where it changes; absent if none)
+    {run}/outcome                         how the flight ended (text, at its end)
 
 The body pose and the thrust arrows are logged at up to ``POSE_HZ`` (the eye needs no more), series that only
 change at control updates at the updates, and step-like series where they change: grouping series into entities

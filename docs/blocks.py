@@ -1,0 +1,308 @@
+"""The generated blocks of the README and docs/: each function flies, measures or reads what its block shows and
+returns the block's Markdown (``docs/generate.py`` writes it between the block's markers).
+
+Measured tables come from flights and benchmarks run here; reference tables (controllers, options, scenarios,
+sweep parameters, recording entities) are read from the code they describe, so that neither can go stale.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+IMAGES = ROOT / "docs" / "images"
+
+
+def markdown_table(head: list[str], rows: list[list[str]], align: str = "") -> str:
+    """A Markdown table; ``align`` has one letter per column, l or r (default: first left, the rest right)."""
+    align = align or "l" + "r" * (len(head) - 1)
+    rule = ["---:" if a == "r" else "---" for a in align]
+    lines = ["| " + " | ".join(head) + " |", "| " + " | ".join(rule) + " |"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def num(v: float | None, digits: int = 3) -> str:
+    return "-" if v is None or v != v else f"{v:.{digits}g}"
+
+
+def fenced(text: str) -> str:
+    return f"```\n{text.rstrip()}\n```"
+
+
+def benchmark(script: str, *args: str) -> str:
+    """A benchmark's printed output, run in a fresh process as a user would run it."""
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *args], capture_output=True, text=True,
+                          check=True, cwd=ROOT)
+    return fenced(proc.stdout)
+
+
+def _compare(scenario: str, controllers=None, plants=None):
+    import quadsim
+
+    return quadsim.compare(scenario, controllers, plants, workers=2)
+
+
+def _compare_block(scenario: str, controllers=None, plants=None) -> str:
+    result = _compare(scenario, controllers, plants)
+    command = f"quadsim compare {scenario}"
+    if controllers:
+        command += f" --controllers {','.join(controllers)}"
+    if plants:
+        command += f" --plants {','.join(plants)}"
+    return f"`{command}`:\n\n{fenced(result.table())}"
+
+
+# ------------------------------------------------------------------------------------------------- README
+def quickstart_output() -> str:
+    """What the quick start's command writes, and how much."""
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run([sys.executable, "-m", "quadsim", "compare", "thesis", "--out", tmp], check=True,
+                       capture_output=True, cwd=tmp)
+        files = sorted(Path(tmp).iterdir())
+        sizes = ", ".join(f"`{p.name}` ({_size(p.stat().st_size)})" for p in files)
+        total = sum(p.stat().st_size for p in files)
+    return (f"It writes {sizes}, {_size(total)} in all, to `runs/compare-thesis/` under the folder it is run from "
+            "(`--out DIR` puts them elsewhere, `--no-recording` leaves out the recording).")
+
+
+def _size(n: int) -> str:
+    return f"{n / 1e6:.1f} MB" if n >= 1e6 else f"{n / 1e3:.0f} kB"
+
+
+def readme_figure() -> str:
+    """The figure of the README: every design on every plant on the aggressive figure-eight."""
+    from quadsim.outputs.plots import compare_figure, save_png
+
+    result = _compare("figure8_fast")
+    IMAGES.mkdir(parents=True, exist_ok=True)
+    path = save_png(compare_figure(result.runs, "figure8_fast"), IMAGES / "figure8_fast-compare.png")
+    rmse = {(run.controller, run.plant): run.metrics["rmse"]["position"] for run in result.runs}
+    mm = {k: num(v * 1e3, 2) for k, v in rmse.items()}
+    return (f"![Tracking error of every design on every plant, figure8_fast]({path.relative_to(ROOT)})\n\n"
+            f"`quadsim compare figure8_fast`, the tracking error of a 3 m x 1.5 m figure-eight flown in 5 s (up to "
+            f"about 26 degrees of tilt). On the linear design model, model 3 tracks to {mm['model3', 'linear']} mm "
+            f"RMSE; on the rigid body it is off by {mm['model3', 'nonlinear']} mm (nonlinear ODE) and "
+            f"{mm['model3', 'mujoco']} mm (MuJoCo): the design model flatters it, and the two nonlinear plants agree. "
+            f"The offset-free MPC's estimator takes up part of what the linear model gets wrong "
+            f"({mm['mpc', 'mujoco']} mm on MuJoCo). More in [docs/results.md](docs/results.md).")
+
+
+# ------------------------------------------------------------------------------------------------- results
+def compare_thesis() -> str:
+    return _compare_block("thesis")
+
+
+def compare_figure8_fast() -> str:
+    return _compare_block("figure8_fast")
+
+
+def compare_mismatch() -> str:
+    return _compare_block("mismatch", ["model1", "model3", "model4", "model5", "model6", "mpc"], ["linear", "mujoco"])
+
+
+def kalman() -> str:
+    """Model 5 against model 4 on the noisy flight, with the scenario's sensors and without velocity."""
+    import quadsim
+
+    rows = []
+    for label, controller, options in (("model4, raw measurement", "model4", {}),
+                                       ("model5, the scenario's four channels (default)", "model5", {}),
+                                       ("model5, without velocity", "model5",
+                                        {"measure": ["position", "attitude", "rate"]})):
+        m = quadsim.fly("noisy", controller, options=options).metrics
+        e = m.get("estimate_rmse") or {}
+        y = m["measurement_rmse"]
+        rows.append([label, num(m["rmse"]["position"]), num(e.get("position")), num(y["position"]),
+                     num(e.get("attitude")), num(y["attitude"]), num(m["thrust_variation_N"])])
+    table = markdown_table(["controller", "tracking RMSE [m]", "estimate error [m]", "raw error [m]",
+                            "estimate error [rad]", "raw error [rad]", "thrust variation [N]"], rows, "lrrrrrr")
+    return f"`scenarios/noisy.toml` on MuJoCo:\n\n{table}\n\n`python benchmarks/kalman_tradeoff.py`:\n\n" + \
+        benchmark("kalman_tradeoff.py")
+
+
+def _sweep(name: str) -> str:
+    with tempfile.TemporaryDirectory() as tmp:
+        proc = subprocess.run([sys.executable, "-m", "quadsim", "sweep", name, "--out", tmp], check=True,
+                              capture_output=True, text=True, cwd=tmp)
+    table = proc.stdout.split("\n\nwrote")[0]
+    return f"`quadsim sweep {name}`:\n\n{fenced(table)}"
+
+
+def sweep_mass() -> str:
+    return _sweep("mass")
+
+
+def sweep_wind() -> str:
+    return _sweep("wind")
+
+
+# ------------------------------------------------------------------------------------------------- controllers
+def heading_crash_table() -> str:
+    """The heading at which each thesis design's world-frame law first crashes on the figure-eight, against the
+    heading-aware law at every heading."""
+    from quadsim.outputs import metrics as M
+    from quadsim.scenario import load_scenario
+    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
+
+    step = 0.05
+    headings = [k * step for k in range(int(math.pi / step) + 1)]
+    spot = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+
+    def flight(heading: float, controller: str, world_law: bool):
+        scenario = load_scenario("figure8").rotated(heading)
+        options = {"heading_frame": False} if world_law else {}
+        return fly(prepare_flight(scenario, controller=controller, plant="mujoco", options=options))
+
+    rows = []
+    for controller in ("model1", "model2", "model3", "model4", "model5", "model6", "mpc"):
+        first, rmse_small = None, None
+        for h in headings:
+            run = flight(h, controller, world_law=True)
+            if h == 0.1:
+                rmse_small = M.rmse(run)["position"]
+            if run.status.value != "completed":
+                first = h
+                break
+        aware = [flight(h, controller, world_law=False) for h in spot]
+        statuses = {r.status.value for r in aware}
+        rmse = [M.rmse(r)["position"] for r in aware]
+        rows.append([controller, "none up to pi" if first is None else f"{first:.2f} rad ({math.degrees(first):.0f} deg)",
+                     num(rmse_small) if rmse_small is not None else "-",
+                     "all completed" if statuses == {"completed"} else ", ".join(sorted(statuses)),
+                     num(rmse[0]) + (" at every heading" if num(min(rmse)) == num(max(rmse)) else
+                                     f" to {num(max(rmse))}")])
+    table = markdown_table(["design", "world-frame law: first heading that crashes",
+                            "world-frame law at 0.1 rad: RMSE [m]",
+                            "heading-aware law at 0, 0.5, ..., 3 rad", "heading-aware RMSE [m]"], rows, "lrrrr")
+    return (f"The shipped `figure8` turned to heading h (`Scenario.rotated(h)`: the figure and the heading together),\n"
+            f"on MuJoCo; headings tried every {step} rad:\n\n{table}")
+
+
+def heading_source() -> str:
+    """Position RMSE of the heading-aware law with the measured yaw, the reference's, and the world-frame law."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import heading_source as bench
+
+    rows = [[r["flight"], r["controller"]] + [num(v) if isinstance(v, float) else v for v in
+                                              (r["measured"], r["reference"], r["world"])] for r in bench.rows()]
+    return markdown_table(["flight", "controller", "measured yaw [m]", "reference yaw [m]", "world frame [m]"],
+                          rows, "llrrr")
+
+
+def controllers_table() -> str:
+    """The built-in controllers, from the registry."""
+    from quadsim.controllers import registry
+
+    rows = []
+    for e in registry.BUILT_IN:
+        aliases = ", ".join(f"`{a}`" for a in e.aliases)
+        sensors = "all four channels" if e.needs else "what the scenario provides (it estimates the rest)"
+        rows.append([f"`{e.name}`" + (f" ({aliases})" if aliases else ""), e.summary, f"{e.default_rate_hz:g} Hz",
+                     sensors])
+    return markdown_table(["name (aliases)", "design", "default rate", "sensors it reads"], rows, "llll")
+
+
+def controller_options() -> str:
+    """The built-in controllers' options, from their schemas: those every design takes, then each one's own."""
+    from quadsim.controllers import registry
+    from quadsim.controllers.design import DesignOptions
+
+    common = set(DesignOptions.model_fields)
+    owners: dict[type, list[str]] = {}
+    for e in registry.BUILT_IN:
+        owners.setdefault(e.options, []).append(e.name)
+    parts = [f"Every built-in design (`{DesignOptions.__module__}.DesignOptions`):\n\n" + _options_table(
+        DesignOptions, DesignOptions.model_fields)]
+    for schema, names in owners.items():
+        own = {k: f for k, f in schema.model_fields.items() if k not in common}
+        if own:
+            parts.append(f"{' and '.join(names)} also (`{schema.__module__}.{schema.__name__}`):\n\n"
+                         + _options_table(schema, own))
+    return "\n\n".join(parts)
+
+
+def _options_table(schema, fields) -> str:
+    rows = []
+    for key, field in fields.items():
+        value = None if field.is_required() else field.get_default(call_default_factory=True)
+        default = "required" if field.is_required() else (
+            "the scenario's channels" if key == "measure" and value is None else f"`{_toml(value)}`")
+        meaning = " ".join((field.description or "").split()).replace("|", "\\|")
+        rows.append([f"`{key}`", default, meaning])
+    return markdown_table(["option", "default", "meaning"], rows, "lll")
+
+
+def _toml(value) -> str:
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+# ------------------------------------------------------------------------------------------------- scenarios
+def shipped_scenarios() -> str:
+    """The shipped scenarios and sweeps, with their own description (each file's leading comment)."""
+    from quadsim.batch.sweep import available_sweeps
+    from quadsim.cli import _first_comment
+    from quadsim.scenario import available_scenarios
+
+    rows = [[f"`{n}`", "scenario", _first_comment(p)] for n, p in available_scenarios().items()]
+    rows += [[f"`{n}`", "sweep", _first_comment(p)] for n, p in available_sweeps().items()]
+    return markdown_table(["name", "kind", "what it flies"], rows, "lll")
+
+
+def sweep_parameters() -> str:
+    """What a sweep may vary, from the sweep module."""
+    from quadsim.batch.sweep import UNITS, VARIABLE
+
+    rows = [[f"`{k}`", "3 (x, y, z)" if n == 3 else "1", UNITS[k]] for k, n in VARIABLE.items()]
+    return markdown_table(["parameter", "numbers", "unit"], rows, "lrl")
+
+
+# ------------------------------------------------------------------------------------------------- recordings
+def recording_entities() -> str:
+    """The recording's entity paths and timelines, from the docstring of the module that writes them."""
+    import quadsim.outputs.record as record
+
+    doc = record.__doc__
+    table = doc[doc.index("    /world/floor"):doc.index("\n\nThe body pose")]
+    tail = " ".join(doc[doc.index("The body pose"):].split()).replace("``POSE_HZ``", f"{record.POSE_HZ:g} Hz")
+    return f"{fenced(_dedent(table))}\n\n{tail.replace('``', '`')}"
+
+
+def _dedent(text: str) -> str:
+    import textwrap
+
+    return textwrap.dedent(text)
+
+
+# ------------------------------------------------------------------------------------------------- speed
+def speed_loop() -> str:
+    return benchmark("loop_speed.py")
+
+
+def speed_end_to_end() -> str:
+    return benchmark("end_to_end.py")
+
+
+def speed_mpc() -> str:
+    return benchmark("mpc_solvers.py")
+
+
+def speed_sweep() -> str:
+    return benchmark("sweep_throughput.py")
+
+
+def speed_long_flight() -> str:
+    return benchmark("long_flight.py") + "\n\n" + benchmark("long_flight.py", "--no-recording")
