@@ -30,6 +30,12 @@ def num(v: float | None, digits: int = 3) -> str:
     return "-" if v is None or v != v else f"{v:.{digits}g}"
 
 
+def mm(metres: float) -> str:
+    """A length in millimetres to two significant digits, without an exponent."""
+    v = metres * 1e3
+    return "-" if v != v else f"{v:.0f}" if v >= 10 else f"{v:.1f}" if v >= 1 else f"{v:.2f}"
+
+
 def fenced(text: str) -> str:
     return f"```\n{text.rstrip()}\n```"
 
@@ -90,6 +96,46 @@ def readme_figure() -> str:
             f"{mm['model3', 'mujoco']} mm (MuJoCo): the design model flatters it, and the two nonlinear plants agree. "
             f"The offset-free MPC's estimator takes up part of what the linear model gets wrong "
             f"({mm['mpc', 'mujoco']} mm on MuJoCo). More in [docs/results.md](docs/results.md).")
+
+
+AERO = {"aero": "hummingbird", "plant": {"motor_model": "speed", "motor_tau": 0.005}}
+"""The real-vehicle physics of the aerodynamics table: RotorPy's Hummingbird coefficients, 5 ms rotor-speed lag."""
+
+
+def aero_table() -> str:
+    """Every design and the MPC on MuJoCo, without and with rotor aerodynamics, and in the windy scenario."""
+    from quadsim.scenario import load_scenario
+
+    columns = [("figure8", "figure8", {}), ("figure8 + aero", "figure8", AERO),
+               ("figure8_fast", "figure8_fast", {}), ("figure8_fast + aero", "figure8_fast", AERO),
+               ("windy", "windy", {})]
+    rmse: dict[tuple[str, str], float] = {}
+    status: dict[tuple[str, str], str] = {}
+    for label, name, overrides in columns:
+        scenario = load_scenario(name)
+        scenario = scenario.with_overrides(**overrides) if overrides else scenario
+        for run in _compare(scenario, plants=["mujoco"]).runs:
+            rmse[run.controller, label] = run.metrics["rmse"]["position"]
+            status[run.controller, label] = run.status.value
+    controllers = list(dict.fromkeys(c for c, _ in rmse))
+
+    def cell(c: str, label: str) -> str:
+        value = mm(rmse[c, label])
+        return value if status[c, label] == "completed" else f"{value} ({status[c, label]})"
+
+    rows = [[c] + [cell(c, label) for label, _, _ in columns] for c in controllers]
+    table = markdown_table(["position RMSE [mm], MuJoCo"] + [f"`{label}`" for label, _, _ in columns], rows)
+    cost = {c: rmse[c, "figure8 + aero"] / rmse[c, "figure8"] for c in controllers}
+    worst = max((c for c in controllers if c != "mpc"), key=lambda c: rmse[c, "figure8 + aero"])
+    return (f"{table}\n\n`+ aero`: rotor drag, induced inflow, translational lift and frame drag with RotorPy's "
+            f"Hummingbird coefficients, and rotor-speed motors with a 5 ms lag; `windy`: the same in a steady 3 m/s "
+            f"wind along x with Dryden turbulence of 0.5 m/s ([scenarios/windy.toml](scenarios/windy.toml)). The "
+            f"aerodynamics cost the linear designs {min(cost[c] for c in controllers if c != 'mpc'):.0f} to "
+            f"{max(cost[c] for c in controllers if c != 'mpc'):.0f} times their error on `figure8` (up to "
+            f"{mm(rmse[worst, 'figure8 + aero'])} mm); the MPC knows no more aerodynamics than "
+            f"they do, but its disturbance estimate absorbs most of them: {mm(rmse['mpc', 'figure8 + aero'])} "
+            f"mm with them, and {mm(rmse['mpc', 'windy'])} mm in the wind, where model 3 is off by "
+            f"{mm(rmse['model3', 'windy'])} mm.")
 
 
 # ------------------------------------------------------------------------------------------------- results

@@ -41,6 +41,7 @@ class Block:
 BLOCKS = [
     Block("quickstart-output", "README.md", "about 10 s", B.quickstart_output),
     Block("readme-figure", "README.md", "about 10 s", B.readme_figure),
+    Block("aero-table", "README.md", "about 1 min", B.aero_table),
     Block("compare-thesis", "docs/results.md", "about 10 s", B.compare_thesis),
     Block("compare-figure8-fast", "docs/results.md", "about 5 s", B.compare_figure8_fast),
     Block("compare-mismatch", "docs/results.md", "about 5 s", B.compare_mismatch),

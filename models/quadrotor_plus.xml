@@ -38,6 +38,10 @@
     <!-- Air density at sea level, ISA, kg/m^3: used only by the momentum-theory power of thesis Eq. 2.24.
          Not MuJoCo's <option density>, which would switch on fluid drag. -->
     <numeric name="air_density" data="1.225"/>
+    <!-- Rotor thrust per squared rotor speed, N/(rad/s)^2 (RotorS's motor constant): T = k_eta w^2, so that the
+         thrust range [0, 6.003 N] is the speed range [0, 838 rad/s]. Used by the rotor-speed motor model and by
+         the rotor aerodynamics (whose forces scale with rotor speed). -->
+    <numeric name="motor_constant" data="8.54858e-6"/>
   </custom>
 
   <default>

@@ -59,6 +59,9 @@ class PlantSpec(BaseModel):
     """s, physics step."""
     integrator: Literal["euler", "implicitfast", "rk4"] = "euler"
     """MuJoCo's integrator (the mujoco plant only)."""
+    motor_model: Literal["thrust", "speed"] = "thrust"
+    """what ``motor_tau`` lags: the rotor thrust itself, or the rotor speed w, with thrust k_eta w^2 and yaw torque
+    Cd k_eta w^2 (k_eta: the vehicle model's ``motor_constant``)."""
 
 
 class ControllerSpec(BaseModel):
@@ -147,12 +150,89 @@ class Gust(BaseModel):
     force: ForceVector
 
 
+MAX_AIRSPEED = 100.0
+"""m/s, for wind velocities and turbulence intensities."""
+AirSpeed = Annotated[float, Field(ge=-MAX_AIRSPEED, le=MAX_AIRSPEED)]
+
+
+class TurbulenceSpec(BaseModel):
+    """``[wind.turbulence]``: Dryden turbulence carried past the vehicle by the mean wind (MIL-F-8785C)."""
+
+    model_config = _STRICT
+    intensity: Annotated[float, Field(ge=0.0, le=MAX_AIRSPEED)]
+    """m/s, standard deviation of each component"""
+    length_scale: Annotated[float, Field(gt=0.0, le=1.0e4)] = 10.0
+    """m, the turbulence's scale length L (the same for the three components)"""
+
+
 class WindSpec(BaseModel):
-    """``[wind]``: a constant world-frame force on the body (N), plus gusts."""
+    """``[wind]``: a world-frame force on the body (N) and gusts, and the velocity of the air (m/s), which acts
+    through the aerodynamics (``[aero]``)."""
 
     model_config = _STRICT
     force: ForceVector = [0.0, 0.0, 0.0]
     gusts: list[Gust] = []
+    velocity: Annotated[list[AirSpeed], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    """m/s, world frame: the mean wind (the air's velocity, not where it blows from)"""
+    turbulence: TurbulenceSpec | None = None
+
+    @model_validator(mode="after")
+    def _carried(self) -> "WindSpec":
+        if self.turbulence is not None and self.turbulence.intensity > 0.0:
+            speed = math.sqrt(sum(v * v for v in self.velocity))
+            if speed < MIN_TURBULENCE_WIND:
+                raise ValueError(f"turbulence: Dryden turbulence is carried past the vehicle by the mean wind "
+                                 f"(Taylor's hypothesis) and needs wind.velocity of at least "
+                                 f"{MIN_TURBULENCE_WIND:g} m/s, got {speed:.3g} m/s")
+        return self
+
+
+MIN_TURBULENCE_WIND = 0.5
+"""m/s: the least mean wind that turbulence may ride on."""
+
+
+class AeroSpec(BaseModel):
+    """``[aero]``: rotor and frame aerodynamics (``quadsim.vehicle.aero``; RotorPy's model and names), on the
+    mujoco and nonlinear plants. ``preset`` fills every coefficient not given (``aero = "hummingbird"`` is short
+    for ``[aero] preset = "hummingbird"``); without a preset, a coefficient not given is 0."""
+
+    model_config = _STRICT
+    preset: Literal["hummingbird"] | None = None
+    """a named set of coefficients: "hummingbird" (RotorPy's AscTec Hummingbird)"""
+    c_D: Annotated[list[Annotated[float, Field(ge=0.0, le=100.0)]], Field(min_length=3, max_length=3)] | None = None
+    """N/(m/s)^2, parasitic drag of the frame along body x, y, z"""
+    k_d: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
+    """N/(rad/s * m/s), rotor drag (in-plane airspeed)"""
+    k_z: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
+    """N/(rad/s * m/s), induced inflow (axial airspeed)"""
+    k_h: Annotated[float, Field(ge=0.0, le=10.0)] | None = None
+    """N/(m/s)^2, translational lift"""
+    k_flap: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
+    """N m/(rad/s * m/s), blade flapping moment"""
+    ground_effect: bool = False
+    """thrust gain near the ground (Cheeseman-Bennett; the mujoco plant only)"""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _named(cls, value: Any) -> Any:
+        return {"preset": value} if isinstance(value, str) else value
+
+    @model_validator(mode="after")
+    def _filled(self) -> "AeroSpec":
+        from quadsim.vehicle.aero import PRESETS
+
+        base = PRESETS.get(self.preset or "", {})
+        for key in ("c_D", "k_d", "k_z", "k_h", "k_flap"):
+            if getattr(self, key) is None:
+                value = base.get(key, (0.0, 0.0, 0.0) if key == "c_D" else 0.0)
+                object.__setattr__(self, key, list(value) if key == "c_D" else float(value))
+        return self
+
+    def coefficients(self):
+        """The ``quadsim.vehicle.aero.AeroCoefficients`` of this table."""
+        from quadsim.vehicle.aero import AeroCoefficients
+
+        return AeroCoefficients(tuple(self.c_D), self.k_d, self.k_z, self.k_h, self.k_flap, self.ground_effect)
 
 
 class NoiseSpec(BaseModel):
@@ -218,8 +298,19 @@ class Scenario(BaseModel):
     noise: NoiseSpec = NoiseSpec()
     sensors: SensorsSpec = SensorsSpec()
     initial: InitialSpec = InitialSpec()
+    aero: AeroSpec | None = None
+    """rotor and frame aerodynamics; none by default"""
     source: Annotated[Path | None, Field(exclude=True)] = None
     """The file it was read from (not a TOML key)."""
+
+    @model_validator(mode="after")
+    def _air_needs_aerodynamics(self) -> "Scenario":
+        moving = any(v != 0.0 for v in self.wind.velocity) or self.wind.turbulence is not None
+        if moving and self.aero is None:
+            raise ValueError("wind.velocity and wind.turbulence move the air, which acts on the vehicle through its "
+                             "aerodynamics: add them (aero = \"hummingbird\", or an [aero] table), or give the "
+                             "wind as wind.force")
+        return self
 
     @property
     def title(self) -> str:
@@ -234,7 +325,7 @@ class Scenario(BaseModel):
         """A copy with keys of some sections replaced, validated like the file (e.g. ``plant={"kind": "linear"}``)."""
         data = self.model_dump()
         for section, values in sections.items():
-            if isinstance(data.get(section), dict):
+            if isinstance(data.get(section), dict) and isinstance(values, dict):
                 data[section].update(values)
             else:
                 data[section] = values
@@ -272,6 +363,7 @@ class Scenario(BaseModel):
             data["reference"]["figure_eight"]["rotation"] += angle
         wind = data["wind"]
         wind["force"] = turn(wind["force"])
+        wind["velocity"] = turn(wind["velocity"])
         for gust in wind["gusts"]:
             gust["force"] = turn(gust["force"])
         initial = data["initial"]

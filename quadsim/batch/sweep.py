@@ -31,14 +31,17 @@ from quadsim.validation import describe_error, did_you_mean, resolve_named_file
 
 VARIABLE = {
     "plant.mass_scale": 1, "plant.inertia_scale": 1, "plant.thrust_scale": 1, "plant.motor_tau": 1,
-    "wind.force": 3,
+    "wind.force": 3, "wind.velocity": 3,
+    "aero.c_D": 3, "aero.k_d": 1, "aero.k_z": 1, "aero.k_h": 1, "aero.k_flap": 1,
     "noise.position": 1, "noise.velocity": 1, "noise.attitude": 1, "noise.rate": 1,
     "initial.position_offset": 3, "initial.velocity": 3, "initial.attitude_offset": 3,
 }
 """The scenario keys a sweep may vary, and how many numbers each holds."""
 UNITS = {
     "plant.mass_scale": "x nominal", "plant.inertia_scale": "x nominal", "plant.thrust_scale": "x nominal",
-    "plant.motor_tau": "s", "wind.force": "N",
+    "plant.motor_tau": "s", "wind.force": "N", "wind.velocity": "m/s",
+    "aero.c_D": "N/(m/s)^2", "aero.k_d": "N/(rad/s m/s)", "aero.k_z": "N/(rad/s m/s)", "aero.k_h": "N/(m/s)^2",
+    "aero.k_flap": "N m/(rad/s m/s)",
     "noise.position": "m", "noise.velocity": "m/s", "noise.attitude": "rad", "noise.rate": "rad/s",
     "initial.position_offset": "m", "initial.velocity": "m/s", "initial.attitude_offset": "rad",
 }

@@ -22,6 +22,14 @@ interface; ``{run}`` is empty for ``quadsim run`` and ``/runs/<controller>/<plan
     {run}/controller/saturated            1 while the mixer clips (where it changes)
     {run}/controller/fallbacks            cumulative fallback count of the MPC (where it changes)
     {run}/wind/force                      world-frame wind force, three series (where it changes; absent if none)
+    {run}/aero/air                        the air's velocity, world frame, m/s: x, y, z (with [aero]; where it
+                                          changes)
+    {run}/aero/airspeed                   the body's velocity relative to the air, body frame, m/s: x, y, z
+                                          (with [aero]; every sample)
+    {run}/aero/rotor/<1..4>               each rotor's aerodynamic force (rotor drag, inflow, translational lift,
+                                          ground effect), body frame, N: x, y, z (with [aero]; every sample)
+    {run}/rotor/speed                     rotor speeds, rad/s: 1, 2, 3, 4 (with [aero] or plant.motor_model =
+                                          "speed"; every sample)
     {run}/outcome                         how the flight ended (text, at its end)
 
 The body pose and the thrust arrows are logged at up to ``POSE_HZ`` (the eye needs no more), series that only
@@ -187,7 +195,23 @@ class Recording:
                 rows = np.arange(run.samples)
             keep = _changes(run.wind, rows)
             self._series(f"{prefix}/wind/force", run.t[keep], None, run.wind[keep])
+        self._log_airframe(run, prefix, start)
         rec.flush()
+
+    def _log_airframe(self, run: Run, prefix: str, start: int) -> None:
+        """Rotor speeds, airspeed and the rotors' aerodynamic forces of the rows from ``start`` (where the plant
+        has them)."""
+        t = run.t[start:]
+        if run.rotor_speed is not None:
+            self._series(f"{prefix}/rotor/speed", t, None, run.rotor_speed[start:])
+        if run.airspeed is not None:
+            self._series(f"{prefix}/aero/airspeed", t, None, run.airspeed[start:])
+            for i in range(4):
+                self._series(f"{prefix}/aero/rotor/{i + 1}", t, None, run.rotor_aero[start:, i])
+        if run.air is not None:
+            rows = np.arange(start, run.samples)
+            keep = _changes(run.air, rows)
+            self._series(f"{prefix}/aero/air", run.t[keep], None, run.air[keep])
 
     def _series(self, path: str, t: np.ndarray, step: np.ndarray | None, values: np.ndarray) -> None:
         """Scalar series at times t (s) and, for per-update series, steps: one series, or one per column of a 2-D
@@ -270,6 +294,16 @@ class Recording:
         rec.log(f"{prefix}/control", rr.SeriesLines(names=[f"{label}{n}" for n in S.INPUT_NAMES]), static=True)
         rec.log(f"{prefix}/rotor/thrust", rr.SeriesLines(names=[f"{label}rotor {i}" for i in range(1, 5)]),
                 static=True)
+        if run.rotor_speed is not None:
+            rec.log(f"{prefix}/rotor/speed", rr.SeriesLines(names=[f"{label}rotor {i} speed" for i in range(1, 5)]),
+                    static=True)
+        if run.airspeed is not None:
+            rec.log(f"{prefix}/aero/airspeed", rr.SeriesLines(names=[f"{label}airspeed {c}" for c in "xyz"]),
+                    static=True)
+            rec.log(f"{prefix}/aero/air", rr.SeriesLines(names=[f"{label}air {c}" for c in "xyz"]), static=True)
+            for i in range(1, 5):
+                rec.log(f"{prefix}/aero/rotor/{i}", rr.SeriesLines(names=[f"{label}rotor {i} F{c}" for c in "xyz"]),
+                        static=True)
 
 
 def _xyzw(wxyz) -> np.ndarray:

@@ -19,6 +19,7 @@ from quadsim.errors import UserError, VehicleModelError
 from quadsim.scenario import ReferenceSpec, Scenario
 from quadsim.sim.plant import PLANT_KINDS, Plant, make_plant
 from quadsim.sim.reference import FigureEight, KeyframeAxis, Reference, Trajectory
+from quadsim.sim.wind import air_samples, force_samples
 from quadsim.sim.world import Mismatch, build_world, ground_height, resolve_model
 from quadsim.validation import did_you_mean
 from quadsim.vehicle import state as S
@@ -43,6 +44,7 @@ class Flight:
         physics_steps: physics steps per sample; n_samples: samples in the whole flight.
         trajectory: reference at sample_dt, padded beyond the end for the controller's preview.
         x0: initial state; noise: (updates, 12) measurement noise; wind: (n_samples, 3) force in N.
+        air: (n_samples, 3) velocity of the air, world frame, m/s, or None when the scenario has no aerodynamics.
         floor_height: world z of the ground, m.
         warnings: physically doubtful settings, to be said before the flight.
     """
@@ -65,6 +67,7 @@ class Flight:
     floor_height: float
     warnings: tuple[str, ...] = field(default=())
     controller_source: str = "built-in"
+    air: np.ndarray | None = None
 
     def reference_samples(self) -> ReferenceSamples:
         """The reference at the control period, as a controller's ``reset`` gets it (row j: update j)."""
@@ -95,15 +98,6 @@ def build_reference(spec: ReferenceSpec, params: VehicleParams) -> Reference:
 def referenced_axes(spec: ReferenceSpec) -> tuple[str, ...]:
     """The axes a reference names, in state order (they do not depend on the vehicle)."""
     return build_reference(spec, params=None).referenced  # type: ignore[arg-type]
-
-
-def wind_samples(scenario: Scenario, t: np.ndarray) -> np.ndarray:
-    """(len(t), 3) world-frame wind force at the sample times: the constant force plus active gusts (N)."""
-    force = np.tile(np.asarray(scenario.wind.force, dtype=float), (len(t), 1))
-    for gust in scenario.wind.gusts:
-        active = (t >= gust.t) & (t < gust.t + gust.duration)
-        force[active] += gust.force
-    return force
 
 
 def parse_option_value(text: str) -> Any:
@@ -376,10 +370,14 @@ def _assemble(scenario: Scenario, name: str, design, rate: float, rate_from: str
         raise UserError(f"{where}: reference: {exc}") from None
 
     p = scenario.plant
-    mismatch = Mismatch(p.mass_scale, p.inertia_scale, p.thrust_scale, p.motor_tau)
-    sim_plant = make_plant(p.kind, vehicle_path, mismatch, p.physics_dt, nominal=params)
-    if p.kind == "mujoco":
-        sim_plant.model.opt.integrator = {"euler": 0, "rk4": 1, "implicitfast": 3}[p.integrator]
+    aero = scenario.aero.coefficients() if scenario.aero is not None else None
+    mismatch = Mismatch(p.mass_scale, p.inertia_scale, p.thrust_scale, p.motor_tau, p.motor_model, aero)
+    if mismatch.needs_airframe and p.kind != "linear" and params.motor_constant is None:
+        why = "plant.motor_model = \"speed\"" if p.motor_model == "speed" else "[aero]"
+        raise UserError(f"{where}: vehicle.model: {why} needs rotor speeds, and {vehicle_path.name} has no "
+                        f"<numeric name=\"motor_constant\" data=\"...\"/> (k_eta, thrust per squared rotor speed, "
+                        f"N/(rad/s)^2)")
+    sim_plant = make_plant(p.kind, vehicle_path, mismatch, p.physics_dt, nominal=params, integrator=p.integrator)
 
     x0 = reference.initial_state()
     x0[S.POSITION] += scenario.initial.position_offset
@@ -391,7 +389,8 @@ def _assemble(scenario: Scenario, name: str, design, rate: float, rate_from: str
     noise = rng.standard_normal((n_updates, S.NX)) * noise_levels.per_state()
     unmeasured = np.setdiff1d(np.arange(S.NX), S.measured_states(sensors))
     noise[:, unmeasured] = np.nan  # what the sensors do not provide, the controller does not see
-    wind = wind_samples(scenario, trajectory.t[:n_samples])
+    wind = force_samples(scenario.wind, trajectory.t[:n_samples])
+    air = None if aero is None else air_samples(scenario.wind, n_samples, sample_dt, scenario.seed)
 
     warnings = feasibility_warnings(scenario, params, rate)
     if ctrl is not None:
@@ -401,7 +400,7 @@ def _assemble(scenario: Scenario, name: str, design, rate: float, rate_from: str
         mixer=Mixer.from_params(params), params=params, rate_hz=rate, sample_dt=sample_dt,
         updates_every=updates_every, physics_steps=physics_steps, n_samples=n_samples, trajectory=trajectory,
         x0=x0, noise=noise, wind=wind, floor_height=ground_height(nominal_world), warnings=tuple(warnings),
-        controller_source=source,
+        controller_source=source, air=air,
     )
 
 
@@ -455,4 +454,11 @@ def feasibility_warnings(scenario: Scenario, params: VehicleParams, rate_hz: flo
         how = "integrates with RK4 at plant.physics_dt" if p.kind == "nonlinear" else "is stepped exactly (ZOH)"
         out.append(f"{where}: plant.integrator = {p.integrator!r} is MuJoCo's integrator and applies to the mujoco "
                    f"plant only; the {p.kind} plant {how}")
+    if scenario.aero is not None and p.kind == "linear":
+        where = str(scenario.source or "<scenario>")
+        out.append(f"{where}: aero: the linear plant has no aerodynamics (and the air's velocity does not act on "
+                   f"it); fly the mujoco or nonlinear plant to feel them")
+    elif scenario.aero is not None and scenario.aero.ground_effect and p.kind != "mujoco":
+        where = str(scenario.source or "<scenario>")
+        out.append(f"{where}: aero.ground_effect: the {p.kind} plant has no ground, so no ground effect")
     return out

@@ -48,6 +48,19 @@ class _Buffers:
         self.saturated = np.zeros(n_updates, dtype=bool)
         self.solve = np.zeros(n_updates)
         self.fallbacks = np.zeros(n_updates, dtype=np.int64)
+        observes = flight.plant.observe_air() is not None  # the plant steps its rotors (quadsim.sim.airframe)
+        self.rotor_speed = np.zeros((n, 4)) if observes else None
+        aero = observes and flight.air is not None
+        self.airspeed = np.zeros((n, 3)) if aero else None
+        self.rotor_aero = np.zeros((n, 4, 3)) if aero else None
+
+    def observe(self, k: int, plant) -> None:
+        """Row k of what the plant's airframe saw over the sample just flown."""
+        airspeed, speeds, forces = plant.observe_air()
+        self.rotor_speed[k] = speeds
+        if self.airspeed is not None:
+            self.airspeed[k] = airspeed
+            self.rotor_aero[k] = forces
 
     def run(self, flight: Flight, rows: int, status: Status, reason: str, wall: float) -> Run:
         """The Run of the first ``rows`` samples (views, not copies)."""
@@ -64,6 +77,10 @@ class _Buffers:
             saturated=self.saturated[:updates], solve_time_s=self.solve[:updates],
             fallbacks=self.fallbacks[:updates], vehicle=flight.params, floor_height=flight.floor_height,
             status=status, reason=reason, wall_time_s=wall, controller_stats=_stats(flight.controller),
+            air=None if flight.air is None else flight.air[:rows],
+            airspeed=None if self.airspeed is None else self.airspeed[:rows],
+            rotor_speed=None if self.rotor_speed is None else self.rotor_speed[:rows],
+            rotor_aero=None if self.rotor_aero is None else self.rotor_aero[:rows],
         )
 
 
@@ -146,9 +163,10 @@ def flight_loop(
     X_bytes = memoryview(X).cast("B")  # the plant packs each sample's state straight into X, the mixer its thrusts
     TH_bytes = memoryview(TH).cast("B")  # straight into TH
     row_bytes, thrust_bytes = X.itemsize * S.NX, TH.itemsize * 4
-    # rows at which the wind changes: the plant is told only then
-    wind, noise, dt = flight.wind, flight.noise, flight.sample_dt
-    wind_changes = set(np.flatnonzero(np.any(np.diff(wind, axis=0) != 0.0, axis=1)) + 1) if n > 1 else set()
+    # rows at which the wind (and the air) change: the plant is told only then
+    wind, air, noise, dt = flight.wind, flight.air, flight.noise, flight.sample_dt
+    wind_changes = _changes(wind)
+    air_changes = _changes(air) if air is not None else set()
 
     hover = np.full(4, flight.params.hover_rotor_thrust)
     plant.reset(flight.x0, hover)
@@ -156,6 +174,9 @@ def flight_loop(
         controller.reset(flight.x0.copy(), flight.reference_samples())
     if n:
         plant.set_wind(wind[0])
+        if air is not None:
+            plant.set_air(air[0])
+    observe = b.observe if b.rotor_speed is not None else None
     y = flight.x0.copy()
     thrusts = hover.copy()
     u = np.array([flight.params.hover_thrust, 0.0, 0.0, 0.0])
@@ -190,6 +211,8 @@ def flight_loop(
                     break
             if k in wind_changes:
                 plant.set_wind(wind[k])
+            if k in air_changes:
+                plant.set_air(air[k])
             if k % every == 0:
                 j = k // every
                 if has_noise:
@@ -244,6 +267,8 @@ def flight_loop(
                 E[k] = controller.estimate
             rows = k + 1
             advance(thrusts, steps)
+            if observe is not None:
+                observe(k, plant)
             if on_sample is not None:
                 on_sample(k)
             if rows == next_event:  # progress and streaming, at their own intervals
@@ -270,6 +295,13 @@ def flight_loop(
     if on_block is not None:
         on_block(run, block_start)
     return run
+
+
+def _changes(samples: np.ndarray) -> set[int]:
+    """The rows (after the first) at which a (n, 3) series changes."""
+    if len(samples) < 2:
+        return set()
+    return set((np.flatnonzero(np.any(np.diff(samples, axis=0) != 0.0, axis=1)) + 1).tolist())
 
 
 class StopFlight(Exception):

@@ -1,9 +1,11 @@
 """Three plants behind one interface: MuJoCo rigid-body physics, the thesis's nonlinear ODE, and the linear model.
 
 Every plant takes the four rotor thrust commands (N), holds them for a number of physics steps, and reports the
-thesis 12-state; a world-frame wind force is set separately, when it changes. The plant, not the controller, owns model mismatch (``quadsim.sim.world.Mismatch``): the simulated
-vehicle may be heavier, have more inertia, weaker rotors or a rotor lag, while controllers keep the nominal model.
-All three take a world-frame wind force on the centre of mass. Only the MuJoCo plant has a ground.
+thesis 12-state; a world-frame wind force and the air's velocity are set separately, when they change. The plant,
+not the controller, owns model mismatch (``quadsim.sim.world.Mismatch``): the simulated vehicle may be heavier,
+have more inertia, weaker rotors, a rotor lag on thrust or on rotor speed, and rotor and frame aerodynamics
+(``quadsim.sim.airframe``), while controllers keep the nominal model. Only the MuJoCo plant has a ground (and so
+ground effect); the linear plant has no aerodynamics and no rotor speeds.
 
 A plant raises ``PlantFault`` when a flight cannot go on (a hard ground impact, a physics-engine instability).
 """
@@ -19,6 +21,7 @@ import mujoco
 import numpy as np
 
 from quadsim.errors import PlantFault
+from quadsim.sim.airframe import Airframe
 from quadsim.sim.status import Status
 from quadsim.sim.world import Mismatch, build_world, floor_height, geom_bottom
 from quadsim.vehicle import state as S
@@ -46,6 +49,13 @@ class Plant(Protocol):
 
     def set_wind(self, force_W: np.ndarray) -> None:
         """The world-frame force on the centre of mass (N) from now on."""
+
+    def set_air(self, velocity_W: np.ndarray) -> None:
+        """The air's velocity (world frame, m/s) from now on; it acts through the aerodynamics, if any."""
+
+    def observe_air(self):
+        """``Airframe.observe()`` of the last step (airspeed, rotor speeds, rotor aerodynamic forces), or None for a
+        plant without an airframe."""
 
     def advance(self, thrusts: np.ndarray, nsteps: int) -> None:
         """Hold rotor thrust commands (N) for nsteps physics steps."""
@@ -80,9 +90,9 @@ class MujocoPlant:
     kind = "mujoco"
 
     def __init__(self, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None,
-                 nominal: VehicleParams | None = None):
+                 nominal: VehicleParams | None = None, integrator: str | None = None):
         nominal = nominal or VehicleParams.from_model(build_world(model_path))
-        self.model = build_world(model_path, mismatch, physics_dt)
+        self.model = build_world(model_path, mismatch, physics_dt, integrator)
         self.data = mujoco.MjData(self.model)
         self.physics_dt = float(self.model.opt.timestep)
         self.params = nominal.scaled(mismatch.mass_scale, mismatch.inertia_scale)
@@ -107,6 +117,12 @@ class MujocoPlant:
         self._bad_qacc, self._bad_qpos, self._bad_qvel = (
             int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                              mujoco.mjtWarning.mjWARN_BADQVEL))
+        self._airframe = None
+        if mismatch.needs_airframe:  # the rotors and the air stepped here, one physics step at a time
+            self._airframe = Airframe(self.params, mismatch, self.physics_dt, ground=self._floor)
+            self._wrench = d.xfrc_applied[self._body]
+            self._wind = [0.0, 0.0, 0.0]
+            self.advance = self._advance_airframe
 
     def _landing_geoms(self) -> set[int]:
         """Collision geoms whose bottom touches the floor when the vehicle stands level (its landing gear)."""
@@ -128,17 +144,54 @@ class MujocoPlant:
         d.ctrl[:4] = thrusts
         if m.na:
             d.act[:4] = thrusts
+        if self._airframe is not None:
+            self._airframe.reset(thrusts)
+            self._wind = [0.0, 0.0, 0.0]
         mujoco.mj_forward(m, d)
         self._zdot = vz
 
     def set_wind(self, force_W: np.ndarray) -> None:
-        self._force[:] = force_W
+        if self._airframe is not None:
+            self._wind = [float(v) for v in force_W]
+        else:
+            self._force[:] = force_W
+
+    def set_air(self, velocity_W: np.ndarray) -> None:
+        if self._airframe is not None:
+            self._airframe.set_air(velocity_W)
+
+    def observe_air(self):
+        return None if self._airframe is None else self._airframe.observe()
 
     def advance(self, thrusts: np.ndarray, nsteps: int) -> None:
         d = self.data
         self._ctrl[:] = thrusts
         self._zdot = self._qvel.item(2)  # the descent speed before any touchdown in this step
         mujoco.mj_step(self.model, d, nsteps)
+        counts = self._warning_counts.tolist()  # _check_step, inline on the fast path
+        if counts[self._bad_qacc] or counts[self._bad_qpos] or counts[self._bad_qvel] or d.ncon:
+            self._check_step()
+
+    def _advance_airframe(self, thrusts: np.ndarray, nsteps: int) -> None:
+        """``advance`` with the airframe: at the start of every physics step the actuators are commanded the
+        motors' thrusts and the body is given the aerodynamic force and moment (and the wind force) at its centre
+        of mass, from the state and the air at that instant."""
+        airframe, wrench, wind = self._airframe, self._wrench, self._wind
+        airframe.command(thrusts)
+        qpos, qvel, ctrl = self._qpos, self._qvel, self._ctrl
+        m, d = self.model, self.data
+        self._zdot = qvel.item(2)
+        for _ in range(nsteps):
+            airframe.begin_step()
+            rotor_thrusts, force, moment = airframe.mujoco_forces(qpos.tolist(), qvel.tolist())
+            ctrl[:] = rotor_thrusts
+            wrench[:] = (wind[0] + force[0], wind[1] + force[1], wind[2] + force[2], *moment)
+            mujoco.mj_step(m, d)
+            airframe.end_step()
+        self._check_step()
+
+    def _check_step(self) -> None:
+        d = self.data
         counts = self._warning_counts.tolist()
         if counts[self._bad_qacc] or counts[self._bad_qpos] or counts[self._bad_qvel]:
             names = [mujoco.mjtWarning(w).name for w in (self._bad_qacc, self._bad_qpos, self._bad_qvel) if counts[w]]
@@ -172,7 +225,8 @@ class MujocoPlant:
 class NonlinearPlant:
     """The thesis's nonlinear ODE (``quadsim.vehicle.dynamics``) integrated by fixed-step RK4 at the physics step.
 
-    A rotor lag is solved in closed form inside each step; there is no ground.
+    A rotor lag is solved in closed form inside each step; there is no ground. With rotor-speed motors or
+    aerodynamics the body wrench of every Runge-Kutta stage comes from the airframe (``Airframe.ode_wrench``).
     """
 
     kind = "nonlinear"
@@ -189,14 +243,42 @@ class NonlinearPlant:
         self._s: list[float] = [0.0] * 12
         self._f: list[float] = [0.0] * 4
         self._wind = [0.0, 0.0, 0.0]
+        self._airframe = None
+        if mismatch.needs_airframe:
+            self._airframe = Airframe(self.params, mismatch, self.physics_dt)
+            self.advance = self._advance_airframe
 
     def reset(self, x0: np.ndarray, thrusts: np.ndarray) -> None:
         self._s = rigid_state(x0)
         self._f = [float(v) for v in thrusts]
         self._wind = [0.0, 0.0, 0.0]
+        if self._airframe is not None:
+            self._airframe.reset(thrusts)
 
     def set_wind(self, force_W: np.ndarray) -> None:
         self._wind = [float(v) for v in force_W]
+
+    def set_air(self, velocity_W: np.ndarray) -> None:
+        if self._airframe is not None:
+            self._airframe.set_air(velocity_W)
+
+    def observe_air(self):
+        return None if self._airframe is None else self._airframe.observe()
+
+    def _advance_airframe(self, thrusts: np.ndarray, nsteps: int) -> None:
+        airframe, force, h = self._airframe, self._wind, self.physics_dt
+        airframe.command(thrusts)
+        step, stage_wrench = self._ode.rk4_step_body, airframe.ode_wrench
+
+        def wrench_at(stage, s):
+            return stage_wrench(stage, s, force)
+
+        s = self._s
+        for _ in range(nsteps):
+            airframe.begin_step()
+            s = step(s, wrench_at, h)
+            airframe.end_step()
+        self._s = s
 
     def advance(self, thrusts: np.ndarray, nsteps: int) -> None:
         cmd = thrusts.tolist()
@@ -292,6 +374,12 @@ class LinearPlant:
     def set_wind(self, force_W: np.ndarray) -> None:
         self._v[4:7] = force_W
 
+    def set_air(self, velocity_W: np.ndarray) -> None:
+        """The linear plant has no aerodynamics: the air's velocity does not act on it."""
+
+    def observe_air(self):
+        return None
+
     def advance(self, thrusts: np.ndarray, nsteps: int) -> None:
         Ad, Bd = self._transition(nsteps)
         self._v[:4] = thrusts
@@ -306,14 +394,18 @@ class LinearPlant:
 
 
 def make_plant(kind: str, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None,
-               nominal: VehicleParams | None = None) -> Plant:
+               nominal: VehicleParams | None = None, integrator: str | None = None) -> Plant:
     """The plant of a kind ("mujoco", "nonlinear" or "linear") for a vehicle MJCF.
 
     The ODE plants take their nominal parameters from the same MJCF, so all three fly the same vehicle; a caller
     that has read them already passes them as ``nominal`` (and ``physics_dt``) to save compiling the model again.
+    ``integrator`` is MuJoCo's ("euler", "implicitfast", "rk4"; None keeps the file's) and applies to the mujoco
+    plant only. The linear plant has no aerodynamics (``mismatch.aero`` does not act on it; ``quadsim.sim.flight``
+    warns) and its rotor lag is the thrust lag whichever ``motor_model``: a lag of time constant tau on rotor speed
+    is, linearized about hover, a lag of the same tau on thrust.
     """
     if kind == "mujoco":
-        return MujocoPlant(model_path, mismatch, physics_dt, nominal)
+        return MujocoPlant(model_path, mismatch, physics_dt, nominal, integrator)
     if nominal is None or physics_dt is None:
         nominal_model = build_world(model_path)
         nominal = nominal or VehicleParams.from_model(nominal_model)

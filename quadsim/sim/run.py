@@ -43,6 +43,11 @@ class Run:
         status, reason: how the flight ended.
         wall_time_s: wall time of the loop itself.
         controller_stats: counters reported by the controller (e.g. mpc_fallbacks).
+        air: (K, 3) the air's velocity, world frame, m/s; airspeed: (K, 3) the body's velocity relative to the
+            air, body frame, m/s; rotor_speed: (K, 4) rad/s; rotor_aero: (K, 4, 3) each rotor's aerodynamic
+            force, body frame, N. Each is None for a flight without them (``air`` and ``airspeed`` need
+            ``[aero]``, ``rotor_speed`` a plant that steps its rotors: aerodynamics or rotor-speed motors);
+            plant values are those at the start of the sample's last physics step.
     """
 
     scenario: str
@@ -73,6 +78,10 @@ class Run:
     reason: str
     wall_time_s: float
     controller_stats: dict[str, float] = field(default_factory=dict)
+    air: np.ndarray | None = None
+    airspeed: np.ndarray | None = None
+    rotor_speed: np.ndarray | None = None
+    rotor_aero: np.ndarray | None = None
 
     @property
     def samples(self) -> int:

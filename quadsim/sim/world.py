@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from quadsim.resources import models_dir
+from quadsim.vehicle.aero import AeroCoefficients
 from quadsim.vehicle.params import ROTOR_NAMES, vehicle_body_id
 
 FLOOR_NAME = "floor"
@@ -29,13 +30,25 @@ class Mismatch:
         mass_scale: factor on the vehicle's mass (> 0).
         inertia_scale: factor on all three principal moments of inertia (> 0).
         thrust_scale: each rotor delivers this fraction of its commanded thrust and yaw torque (> 0).
-        motor_tau: time constant of a first-order lag from commanded to delivered thrust, s (>= 0; 0 = none).
+        motor_tau: time constant of the motors' first-order lag, s (>= 0; 0 = none).
+        motor_model: what the lag acts on: "thrust" (the delivered thrust) or "speed" (the rotor speed; thrust
+            k_eta w^2), ``quadsim.vehicle.motors``.
+        aero: rotor and frame aerodynamic coefficients (``quadsim.vehicle.aero.AeroCoefficients``), or None for
+            none.
     """
 
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
     thrust_scale: float = 1.0
     motor_tau: float = 0.0
+    motor_model: str = "thrust"
+    aero: AeroCoefficients | None = None
+
+    @property
+    def needs_airframe(self) -> bool:
+        """Whether a plant must step the rotors itself (``quadsim.sim.airframe``): anything beyond a thrust lag,
+        which MuJoCo's actuator dynamics solve."""
+        return self.aero is not None or self.motor_model == "speed"
 
 
 def available_models() -> list[str]:
@@ -100,21 +113,41 @@ def geom_bottom(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> float:
     return z - model.geom_rbound[g]
 
 
-def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | None = None) -> mujoco.MjModel:
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+"""MuJoCo's integrators by the names a scenario uses (``plant.integrator``)."""
+
+
+def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | None = None,
+                integrator: str | None = None) -> mujoco.MjModel:
     """The world of a vehicle file with the given mismatch applied to the simulated vehicle.
 
     The file is parsed and compiled once per process (per version of the file and kind of rotor lag,
     ``_compiled``); every world is a copy of that model with the mismatch written into it and MuJoCo's derived
     constants recomputed (``mj_setConst``), which is what compiling it with the mismatch gives (tested).
 
+    A thrust lag is MuJoCo's own actuator dynamics: ``mjDYN_FILTEREXACT`` under the Euler integrators, whose
+    activation step it integrates exactly, and ``mjDYN_FILTER`` under RK4, which integrates a plain filter's
+    derivative to fourth order (FILTEREXACT's closed-form update applied at each RK4 stage overshoots: a 5 ms lag
+    behaved like 6.3 ms). A mismatch that a plant steps itself (``Mismatch.needs_airframe``) leaves the actuators
+    without dynamics.
+
     Args:
         path: vehicle or scene MJCF.
         mismatch: scale factors and rotor lag (see ``Mismatch``).
         timestep: physics step in s; ``None`` keeps the file's.
+        integrator: "euler", "implicitfast" or "rk4"; ``None`` keeps the file's.
     """
     stat = Path(path).stat()
-    lag = "filterexact" if mismatch.motor_tau > 0.0 else None
-    model = copy.copy(_compiled(str(Path(path).resolve()), (stat.st_mtime_ns, stat.st_size), lag))
+    chosen = INTEGRATORS[integrator] if integrator is not None else None
+    lag = None
+    if mismatch.motor_tau > 0.0 and not mismatch.needs_airframe:
+        rk4 = chosen == mujoco.mjtIntegrator.mjINT_RK4 if chosen is not None else None
+        lag = "rk4" if rk4 else "euler"
+    key = str(Path(path).resolve()), (stat.st_mtime_ns, stat.st_size)
+    if lag is not None and chosen is None:  # the file's own integrator decides the lag's dynamics
+        lag = "rk4" if _compiled(*key, None).opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 else "euler"
+    model = copy.copy(_compiled(*key, lag))
     body = vehicle_body_id(model)
     model.body_mass[body] *= mismatch.mass_scale
     model.body_inertia[body] *= mismatch.inertia_scale
@@ -127,6 +160,8 @@ def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | N
             model.actuator_dynprm[act, 0] = mismatch.motor_tau
     if timestep is not None:
         model.opt.timestep = timestep
+    if chosen is not None:
+        model.opt.integrator = chosen
     mujoco.mj_setConst(model, mujoco.MjData(model))  # the derived constants of the new mass, inertia and gear
     return model
 
@@ -134,8 +169,9 @@ def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | N
 @functools.lru_cache(maxsize=16)
 def _compiled(path: str, version: tuple[int, int], lag: str | None) -> mujoco.MjModel:
     """The world of a vehicle file, compiled: a floor added where the file has no ground plane, and the rotors
-    given a first-order lag (``lag``, its time constant 1 s until ``build_world`` sets it) or none. ``version``
-    (modification time, size) makes an edited file compile again."""
+    given a first-order lag for the Euler integrators or for RK4 (``lag``: "euler" or "rk4", its time constant
+    1 s until ``build_world`` sets it) or none. ``version`` (modification time, size) makes an edited file compile
+    again."""
     spec = mujoco.MjSpec.from_file(path)
     nominal = spec.compile()
     if not any(g.type == mujoco.mjtGeom.mjGEOM_PLANE for g in spec.worldbody.geoms):
@@ -151,7 +187,7 @@ def _compiled(path: str, version: tuple[int, int], lag: str | None) -> mujoco.Mj
         for name in ROTOR_NAMES:
             act = spec.actuator(name)
             if act is not None:
-                act.dyntype = {"filterexact": mujoco.mjtDyn.mjDYN_FILTEREXACT, "filter": mujoco.mjtDyn.mjDYN_FILTER}[lag]
+                act.dyntype = {"euler": mujoco.mjtDyn.mjDYN_FILTEREXACT, "rk4": mujoco.mjtDyn.mjDYN_FILTER}[lag]
                 dynprm = np.zeros(len(act.dynprm))
                 dynprm[0] = 1.0
                 act.dynprm = dynprm

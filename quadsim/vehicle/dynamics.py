@@ -12,7 +12,9 @@ Equations (z up, thrust along body z, R = Rz(psi) Ry(theta) Rx(phi)):
     Jy qdot = tau_y + (Jz - Jx) r p                                     (Eq. 2.40 prints (Jx - Jz))
     Jz rdot = tau_z + (Jx - Jy) p q
 
-Drag (the k terms of Eq. 2.32-2.34) and rotor gyroscopic moments are neglected, as in the thesis.
+Drag (the k terms of Eq. 2.32-2.34) and rotor gyroscopic moments are neglected, as in the thesis; the plants add
+RotorPy's rotor and frame aerodynamics when a scenario asks for them (``derivative_body`` takes any body force and
+moment; ``quadsim.vehicle.aero``).
 """
 
 from __future__ import annotations
@@ -68,6 +70,49 @@ class RigidBodyODE:
             tau_y * iy + cy * r * p,
             tau_z * iz + cz * p * q,
         )
+
+    def derivative_body(self, s: Sequence[float], force_B: Sequence[float], moment_B: Sequence[float],
+                        force_W: Sequence[float] = (0.0, 0.0, 0.0)) -> tuple[float, ...]:
+        """Time derivative of the rigid-body state ``s`` under any body-frame force and moment (N, N m) and a
+        world-frame force (N): the general form of ``derivative``, whose body force is the thrust along z alone."""
+        _, _, _, vx, vy, vz, phi, theta, psi, p, q, r = s
+        bx, by, bz = force_B
+        m = self._m
+        sf, cf = math.sin(phi), math.cos(phi)
+        st, ct = math.sin(theta), math.cos(theta)
+        sp, cp = math.sin(psi), math.cos(psi)
+        # R = Rz(psi) Ry(theta) Rx(phi), columns R e1, R e2, R e3
+        ax = ct * cp * bx + (sf * st * cp - cf * sp) * by + (cf * st * cp + sf * sp) * bz
+        ay = ct * sp * bx + (sf * st * sp + cf * cp) * by + (cf * st * sp - sf * cp) * bz
+        az = -st * bx + sf * ct * by + cf * ct * bz
+        qr = sf * q + cf * r
+        ix, iy, iz = self._inv_J
+        cx, cy, cz = self._coupling
+        mx, my, mz = moment_B
+        return (
+            vx, vy, vz,
+            (ax + force_W[0]) / m, (ay + force_W[1]) / m, (az + force_W[2]) / m - self._g,
+            p + qr * st / ct, cf * q - sf * r, qr / ct,
+            mx * ix + cx * q * r,
+            my * iy + cy * r * p,
+            mz * iz + cz * p * q,
+        )
+
+    def rk4_step_body(self, s, wrench_at, h: float) -> tuple[float, ...]:
+        """One classical Runge-Kutta step of length h (s) under a body force and moment that depend on the state:
+        ``wrench_at(stage, s)`` returns ``(force_B, moment_B, force_W)`` at stage 0 (the start of the step), 1 and 2
+        (its middle) or 3 (its end), so that forces of the airspeed and rotor lags solved in closed form enter each
+        stage exactly."""
+        f = self.derivative_body
+        h2, h6 = 0.5 * h, h / 6.0
+        k1 = f(s, *wrench_at(0, s))
+        s2 = tuple(a + h2 * b for a, b in zip(s, k1))
+        k2 = f(s2, *wrench_at(1, s2))
+        s3 = tuple(a + h2 * b for a, b in zip(s, k2))
+        k3 = f(s3, *wrench_at(2, s3))
+        s4 = tuple(a + h * b for a, b in zip(s, k3))
+        k4 = f(s4, *wrench_at(3, s4))
+        return tuple(a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4))
 
     def rk4_step(self, s, w0, wh, w1, force_W, h: float) -> tuple[float, ...]:
         """One classical Runge-Kutta step of length h (s) from rigid state s.

@@ -39,6 +39,9 @@ class VehicleParams:
         gravity: magnitude of gravitational acceleration, m/s^2 (acting along world -z).
         rotor_positions: (x, y, z) of each rotor's thrust point (its actuator site) in the body frame, m, rotors
             1..4.
+        motor_constant: k_eta, rotor thrust per squared rotor speed, N/(rad/s)^2 (the model's ``motor_constant``
+            numeric), or None when the model has none (rotor speeds are then unknown: no rotor-speed motors and
+            no rotor aerodynamics).
     """
 
     mass: float
@@ -51,6 +54,20 @@ class VehicleParams:
     air_density: float
     gravity: float
     rotor_positions: tuple[tuple[float, float, float], ...]
+    motor_constant: float | None = None
+
+    @property
+    def rotor_speed_max(self) -> float:
+        """Rotor speed at the thrust limit, sqrt(Tmax / k_eta), rad/s (needs ``motor_constant``)."""
+        return math.sqrt(self.thrust_max / self.needs_motor_constant())
+
+    def needs_motor_constant(self) -> float:
+        """``motor_constant``, or VehicleModelError saying where it comes from."""
+        if self.motor_constant is None:
+            raise VehicleModelError("the vehicle model has no <numeric name=\"motor_constant\"> (k_eta, thrust per "
+                                    "squared rotor speed, N/(rad/s)^2): rotor speeds, and with them rotor-speed "
+                                    "motors and rotor aerodynamics, need it")
+        return self.motor_constant
 
     @property
     def hover_thrust(self) -> float:
@@ -142,6 +159,7 @@ class VehicleParams:
             air_density=_numeric(model, "air_density", ISA_AIR_DENSITY),
             gravity=float(-gravity[2]),
             rotor_positions=tuple(sites),
+            motor_constant=_motor_constant(model),
         )
 
 
@@ -176,6 +194,15 @@ def _rotor_radius(model: mujoco.MjModel) -> float:
     if max(radii) - min(radii) > 1e-12:
         raise VehicleModelError("all rotor discs must have the same radius")
     return radii[0]
+
+
+def _motor_constant(model: mujoco.MjModel) -> float | None:
+    value = _numeric(model, "motor_constant", math.nan)
+    if math.isnan(value):
+        return None
+    if not value > 0.0 or not math.isfinite(value):
+        raise VehicleModelError(f"numeric motor_constant must be a positive number (N/(rad/s)^2), got {value}")
+    return value
 
 
 def _numeric(model: mujoco.MjModel, name: str, default: float) -> float:
