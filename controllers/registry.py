@@ -251,7 +251,8 @@ def build(entry: ControllerEntry, ctx: DesignContext, where: str = "controller")
     except KeyboardInterrupt:
         raise
     except DESIGN_FAILURES as exc:
-        raise UserError(f"{where}: controller {entry.name}: design failed: {_reason(exc)}") from exc
+        raise UserError(f"{where}: controller {entry.name}: design failed{_options_given(ctx.options)}: "
+                        f"{_reason(exc)}") from exc
     except Exception as exc:
         if entry.source == "built-in":
             raise  # a bug of ours: its traceback is what is needed
@@ -260,6 +261,17 @@ def build(entry: ControllerEntry, ctx: DesignContext, where: str = "controller")
         raise UserError(f"{where}: controller {entry.name}: its factory returned {controller!r}, which has no "
                         "update(j, t, y)")
     return controller
+
+
+def _options_given(options) -> str:
+    """`` with max_position = 1e-300`` for the options set away from their defaults (from the scenario's table or
+    --option), so that the refusal says which values the design could not be computed with."""
+    fields = getattr(type(options), "model_fields", None)
+    if not fields:
+        return ""
+    changed = [f"{name} = {getattr(options, name)!r}" for name, field in fields.items()
+               if not field.is_required() and getattr(options, name) != field.get_default(call_default_factory=True)]
+    return f" with {', '.join(changed)}" if changed else ""
 
 
 def _reason(exc: BaseException) -> str:

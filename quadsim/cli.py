@@ -1,6 +1,10 @@
 """The ``quadsim`` command line.
 
 Every subcommand reports bad input as one line on stderr with exit code 2 (``UserError``), never a traceback.
+Exit codes (``EXIT``): 0 done, 1 replay without a display, 2 bad input, 3 a flight crashed or diverged, 4 an
+output file could not be written, 130 interrupted by Ctrl-C (SIGINT), 143 stopped by SIGTERM. SIGTERM (what
+schedulers, containers and Dask send) ends a command exactly as Ctrl-C does: flights end as interrupted, what was
+flown is written, a sweep keeps its rows.
 """
 
 from __future__ import annotations
@@ -8,13 +12,22 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from quadsim.errors import UserError
+from quadsim.errors import OutputError, UserError, describe_os_error
+
+EXIT = {"done": 0, "no display": 1, "bad input": 2, "flight failed": 3, "output not written": 4,
+        "interrupted": 130, "terminated": 143}
+"""The command line's exit codes."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C's KeyboardInterrupt would be, so that it ends a command the same way."""
 
 
 def _positive_float(text: str) -> float:
@@ -114,7 +127,11 @@ def _options(pairs: Sequence[str]) -> dict:
 
 
 def _out_dir(args: argparse.Namespace, default: str) -> Path:
-    return Path(args.out) if args.out else Path("runs") / default
+    """``--out``, else ``runs/<default>`` with ``default`` made a safe folder name (a scenario's name, which may
+    come from someone else's file, never chooses where files land)."""
+    from quadsim.validation import safe_folder_name
+
+    return Path(args.out) if args.out else Path("runs") / safe_folder_name(default)
 
 
 def _progress_bar(total: int, desc: str):
@@ -144,27 +161,46 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"quadsim: warning: {warning}", file=sys.stderr)
     out = _out_dir(args, f"{scenario.title}-{flight.controller_name}-{flight.plant.kind}")
     outputs = RunOutputs.for_flight(out, flight, record=not args.no_recording)
-    viewer = LiveViewer(flight.plant.model, flight.plant.data, flight.sample_dt) if args.viewer else None
-    bar = _progress_bar(flight.n_samples, f"{flight.controller_name} on {flight.plant.kind}")
-    last = [0]
+    viewer = bar = None
+    try:  # from here on, whatever ends the command (SIGTERM included) leaves no temporary file behind
+        viewer = LiveViewer(flight.plant.model, flight.plant.data, flight.sample_dt) if args.viewer else None
+        label = f"{flight.controller_name} on {flight.plant.kind}"
+        bar = _progress_bar(flight.n_samples, label)
+        last = [0]
+        tenth = [0]
+        logged = bar.disable and flight.n_samples >= LOGGED_PROGRESS_SAMPLES
 
-    def progress(done: int, total: int) -> None:
-        bar.update(done - last[0])
-        last[0] = done
+        def progress(done: int, total: int) -> None:
+            bar.update(done - last[0])
+            last[0] = done
+            if logged and done * 10 // total > tenth[0]:  # no terminal (a log, a scheduler): a line per tenth
+                tenth[0] = done * 10 // total
+                print(f"quadsim: {label}: {done * flight.sample_dt:.0f} of {flight.scenario.duration:g} s flown",
+                      file=sys.stderr, flush=True)
 
-    try:
         run = fly(flight, progress, on_block=outputs.on_block, on_sample=viewer.sample if viewer else None)
     except BaseException:
         outputs.abandon()
         raise
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
         if viewer is not None:
             viewer.close()
-    document, written = outputs.finish(run)
+    try:
+        document, written = outputs.finish(run)
+    except OutputError as exc:
+        print(run_summary(exc.document))
+        if exc.written:
+            print(f"  wrote {', '.join(str(p) for p in exc.written)}")
+        raise
     print(run_summary(document))
     print(f"  wrote {', '.join(str(p) for p in written)}")
     return _exit_code([run])
+
+
+LOGGED_PROGRESS_SAMPLES = 10_000
+"""Without a terminal, a run of at least this many samples (100 s at 10 ms) says its progress in lines."""
 
 
 def _exit_code(runs) -> int:
@@ -235,7 +271,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
         bar.close()
     rows = [metrics(r) for r in runs]
     document = {"scenario": scenario.title, "controllers": controllers, "plants": plants, "runs": rows}
-    written = outputs.finish(runs, document)
+    try:
+        written = outputs.finish(runs, document)
+    except OutputError as exc:
+        axes = list(runs[0].referenced) if runs else []
+        print(compare_table(rows, axes))
+        if exc.written:
+            print(f"\nwrote {', '.join(str(p) for p in exc.written)}")
+        raise
     if args.json:
         import json
 
@@ -276,12 +319,23 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from quadsim.batch.parallel import default_workers
-    from quadsim.batch.sweep import load_sweep, run_sweep, summary_table, tasks
+    from quadsim.batch.sweep import (
+        MAX_FLIGHTS,
+        check_size,
+        describe_size,
+        estimate_seconds,
+        load_sweep,
+        run_sweep,
+        summary_table,
+    )
 
     sweep = load_sweep(args.sweep)
     out = _out_dir(args, f"sweep-{sweep.title}")
     workers = args.workers or default_workers()
-    total = len(tasks(sweep))
+    total = check_size(sweep, args.max_flights or MAX_FLIGHTS)
+    where = f"on {args.cluster}" if args.cluster else f"on {workers} worker{'s' if workers > 1 else ''}"
+    estimate = "" if args.cluster else f", about {_duration(estimate_seconds(sweep, workers))} {where}"
+    print(f"quadsim: sweep {sweep.title}: {describe_size(sweep.spec)}{estimate}", file=sys.stderr, flush=True)
     bar = tqdm(total=total, desc=f"sweep {sweep.title}", unit="flight", disable=None, file=sys.stderr)
 
     def on_row(row, done, total_runs) -> None:
@@ -290,7 +344,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         bar.refresh()
 
     try:
-        result = run_sweep(sweep, out, workers=workers, cluster=args.cluster, resume=args.resume, on_row=on_row)
+        result = run_sweep(sweep, out, workers=workers, cluster=args.cluster, resume=args.resume, on_row=on_row,
+                           max_flights=args.max_flights or MAX_FLIGHTS)
     finally:
         bar.close()
     print(summary_table(result.summary))
@@ -300,6 +355,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"{args.sweep} --out {out} --resume", file=sys.stderr)
         return 130
     return 0
+
+
+def _duration(seconds: float) -> str:
+    """A wall time as a person says it: 40 s, 12 min, 3.5 h, 2.1 days."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 172800:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -357,8 +423,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="quadsim",
         description="Fly linear quadrotor controllers on the hover model, its nonlinear ODE and MuJoCo physics.",
         epilog="exit codes: 0 done; 2 bad input (one line naming the flag or the file and key); 3 a flight of run or "
-               "compare crashed or diverged (a sweep counts them instead); 130 interrupted (Ctrl-C; what was flown "
-               "is written); 1 replay found no display (use --web)",
+               "compare crashed or diverged (a sweep counts them instead); 4 an output file could not be written "
+               "(one line naming it and the OS error; the others are written); 130 interrupted (Ctrl-C; what was "
+               "flown is written); 143 stopped by SIGTERM (as Ctrl-C); 1 replay found no display (use --web)",
     )
     parser.add_argument("--version", action="version", version=f"quadsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
@@ -395,6 +462,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--cluster", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://scheduler:8786")
     sw.add_argument("--out", help="output folder (default: runs/sweep-<name>)")
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
+    sw.add_argument("--max-flights", type=_positive_int, default=None, metavar="N",
+                    help="run a sweep of up to N flights (default: refuse more than 100,000)")
     sw.set_defaults(func=cmd_sweep)
 
     rp = sub.add_parser("replay", help="open a recording in the rerun viewer (exit 1 if there is no display and no "
@@ -419,14 +488,31 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    terminated = []
+
+    def on_sigterm(signum, frame) -> None:
+        terminated.append(signum)
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, on_sigterm)
     try:
-        return args.func(args)
+        code = args.func(args)
+        return EXIT["terminated"] if code == EXIT["interrupted"] and terminated else code
     except UserError as exc:
         print(f"quadsim: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT["bad input"]
+    except OutputError as exc:
+        print(f"quadsim: error: {exc}", file=sys.stderr)
+        return EXIT["output not written"]
     except KeyboardInterrupt:  # before or after a flight (a flight itself ends as "interrupted" and is written)
-        print("quadsim: interrupted", file=sys.stderr)
-        return 130
+        print("quadsim: terminated" if terminated else "quadsim: interrupted", file=sys.stderr)
+        return EXIT["terminated"] if terminated else EXIT["interrupted"]
     except BrokenPipeError:  # output piped into a command that stopped reading (e.g. head)
         sys.stdout = open(os.devnull, "w")
         return 0
+    except OSError as exc:  # a file or folder that could not be written (a full disk, no permission)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"quadsim: error: {where}{describe_os_error(exc)}", file=sys.stderr)
+        return EXIT["output not written"]
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -31,6 +31,30 @@ class ControllerError(UserError):
     than four finite numbers at its first update. The message names the controller and the update."""
 
 
+class OutputError(Exception):
+    """Output files that could not be written (a full disk, a folder without write permission). What could be
+    written was; the message is one line naming the first file that failed and its OS error, and the command line
+    exits with code 4.
+
+    Attributes:
+        failures: ``(path, OSError)`` of every file not written; written: the paths that were; document: the
+            metrics document of the flight or comparison, when there is one.
+    """
+
+    def __init__(self, failures, written=(), document=None):
+        path, error = failures[0]
+        more = f" (and {len(failures) - 1} more file{'s' if len(failures) > 2 else ''})" if len(failures) > 1 else ""
+        super().__init__(f"could not write {path}: {describe_os_error(error)}{more}")
+        self.failures, self.written, self.document = list(failures), list(written), document
+
+
+def describe_os_error(error: BaseException) -> str:
+    """``[Errno 28] No space left on device`` without the file name (which the caller names)."""
+    if isinstance(error, OSError) and error.strerror:
+        return f"[Errno {error.errno}] {error.strerror}" if error.errno else error.strerror
+    return str(error)
+
+
 class PlantFault(Exception):
     """Raised by a plant when the flight cannot go on; carries the status and a one-line reason."""
 

@@ -8,7 +8,7 @@ validation failure becomes one ``UserError`` line naming the file, the key and w
 from __future__ import annotations
 
 import math
-import tomllib
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from quadsim.errors import UserError
 from quadsim.resources import scenarios_dir
-from quadsim.validation import describe_error, resolve_named_file
+from quadsim.validation import MAX_NAME_LENGTH, describe_error, read_toml, resolve_named_file
 
 _STRICT = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False, use_attribute_docstrings=True)
 
@@ -286,7 +286,8 @@ class Scenario(BaseModel):
     """A whole scenario file."""
 
     model_config = _STRICT
-    name: str | None = None
+    name: Annotated[str, Field(min_length=1, max_length=MAX_NAME_LENGTH, pattern=r"^[^\x00-\x1f\x7f]*$")] | None = None
+    """the scenario's name in tables, plots and default folder names (one line, at most 100 characters)"""
     duration: Annotated[float, Field(gt=0.0, le=MAX_DURATION)]
     """s of simulated flight."""
     seed: Annotated[int, Field(ge=0)] = 0
@@ -314,8 +315,9 @@ class Scenario(BaseModel):
 
     @property
     def title(self) -> str:
-        """The scenario's name: its ``name`` key, else its file's stem."""
-        return self.name or (self.source.stem if self.source else "scenario")
+        """The scenario's name: its ``name`` key, else its file's stem (control characters of a file name shown as
+        ``?``)."""
+        return self.name or (re.sub(r"[\x00-\x1f\x7f]", "?", self.source.stem) if self.source else "scenario")
 
     @property
     def base_dir(self) -> Path:
@@ -384,13 +386,7 @@ def resolve_scenario(name_or_path: str) -> Path:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Read and validate a scenario; any problem is a one-line ``UserError`` naming the file and key."""
     path = resolve_scenario(str(name_or_path))
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise UserError(f"{path}: invalid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UserError(f"{path}: cannot read: {exc}") from None
-    return _validate(data, path)
+    return _validate(read_toml(path), path)
 
 
 def _validate(data: dict[str, Any], path: Path | None) -> Scenario:

@@ -7,6 +7,8 @@ same wherever the value came from.
 from __future__ import annotations
 
 import difflib
+import re
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +46,65 @@ def resolve_named_file(text: str, what: str, shipped: dict[str, Path], listing: 
         return shipped[text]
     raise UserError(f"unknown {what} {text!r}{did_you_mean(text, shipped)}; shipped: {', '.join(shipped)} "
                     f"(or give a path to a .toml file)")
+
+
+MAX_FILE_BYTES = 16 * 1024 * 1024
+"""The largest scenario or sweep file read (16 MiB: a dense waypoint path of an hour at 20 Hz is a few MB)."""
+MAX_NESTING = 32
+"""The deepest nesting of tables and arrays in a scenario or sweep file (the schemas need 4)."""
+MAX_NAME_LENGTH = 100
+"""The longest ``name`` of a scenario or sweep (it becomes part of a folder name)."""
+SAFE_NAME = re.compile(r"[^A-Za-z0-9._+-]+")
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """A TOML file's contents, refused (``UserError`` naming the file) when it cannot be read, is larger than
+    ``MAX_FILE_BYTES``, is not UTF-8 text, is not TOML, or nests deeper than ``MAX_NESTING``."""
+    try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise UserError(f"{path}: {size / 2**20:.0f} MiB is larger than a scenario or sweep file may be "
+                            f"({MAX_FILE_BYTES // 2**20} MiB)")
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise UserError(f"{path}: not a UTF-8 text file (byte {exc.start}): a scenario or sweep is TOML text") from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise UserError(f"{path}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise UserError(f"{path}: tables or arrays nested deeper than the TOML reader can follow (at most "
+                        f"{MAX_NESTING} levels are accepted)") from None
+    depth, where = _nesting(data)
+    if depth > MAX_NESTING:
+        raise UserError(f"{path}: {where}: tables or arrays nested {depth} deep (at most {MAX_NESTING})")
+    return data
+
+
+def _nesting(data: Any) -> tuple[int, str]:
+    """(how many tables and arrays enclose the deepest value of the document ``data``, the key path to it), without
+    recursion."""
+    deepest, at = 0, ""
+    stack = [(data, -1, "")]
+    while stack:
+        value, depth, path = stack.pop()
+        if depth > deepest:
+            deepest, at = depth, path
+        if isinstance(value, dict):
+            stack += [(v, depth + 1, f"{path}.{k}" if path else str(k)) for k, v in value.items()]
+        elif isinstance(value, list):
+            stack += [(v, depth + 1, path) for v in value]
+    return deepest, at[:60] or "<top>"
+
+
+def safe_folder_name(text: str, limit: int = 80) -> str:
+    """``text`` as one folder name that stays where it is put: letters, digits and ``._+-`` only (anything else
+    becomes ``-``), no leading dot, at most ``limit`` characters; ``"run"`` if nothing is left. A scenario received
+    from someone else must never choose where files land (``../../x`` becomes ``x``)."""
+    name = SAFE_NAME.sub("-", text).strip(".-")[:limit].rstrip(".-")
+    return name or "run"
 
 
 MAX_PROBLEMS = 10
@@ -89,6 +150,10 @@ def _problem(err: dict, loc: list[Any], root: type[BaseModel] | None) -> str:
         return f"expected {choices}, got {_short(given)}" + did_you_mean(str(given), options)
     if kind == "value_error":
         return str(err.get("ctx", {}).get("error", err["msg"]))
+    if kind == "string_pattern_mismatch" and "x00-" in str(err.get("ctx", {}).get("pattern", "")):
+        return f"must be one line, without control characters (newlines, tabs), got {_short(given)}"
+    if kind == "string_too_long":
+        return f"must be at most {err.get('ctx', {}).get('max_length')} characters, got {len(given):,}"
     if kind in ("model_type", "dict_type"):
         return f"must be a table ([section] or {{ key = value }}), got {_short(given)}"
     if kind in ("too_short", "too_long"):
@@ -134,8 +199,17 @@ def _key_path(loc: list[Any]) -> str:
         elif not isinstance(part, str) or part in ("float", "int", "list[float]", "none"):
             continue
         else:
+            part = _printable_key(part)
             out += f".{part}" if out else part
     return out
+
+
+def _printable_key(key: str) -> str:
+    """A key as it can be printed on one line: as is if it is a plain word, else quoted with escapes (a key of a
+    newline is ``'\\n'``), shortened."""
+    if key and all(c.isprintable() and not c.isspace() for c in key):
+        return _short(key, 60).strip("'") if len(key) > 60 else key
+    return _short(key, 60)
 
 
 def _fields_at(root: type[BaseModel], loc: list[Any]) -> list[str]:

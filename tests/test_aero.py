@@ -19,9 +19,9 @@ import scipy.linalg
 
 from quadsim.errors import UserError
 from quadsim.scenario import load_scenario
+from quadsim.sim.airframe import euler_rotation
 from quadsim.sim.flight import prepare_flight
 from quadsim.sim.loop import fly
-from quadsim.sim.airframe import euler_rotation
 from quadsim.sim.plant import make_plant
 from quadsim.sim.wind import air_samples, dryden, shaping_filter
 from quadsim.sim.world import Mismatch, build_world, resolve_model

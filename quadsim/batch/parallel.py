@@ -6,7 +6,8 @@ controller itself. ``run_all`` hands specs to workers and calls back with each r
 results are returned in the order of the specs, so nothing depends on the number of workers or the order in
 which they finish.
 
-Ctrl-C (SIGINT) is handled by this process alone (pool workers ignore it): it cancels what has not started and
+Ctrl-C (SIGINT), and SIGTERM which the command line turns into the same, is handled by this process alone (pool
+workers ignore both): it cancels what has not started and
 sets a shared stop flag that every flight in the air checks at each progress tick (about 1% of its samples), so
 those flights end as "interrupted" and come back as results; ``run_all`` then returns what it has.
 """
@@ -44,6 +45,7 @@ def _init_worker(stop) -> None:
     global _stop
     _stop = stop
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop, through the flag
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a SIGTERM to the whole process group too
     one_blas_thread()
 
 

@@ -16,7 +16,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -27,7 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from quadsim.errors import UserError
 from quadsim.resources import scenarios_dir
 from quadsim.scenario import Scenario, load_scenario, resolve_scenario
-from quadsim.validation import describe_error, did_you_mean, resolve_named_file
+from quadsim.validation import MAX_NAME_LENGTH, describe_error, did_you_mean, read_toml, resolve_named_file
 
 VARIABLE = {
     "plant.mass_scale": 1, "plant.inertia_scale": 1, "plant.thrust_scale": 1, "plant.motor_tau": 1,
@@ -74,14 +73,35 @@ class Distribution(BaseModel):
         missing = [k for k in need if getattr(self, k) is None]
         if missing:
             raise ValueError(f"a {self.distribution} distribution needs {' and '.join(missing)}")
+        if self.std is not None and min(np.atleast_1d(self.std)) < 0.0:
+            raise ValueError(f"std: a standard deviation is >= 0, got {self.std}")
+        if self.low is not None and self.high is not None and np.any(np.asarray(self.low) > np.asarray(self.high)):
+            raise ValueError(f"low {self.low} is above high {self.high}")
         return self
+
+    def sizes(self) -> int:
+        """How many values a grid has (1 for a random distribution: it is drawn per sample)."""
+        if self.distribution != "grid":
+            return 1
+        return len(self.values) if self.values is not None else int(self.count)
+
+    def extremes(self, size: int) -> list[tuple[str, np.ndarray]]:
+        """(key, value) of the values the distribution reaches furthest (its bounds, its mean, a grid's smallest
+        and largest per component), to check against what a scenario allows before anything runs."""
+        if self.distribution == "normal":
+            return [("mean", _vector(self.mean, size))]
+        if self.values is not None:
+            values = np.array([_vector(v, size) for v in self.values])
+            return [("values", values.min(axis=0)), ("values", values.max(axis=0))]
+        return [("low", _vector(self.low, size)), ("high", _vector(self.high, size))]
 
 
 class SweepSpec(BaseModel):
     """A whole sweep file."""
 
     model_config = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
-    name: str | None = None
+    name: Annotated[str, Field(min_length=1, max_length=MAX_NAME_LENGTH, pattern=r"^[^\x00-\x1f\x7f]*$")] | None = None
+    """the sweep's name in tables and its default folder (one line, at most 100 characters)"""
     scenario: str
     """a shipped scenario's name, or a path relative to the sweep file"""
     controllers: Annotated[list[str], Field(min_length=1)]
@@ -129,17 +149,18 @@ def load_sweep(name_or_path: str | Path) -> Sweep:
     """Read and validate a sweep (a file, or a shipped sweep's name) and its scenario; problems are ``UserError``s
     naming the file and key."""
     path = resolve_named_file(str(name_or_path), "sweep", available_sweeps(), "quadsim scenarios")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise UserError(f"{path}: invalid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UserError(f"{path}: cannot read: {exc}") from None
+    return sweep_of(read_toml(path), path)
+
+
+def sweep_of(data: dict[str, Any], path: Path) -> Sweep:
+    """A sweep from the contents of its file at ``path`` (validated, its scenario loaded and its distributions'
+    reach checked; problems are ``UserError``s naming the file and key)."""
     try:
         spec = SweepSpec.model_validate(data)
     except ValidationError as exc:
         raise UserError(describe_error(exc, SweepSpec, str(path))) from None
     scenario = load_scenario(_sweep_scenario(path, spec.scenario))
+    _check_reach(spec, scenario, path)
     from quadsim.controllers import registry
 
     for name in spec.controllers:
@@ -148,6 +169,21 @@ def load_sweep(name_or_path: str | Path) -> Sweep:
         except UserError as exc:
             raise UserError(f"{path}: controllers: {exc}") from None
     return Sweep(spec=spec, scenario=scenario, source=path)
+
+
+def _check_reach(spec: SweepSpec, scenario: Scenario, path: Path) -> None:
+    """Refuse a distribution whose bounds (or mean, or grid ends) the base scenario does not accept for its key:
+    before anything is flown or written, naming the sweep file and the key."""
+    for key, dist in sorted(spec.vary.items()):
+        section, name = key.split(".")
+        for which, value in dist.extremes(VARIABLE[key]):
+            number = float(value[0]) if VARIABLE[key] == 1 else [float(v) for v in value]
+            try:
+                scenario.with_overrides(**{section: {name: number}})
+            except UserError as exc:
+                reason = str(exc).splitlines()[0].split(": ", 1)[-1]
+                raise UserError(f"{path}: vary.\"{key}\".{which}: the scenario does not accept {key} = {number} "
+                                f"({reason})") from None
 
 
 def _sweep_scenario(path: Path, name: str) -> Path:
@@ -217,6 +253,60 @@ def sample_points(spec: SweepSpec) -> list[dict[str, np.ndarray]]:
                 point[key] = rng.normal(_vector(dist.mean, size), _vector(dist.std, size))
         points.append(point)
     return points
+
+
+ESTIMATE_FLIGHT_S = 1.0
+"""s of simulated flight per controller timed by ``estimate_seconds``."""
+
+
+def estimate_seconds(sweep: "Sweep", workers: int) -> float:
+    """Wall time the sweep should take on ``workers`` processes, from one short flight of each controller on the
+    base scenario (``ESTIMATE_FLIGHT_S`` of it), scaled to the scenario's duration and the number of samples."""
+    import time
+
+    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
+
+    scenario = sweep.scenario
+    short = scenario.with_overrides(duration=min(ESTIMATE_FLIGHT_S, scenario.duration))
+    per_sample = 0.0
+    for controller in sweep.spec.controllers:
+        start = time.perf_counter()
+        fly(prepare_flight(short, controller, sweep.spec.plant))
+        per_sample += (time.perf_counter() - start) * scenario.duration / short.duration
+    return per_sample * sample_count(sweep.spec) / max(1, workers)
+
+
+MAX_FLIGHTS = 100_000
+"""The most flights a sweep runs unless told it may run more (``run_sweep(max_flights=...)``, ``--max-flights``)."""
+
+
+def sample_count(spec: SweepSpec) -> int:
+    """How many samples a sweep has (the grid's points times the random draws), counted without listing them."""
+    keys = spec.vary.values()
+    draws = spec.samples if any(d.distribution != "grid" for d in keys) else 1
+    return math.prod(d.sizes() for d in keys) * draws
+
+
+def flight_count(spec: SweepSpec) -> int:
+    """How many flights a sweep is: its samples times its controllers."""
+    return sample_count(spec) * len(spec.controllers)
+
+
+def describe_size(spec: SweepSpec) -> str:
+    """``24 samples x 6 controllers = 144 flights``."""
+    samples, controllers = sample_count(spec), len(spec.controllers)
+    return (f"{samples:,} sample{'s' if samples != 1 else ''} x {controllers} controller"
+            f"{'s' if controllers != 1 else ''} = {flight_count(spec):,} flight{'s' if flight_count(spec) != 1 else ''}")
+
+
+def check_size(sweep: "Sweep", max_flights: int = MAX_FLIGHTS) -> int:
+    """The sweep's flight count, or a UserError when it exceeds ``max_flights`` (before anything is listed)."""
+    flights = flight_count(sweep.spec)
+    if flights > max_flights:
+        raise UserError(f"{sweep.source}: {describe_size(sweep.spec)}, more than the {max_flights:,} a sweep runs "
+                        f"unless told (--max-flights {flights})")
+    return flights
 
 
 def flight_seed(spec: SweepSpec, index: int) -> int:
@@ -386,15 +476,17 @@ class SweepResult:
 
 
 def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None = None, resume: bool = False,
-              on_row=None) -> SweepResult:
+              on_row=None, max_flights: int = MAX_FLIGHTS) -> SweepResult:
     """Fly every missing (sample, controller) of a sweep, appending rows as they land, then write the summary.
 
-    ``on_row(row, done, total)`` is called for each new row. Refuses (UserError) to write into a folder that holds
-    another sweep's rows, or this sweep's rows without ``resume``.
+    ``on_row(row, done, total)`` is called for each new row. Refuses (UserError) a sweep of more than
+    ``max_flights`` flights (before listing them), and to write into a folder that holds another sweep's rows, or
+    this sweep's rows without ``resume``.
     """
     from quadsim.batch.parallel import run_all
     from quadsim.outputs.artifacts import write_json
 
+    check_size(sweep, max_flights)
     out_dir = Path(out_dir)
     log = RowLog(out_dir / "rows.csv", row_columns(sweep.spec))
     meta_path = out_dir / "sweep.json"
@@ -407,7 +499,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
             raise UserError(f"{out_dir}: --resume: its rows belong to a different sweep (the file or its scenario changed)")
         kept = log.read()
     write_json(meta_path, {"sweep": str(sweep.source), "title": sweep.title, "fingerprint": sweep.fingerprint,
-                           "controllers": sweep.spec.controllers, "samples": len(sample_points(sweep.spec))})
+                           "controllers": sweep.spec.controllers, "samples": sample_count(sweep.spec)})
     log.start(kept)
     done = {(int(r["sample"]), r["controller"]) for r in kept}
     todo = tasks(sweep, done)

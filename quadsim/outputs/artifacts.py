@@ -5,6 +5,7 @@ A reader never sees a half-written file, and a failed or interrupted write leave
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import os
@@ -23,6 +24,40 @@ def temporary_beside(path: Path) -> Path:
     return Path(tmp_name)
 
 
+def lock(path: Path) -> int:
+    """An open descriptor of ``path`` holding an exclusive advisory lock (``flock``): a temporary file is locked by
+    the process writing it for as long as it writes, so that ``remove_leftovers`` can tell a live one from one whose
+    writer was killed (the kernel drops the lock with the process). Close the descriptor to release it."""
+    fd = os.open(path, os.O_RDONLY)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    return fd
+
+
+def remove_leftovers(folder: Path, names) -> list[Path]:
+    """Remove the temporary files (``.NAME.*.tmp``, from ``temporary_beside``) that a killed predecessor left for
+    the given file names in ``folder``; returns what was removed. Only quadsim's own temporary names are touched,
+    and only those no live process holds locked (``lock``)."""
+    removed: list[Path] = []
+    if not folder.is_dir():
+        return removed
+    for name in names:
+        for leftover in folder.glob(f".{name}.*.tmp"):
+            if not leftover.is_file() or leftover.is_symlink():
+                continue
+            try:
+                fd = lock(leftover)
+            except BlockingIOError:  # another process is writing it
+                continue
+            except OSError:
+                continue
+            try:
+                leftover.unlink(missing_ok=True)
+                removed.append(leftover)
+            finally:
+                os.close(fd)
+    return removed
+
+
 def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
@@ -33,12 +68,15 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp)`` to produce the file at a temporary path beside ``path``, then rename it into place."""
     path = Path(path)
     tmp = temporary_beside(path)
+    fd = lock(tmp)
     try:
         write(tmp)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    finally:
+        os.close(fd)
     return path
 
 

@@ -4,6 +4,11 @@
 ``quadsim compare``: ``compare.json``, ``compare.png`` and ``compare.rrd`` (one entity tree per run).
 The recording streams into a hidden temporary file beside its final name while the vehicle flies and is renamed
 into place when the flight has ended, however it ended; a failed or killed run never replaces what was there.
+
+A file that cannot be written (a full disk) does not stop the others: each artifact is attempted, and
+``finish`` raises ``OutputError`` naming what failed, with what was written. A recording whose writer fails
+mid-flight is dropped (its temporary file removed) while the flight goes on. Temporary files left behind by a
+killed predecessor (``.NAME.*.tmp``) are removed when a new run writes into the same folder.
 """
 
 from __future__ import annotations
@@ -13,31 +18,110 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from quadsim.outputs.artifacts import temporary_beside, write_json
+from quadsim.errors import OutputError
+from quadsim.outputs.artifacts import lock, remove_leftovers, temporary_beside, write_json
 from quadsim.outputs.metrics import metrics
 from quadsim.sim.flight import Flight, Scene
 from quadsim.sim.run import Run
 
 
 class _StreamedRecording:
-    """A recording written to a temporary name and renamed into place by ``commit``."""
+    """A recording written to a temporary name and renamed into place by ``commit``.
+
+    Every call into the recording goes through ``guarded``: the first failure to write it is kept as ``failure``
+    (rerun's writer raises RuntimeError, not the OS error: that is found by writing to the file ourselves), and
+    the recording is written no further.
+    """
 
     def __init__(self, path: Path, name: str, blueprint, details: bool = True):
         from quadsim.outputs.record import Recording  # rerun is imported only when recording
 
         self.path, self._tmp = path, temporary_beside(path)
+        self._lock = lock(self._tmp)  # held while the recording is written (remove_leftovers leaves it alone)
+        self.failure: BaseException | None = None
         self.rec = Recording(self._tmp, name, blueprint, details)
 
-    def commit(self) -> Path:
-        self.rec.close()
-        os.replace(self._tmp, self.path)
-        return self.path
+    def guarded(self, call, *args) -> None:
+        if self.failure is not None:
+            return
+        try:
+            call(*args)
+        except (RuntimeError, OSError) as exc:
+            self.failure = exc if isinstance(exc, OSError) else _os_error_of(self._tmp, exc)
+
+    def commit(self) -> Path | None:
+        """Close the recording and rename it into place; None (the temporary file removed) if it failed."""
+        self._close()
+        try:
+            if self.failure is None:
+                try:
+                    os.replace(self._tmp, self.path)
+                    return self.path
+                except OSError as exc:
+                    self.failure = exc
+            self._tmp.unlink(missing_ok=True)
+            return None
+        finally:
+            self._release()
 
     def abandon(self) -> None:
         try:
-            self.rec.close()
+            self._close()
         finally:
             self._tmp.unlink(missing_ok=True)
+            self._release()
+
+    def _close(self) -> None:
+        """Close the recording and its file, also after a failure (an open file keeps its space on the disk)."""
+        if self.failure is None:
+            self.guarded(self.rec.close)
+            return
+        try:
+            self.rec.close()
+        except (RuntimeError, OSError):
+            pass  # the first failure is the one reported
+
+    def _release(self) -> None:
+        if self._lock is not None:
+            os.close(self._lock)
+            self._lock = None
+
+
+def _os_error_of(path: Path, error: BaseException) -> BaseException:
+    """The OS error behind a failure of rerun's file writer, found by writing to its file ourselves (a full disk
+    refuses this too); an OSError with the writer's own message where the write succeeds."""
+    try:
+        with open(path, "ab") as f:
+            f.write(b"\0" * 65536)
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as exc:
+        return exc
+    return OSError(f"rerun's file writer failed: {error}")
+
+
+def _drop_if_failed(recording: _StreamedRecording | None, failed: list) -> _StreamedRecording | None:
+    """A recording that failed during the flight is removed now (its failure noted), freeing its space for the
+    files still to write; one that did not is returned, to be committed last."""
+    if recording is not None and recording.failure is not None:
+        _commit(recording, [], failed)
+        return None
+    return recording
+
+
+def _commit(recording: _StreamedRecording, written: list[Path], failed: list) -> None:
+    if recording.commit() is not None:
+        written.append(recording.path)
+    else:
+        failed.append((recording.path, recording.failure))
+
+
+def _attempt(path: Path, write, written: list[Path], failed: list) -> None:
+    """Write one artifact; an OS error is noted in ``failed`` and the next artifact is still attempted."""
+    try:
+        written.append(write())
+    except OSError as exc:
+        failed.append((path, exc))
 
 
 class RunOutputs:
@@ -53,13 +137,14 @@ class RunOutputs:
     def __init__(self, out_dir: Path, title: str, vehicle, floor_height: float, t, x_ref, referenced,
                  record: bool = True):
         self.out_dir = Path(out_dir)
+        remove_leftovers(self.out_dir, ("metrics.json", "tracking.png", "recording.rrd"))
         self._recording = None
         if record:
             from quadsim.outputs.record import single_run_blueprint
 
             self._recording = _StreamedRecording(self.out_dir / "recording.rrd", title,
                                                  single_run_blueprint(referenced))
-            self._recording.rec.log_scene(vehicle, floor_height, t, x_ref, referenced)
+            self._recording.guarded(self._recording.rec.log_scene, vehicle, floor_height, t, x_ref, referenced)
 
     @classmethod
     def for_flight(cls, out_dir: Path, flight: Flight, record: bool = True) -> "RunOutputs":
@@ -79,22 +164,36 @@ class RunOutputs:
 
     @property
     def on_block(self):
-        return None if self._recording is None else self._recording.rec.log_block
+        recording = self._recording
+        if recording is None:
+            return None
+        return lambda run, start: recording.guarded(recording.rec.log_block, run, start)
 
     def finish(self, run: Run) -> tuple[dict[str, Any], list[Path]]:
-        """Write metrics.json and tracking.png, and put the recording in place; returns (metrics, paths)."""
+        """Write metrics.json and tracking.png, and put the recording in place; returns (metrics, paths).
+
+        Raises:
+            OutputError: a file could not be written (the others were; the error holds the metrics and paths).
+        """
         from quadsim.outputs.plots import save_png, tracking_figure
 
+        written: list[Path] = []
+        failed: list = []
         try:
             document = metrics(run)
-            written = [write_json(self.out_dir / "metrics.json", document),
-                       save_png(tracking_figure(run), self.out_dir / "tracking.png")]
-            if self._recording is not None:
-                self._recording.rec.finish(run)
-                written.append(self._recording.commit())
+            recording = _drop_if_failed(self._recording, failed)  # its space, for the small files
+            _attempt(self.out_dir / "metrics.json", lambda: write_json(self.out_dir / "metrics.json", document),
+                     written, failed)
+            _attempt(self.out_dir / "tracking.png",
+                     lambda: save_png(tracking_figure(run), self.out_dir / "tracking.png"), written, failed)
+            if recording is not None:
+                recording.guarded(recording.rec.finish, run)
+                _commit(recording, written, failed)
         except BaseException:
             self.abandon()
             raise
+        if failed:
+            raise OutputError(failed, written, document)
         return document, written
 
     def abandon(self) -> None:
@@ -118,13 +217,15 @@ class CompareOutputs:
     def __init__(self, out_dir: Path, title: str, scene: Scene, record: bool = True):
         self.out_dir = Path(out_dir)
         self._title = title
+        remove_leftovers(self.out_dir, ("compare.json", "compare.png", "compare.rrd"))
         self._recording = None
         if record:
             from quadsim.outputs.record import compare_blueprint
 
             self._recording = _StreamedRecording(self.out_dir / "compare.rrd", f"compare {title}",
                                                  compare_blueprint(scene.referenced), details=False)
-            self._recording.rec.log_scene(scene.params, scene.floor_height, scene.t, scene.x_ref, scene.referenced)
+            self._recording.guarded(self._recording.rec.log_scene, scene.params, scene.floor_height, scene.t,
+                                    scene.x_ref, scene.referenced)
 
     @property
     def sink(self):
@@ -133,10 +234,10 @@ class CompareOutputs:
             return None
         from quadsim.outputs.record import run_prefix
 
-        rec = self._recording.rec
+        recording = self._recording
 
         def sink(run: Run, start: int) -> None:
-            rec.log_block(run, start, run_prefix(run, compare=True))
+            recording.guarded(recording.rec.log_block, run, start, run_prefix(run, compare=True))
 
         return sink
 
@@ -145,21 +246,33 @@ class CompareOutputs:
         if self._recording is not None:
             from quadsim.outputs.record import run_prefix
 
-            self._recording.rec.finish(run, run_prefix(run, compare=True))
+            self._recording.guarded(self._recording.rec.finish, run, run_prefix(run, compare=True))
 
     def finish(self, runs: Sequence[Run], document: dict[str, Any]) -> list[Path]:
+        """Write compare.json and compare.png and put the recording in place; returns the paths.
+
+        Raises:
+            OutputError: a file could not be written (the others were).
+        """
         from quadsim.outputs.plots import compare_figure, save_png
 
+        written: list[Path] = []
+        failed: list = []
         try:
-            written = [write_json(self.out_dir / "compare.json", document)]
+            recording = _drop_if_failed(self._recording, failed)
+            _attempt(self.out_dir / "compare.json", lambda: write_json(self.out_dir / "compare.json", document),
+                     written, failed)
             if runs:
-                written.append(save_png(compare_figure(runs, f"{self._title}: every controller on every plant"),
-                                        self.out_dir / "compare.png"))
-            if self._recording is not None:
-                written.append(self._recording.commit())
+                title = f"{self._title}: every controller on every plant"
+                _attempt(self.out_dir / "compare.png",
+                         lambda: save_png(compare_figure(runs, title), self.out_dir / "compare.png"), written, failed)
+            if recording is not None:
+                _commit(recording, written, failed)
         except BaseException:
             self.abandon()
             raise
+        if failed:
+            raise OutputError(failed, written, document)
         return written
 
     def abandon(self) -> None:

@@ -43,13 +43,20 @@ series logged at control updates.
 from __future__ import annotations
 
 import math
+import os
 import uuid
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import rerun as rr
-import rerun.blueprint as rrb
+
+# rerun's file writer logs its own failures (a full disk) to stderr from Rust before raising; quadsim reports them
+# itself in one line (quadsim.outputs.files), so those two loggers are silenced unless the user set RUST_LOG.
+os.environ.setdefault("RUST_LOG", "warn,re_log_encoding=off,re_sdk=off")
+
+import rerun as rr  # noqa: E402
+import rerun.blueprint as rrb  # noqa: E402
 
 from quadsim.sim.run import Run
 from quadsim.vehicle import state as S
@@ -118,6 +125,7 @@ class Recording:
 
     def __init__(self, path: Path, name: str, blueprint: rrb.Blueprint, details: bool = True):
         self._rec = rr.RecordingStream("quadsim", recording_id=str(uuid.uuid4()))
+        self._path = Path(path)
         self._rec.save(str(path), default_blueprint=blueprint)
         self._rec.send_recording_name(name)
         self._styled: set[str] = set()
@@ -254,9 +262,22 @@ class Recording:
         self._rec.flush()
 
     def close(self) -> None:
-        """Write the file's footer and stop the stream."""
+        """Write the file's footer, stop the stream, and check that the file is whole.
+
+        Raises:
+            RuntimeError: rerun's file writer failed, or the file has no footer: its writer thread failed silently
+                (it does, on a full disk, when the last bytes cannot be written).
+        """
         self._rec.flush()
         self._rec.disconnect()
+        import rerun.chunk as rc
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # "RRD file has no footer": a file cut short
+            try:
+                rc.RrdReader(str(self._path))
+            except (RuntimeError, ValueError, Warning) as exc:
+                raise RuntimeError(f"the recording is incomplete: {exc}") from None
 
     def _rotor_positions(self) -> np.ndarray:
         """(4, 3) rotor thrust points in the body frame, m, as the MJCF places them."""
