@@ -352,3 +352,34 @@ def speed_sweep() -> str:
 
 def speed_long_flight() -> str:
     return benchmark("long_flight.py") + "\n\n" + benchmark("long_flight.py", "--no-recording")
+
+
+# ------------------------------------------------------------------------------------------------- testing
+def mutation_counts() -> str:
+    """The mutation tool's counts per group (``tools/mutation.py``; it runs for about an hour). With
+    ``QUADSIM_MUTATION_REUSE=1`` the last run in the tool's work folder is reported instead of run again."""
+    import os
+    from collections import Counter
+
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        import mutation as M
+    finally:
+        sys.path.remove(str(ROOT / "tools"))
+    work = Path("/tmp/quadsim-mutation")
+    marked = M.equivalent()
+    rows = []
+    for group in M.GROUPS:
+        target = work / group.name
+        if os.environ.get("QUADSIM_MUTATION_REUSE") != "1" or not (target / "mutants").is_dir():
+            target = M.prepare(work, group)
+            M.run(target, 2)
+        results = M.outcomes(target)
+        counts = Counter(results.values())
+        equivalent = sum(1 for n, o in results.items() if o == "survived" and n in marked)
+        rows.append([group.name, ", ".join(f"`{m}`" for m in group.modules), str(len(results)), str(counts["killed"]),
+                     str(counts["survived"] - equivalent), str(equivalent), str(counts["no tests"]),
+                     str(counts["timeout"])])
+    return markdown_table(["group", "modules", "mutants", "killed", "survived", "equivalent", "no tests", "timeout"],
+                          rows, "llrrrrrr")
+

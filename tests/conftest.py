@@ -1,4 +1,9 @@
-"""Shared fixtures: the shipped vehicle, its compiled world and its parameters."""
+"""Shared fixtures (the shipped vehicle, its compiled world and its parameters), and which tests are slow.
+
+``pytest -m "not slow"`` is the fast subset (under a minute on two cores): the tests that start quadsim as a
+command (a subprocess), install packages, fly sweeps or many long flights, or put RotorPy in the loop are marked
+``slow``, by module (``SLOW_MODULES``) or one by one (``@pytest.mark.slow``).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,16 @@ import pytest
 
 from quadsim.sim.world import build_world, resolve_model
 from quadsim.vehicle.params import VehicleParams
+
+SLOW_MODULES = {"test_cli_run.py", "test_hostile.py", "test_packaging.py", "test_parallel.py", "test_plugins.py",
+                "test_reliability.py", "test_sweep.py", "test_messages.py", "test_cli_linearize.py", "test_record.py"}
+"""Test modules whose every test runs quadsim as a command or flies many flights."""
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.name in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
 
 
 @pytest.fixture(scope="session")

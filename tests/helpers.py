@@ -52,3 +52,17 @@ def assert_clean_refusal(text: str, source: str = "") -> None:
     assert text and "Traceback" not in text
     assert lines[0].startswith(source) and not lines[0].startswith(" ")
     assert all(line.startswith("  ") for line in lines[1:]), text
+
+
+def processes() -> dict[int, tuple[str, int, int]]:
+    """Every process now: pid -> (state letter, parent pid, process group), from /proc (Linux)."""
+    out = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            out[int(entry.name)] = (fields[0], int(fields[1]), int(fields[2]))
+    return out
+

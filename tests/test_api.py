@@ -40,6 +40,7 @@ def test_the_readme_example_runs_and_says_what_is_true(tmp_path, monkeypatch, ca
     assert status == "completed" and 0.01 < float(rmse_z) < 0.1  # "completed, a few centimetres"
 
 
+@pytest.mark.slow
 def test_the_controllers_page_example_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     exec(compile(python_block(ROOT / "docs" / "controllers.md"), "docs/controllers.md", "exec"), {"__name__": "doc"})
@@ -218,6 +219,7 @@ def test_the_simulator_reseeds_stops_and_refuses_misuse():
     assert run.status is Status.INTERRUPTED and run.reason.startswith("enough at t = ") and run.samples == 1
 
 
+@pytest.mark.slow
 def test_the_gym_environment_passes_gymnasiums_checker_and_flies_model3_as_quadsim_run(tmp_path):
     gymnasium = pytest.importorskip("gymnasium")
     from gymnasium.utils.env_checker import check_env

@@ -25,8 +25,9 @@ def test_linearize_json_has_the_analytic_and_mujoco_models(params):
     assert np.array_equal(np.array(out["A"]), model.A)
     assert np.allclose(np.array(out["B"]), model.B)
     assert np.allclose(np.array(out["Ad"]), discretize(model, 0.1).A)
-    assert np.abs(np.array(out["mujoco"]["A"]) - model.A).max() < 1e-5
-    assert out["mujoco"]["max_abs_diff_B"] < 1e-5
+    # docs/vehicle.md: MuJoCo's finite-difference linearization agrees with the analytic one to about 1e-8
+    assert np.abs(np.array(out["mujoco"]["A"]) - model.A).max() < 5e-8
+    assert out["mujoco"]["max_abs_diff_A"] < 5e-8 and out["mujoco"]["max_abs_diff_B"] < 5e-8
 
 
 def test_linearize_refuses_a_bad_dt_and_an_unknown_vehicle():

@@ -104,6 +104,7 @@ def yawed_figure_eight() -> object:
     return base.with_overrides(duration=8.0, wind=wind)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant, tolerance", [("nonlinear", 1e-6), ("linear", 1e-6), ("mujoco", 0.01)])
 def test_every_design_flies_a_rotated_scenario_as_the_original(plant, tolerance):
     """Positions, the figure-eight and the wind rotated, the heading offset: the same tracking, to round-off."""
@@ -214,6 +215,7 @@ def figure_eight_facing(psi: float):
     return sc.with_overrides(reference=ref)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, make", [
     ("figure8", lambda: figure_eight_facing(1.0)),
     ("gust", lambda: with_yaw_ramp("gust", 3.0, 10.0, 1.5)),

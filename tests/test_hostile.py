@@ -13,7 +13,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from helpers import assert_clean_refusal, quadsim, scenario_file, wait_for
+from helpers import assert_clean_refusal, processes, quadsim, scenario_file, wait_for
 from rrd import read_recording, series
 
 HOVER = """
@@ -221,16 +221,7 @@ def _background(*args, cwd=None) -> subprocess.Popen:
 
 
 def _group_members(pgid: int) -> list[int]:
-    out = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[2]) == pgid and fields[0] != "Z":
-                out.append(int(entry.name))
-    return out
+    return [pid for pid, (state, _, group) in processes().items() if group == pgid and state != "Z"]
 
 
 def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):

@@ -81,3 +81,50 @@ def test_allocations_out_of_reach_stay_exactly_within_the_rotor_limits(mixer):
     for wrench in rng.uniform([-2.0, -1.0, -1.0, -0.1], [30.0, 1.0, 1.0, 0.1], size=(2000, 4)):
         thrusts, _ = mixer.allocate(wrench)
         assert mixer.thrust_min <= thrusts.min() and thrusts.max() <= mixer.thrust_max
+
+
+def _lexicographic(mixer: Mixer, wrench) -> np.ndarray:
+    """The prioritized allocation computed independently, by three linear programs (scipy's HiGHS): the rotor
+    thrusts within [Tmin, Tmax] that come closest to the asked roll and pitch torques (L1), then, keeping those,
+    to the asked thrust, then, keeping that, to the asked yaw torque."""
+    from scipy.optimize import linprog
+
+    M = mixer.matrix  # wrench = M @ thrusts
+    bounds = [(mixer.thrust_min, mixer.thrust_max)] * 4 + [(0, None)] * 2
+    fixed_rows, fixed_values = [], []
+    for rows in ([1, 2], [0], [3]):  # roll and pitch, then thrust, then yaw
+        k = len(rows)
+        # variables: 4 thrusts, k slacks s >= |M_r f - w_r|
+        c = np.r_[np.zeros(4), np.ones(k)]
+        A_ub = np.vstack([np.hstack([M[rows], -np.eye(k)]), np.hstack([-M[rows], -np.eye(k)])])
+        b_ub = np.r_[np.asarray(wrench)[rows], -np.asarray(wrench)[rows]]
+        A_eq = np.hstack([np.array(fixed_rows).reshape(-1, 4), np.zeros((len(fixed_rows), k))]) if fixed_rows else None
+        res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=fixed_values or None, bounds=bounds[:4 + k],
+                      method="highs")
+        assert res.status == 0
+        achieved = M[rows] @ res.x[:4]
+        fixed_rows += [M[r] for r in rows]
+        fixed_values += [float(v) for v in achieved]
+    delivered = np.empty(4)
+    delivered[[1, 2, 0, 3]] = fixed_values
+    return np.linalg.solve(M, delivered)
+
+
+def test_saturation_is_the_lexicographic_optimum(mixer, params):
+    """Random wrenches from well inside to far beyond what the rotors can do: the mixer's closed-form allocation is
+    the independent lexicographic optimum (roll and pitch first, then thrust, then yaw) to 1e-9 N, and it says it
+    saturated exactly when the wrench it delivers is not the one asked."""
+    rng = np.random.default_rng(3)
+    count = 0
+    scale = np.array([4 * params.thrust_max, 2 * params.arm * params.thrust_max, 2 * params.arm * params.thrust_max,
+                      4 * params.yaw_coeff * params.thrust_max])
+    for _ in range(300):
+        wrench = rng.uniform(-0.2, 1.2, 4) * scale * rng.choice([0.3, 1.0, 2.0]) * np.array([1, 1, 1, 1])
+        wrench[1:] -= 0.5 * scale[1:] * rng.choice([0.0, 0.6, 1.0])
+        thrusts, saturated = mixer.allocate(wrench)
+        expected = _lexicographic(mixer, wrench)
+        assert thrusts == pytest.approx(expected, abs=1e-9), wrench
+        delivered = mixer.matrix @ thrusts
+        assert saturated == (not np.allclose(delivered, wrench, atol=1e-9, rtol=0)), wrench
+        count += saturated
+    assert 100 < count < 290  # both kinds of wrench were tried

@@ -50,10 +50,11 @@ def test_nonlinear_ode_is_mujocos_rigid_body_physics(vehicle_path, params):
 
 
 def test_mujoco_default_integrator_stays_close_to_the_ode(vehicle_path, params):
+    """docs/vehicle.md: with MuJoCo's semi-implicit Euler at 2 ms the two differ by under 1 mm and 1 mrad."""
     a = doublet(MujocoPlant(vehicle_path), 0.05, params)
     b = doublet(NonlinearPlant(params), 0.05, params)
-    assert np.abs(a[:, S.ATTITUDE] - b[:, S.ATTITUDE]).max() < 2e-3  # rad; semi-implicit Euler at 2 ms
-    assert np.abs(a[:, S.POSITION] - b[:, S.POSITION]).max() < 2e-3  # m
+    assert np.abs(a[:, S.ATTITUDE] - b[:, S.ATTITUDE]).max() < 1e-3  # rad; semi-implicit Euler at 2 ms
+    assert np.abs(a[:, S.POSITION] - b[:, S.POSITION]).max() < 1e-3  # m
 
 
 def test_linear_model_agrees_to_first_order_and_departs_for_large_manoeuvres(params):

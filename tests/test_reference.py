@@ -95,6 +95,7 @@ def test_spline_keyframes_pass_through_every_waypoint_smoothly_and_rest_at_the_e
     assert two[0] == pytest.approx(KeyframeAxis((0.0, 2.0), (0.0, 1.0), "smooth").sample(t[:20001])[0], abs=1e-12)
 
 
+@pytest.mark.slow
 def test_a_dense_waypoint_path_flies_like_the_analytic_figure_eight(tmp_path):
     """The shipped figure-eight given as 50 ms waypoints (as a planner or a log would give it): with 'spline' it
     tracks within 1.5x of the figure_eight table, where 'linear' ramps lose the acceleration feed-forward."""

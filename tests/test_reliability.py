@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers import quadsim, quadsim_background, scenario_file, wait_for
+from helpers import processes, quadsim, quadsim_background, scenario_file, wait_for
 from rrd import read_recording, series
 
 from quadsim.errors import PlantFault
@@ -80,23 +80,38 @@ def test_interrupted_compare_keeps_the_runs_flown(tmp_path):
 
 
 def test_interrupted_parallel_compare_stops_its_workers_promptly(tmp_path):
+    """Ctrl-C with two flights in the air on two workers: the first interrupted flight lands within two seconds
+    (the workers stop at their next progress tick, 1 % of a flight: 0.2 s here; the rest is the Run coming back
+    through the pool), exit 130, the runs flown are written."""
     path = scenario_file(tmp_path, """
-        duration = 6000.0
+        duration = 1500.0
         [reference]
         waypoints = [ { t = 0.0, x = 0.0, z = 1.0 } ]
         """)
     out = tmp_path / "out"
-    proc = quadsim_background("compare", path, "--controllers", "model3,model4", "--plants", "linear,mujoco",
-                              "--workers", "2", "--out", out)
-    time.sleep(15.0)  # start-up (a few seconds), then two of four long flights in the air
+    proc = quadsim_background("compare", path, "--controllers", "model3,model4", "--plants", "nonlinear,mujoco",
+                              "--workers", "2", "--no-recording", "--out", out)
+    wait_for(lambda: _busy_children(proc.pid) >= 2, "two flights in the air", 120)
     proc.send_signal(signal.SIGINT)
     stopped = time.monotonic()
+    landed = None
+    for line in proc.stderr:  # without a terminal, compare says each flight as it lands
+        if "interrupted" in line:
+            landed = time.monotonic() - stopped
+            break
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
-    assert time.monotonic() - stopped < 30.0  # the workers stop within a second; writing the files takes the rest
+    assert landed is not None and landed < 2.0
     statuses = [r["status"] for r in json.loads((out / "compare.json").read_text())["runs"]]
     assert "interrupted" in statuses and set(statuses) <= {"completed", "interrupted"}
-    read_recording(out / "compare.rrd")
+
+
+def _busy_children(pid: int) -> int:
+    """How many pool workers of ``pid`` are running on a CPU now (state R): the fork server's children, which are
+    grandchildren of ``pid`` (the fork server itself, importing quadsim at start-up, is not counted)."""
+    table = processes()
+    children = {p for p, (_, parent, _) in table.items() if parent == pid}
+    return sum(1 for state, parent, _ in table.values() if parent in children and state == "R")
 
 
 def test_a_killed_write_leaves_the_previous_file_intact(tmp_path):
@@ -112,12 +127,13 @@ def test_a_killed_write_leaves_the_previous_file_intact(tmp_path):
                 for i in range(10_000):
                     f.write("x" * 1000)
                     f.flush()
-                    time.sleep(0.001)
+                    time.sleep(0.001)  # a slow writer (a network disk), not a wait
 
         atomic_write(Path({str(target)!r}), slow)
         """)
     proc = subprocess.Popen([sys.executable, "-c", writer])
-    time.sleep(1.5)
+    wait_for(lambda: any(p.stat().st_size > 10_000 for p in tmp_path.glob(".metrics.json.*.tmp")),
+             "the write to be under way", 60)
     proc.kill()  # SIGKILL: no cleanup runs
     proc.wait(timeout=30)
     assert json.loads(target.read_text()) == {"previous": True}

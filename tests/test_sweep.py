@@ -6,11 +6,10 @@ import csv
 import json
 import signal
 import textwrap
-import time
 
 import numpy as np
 import pytest
-from helpers import quadsim, quadsim_background
+from helpers import quadsim, quadsim_background, wait_for
 
 from quadsim.batch.sweep import load_sweep, run_sweep, sample_points, summarize
 from quadsim.errors import UserError
@@ -129,11 +128,7 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path):
     out = tmp_path / "out"
     proc = quadsim_background("sweep", sweep, "--workers", "1", "--out", out)
     rows_file = out / "rows.csv"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if rows_file.exists() and len(rows_file.read_text().splitlines()) >= 4:  # header and three rows
-            break
-        time.sleep(0.2)
+    wait_for(lambda: rows_file.exists() and len(rows_file.read_text().splitlines()) >= 4, "three rows", 120)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr

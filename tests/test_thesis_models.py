@@ -37,13 +37,16 @@ def test_every_model_flies_the_thesis_flight_on_every_plant(thesis, model, plant
     assert abs(y[-1]) < 0.1
 
 
-@pytest.mark.parametrize("model", ["model1", "model3", "model4", "model6"])
-def test_mass_mismatch_leaves_the_steady_state_error_no_integral_action_implies(model):
-    """20% heavier (payload.toml): the missing weight must come from the height error, dT = K_zz * dz."""
+@pytest.mark.parametrize("model, plant", [("model1", "mujoco"), ("model3", "mujoco"), ("model4", "mujoco"),
+                                          ("model6", "mujoco"), ("model5", "mujoco"), ("model5", "nonlinear"),
+                                          ("model5", "linear")])
+def test_mass_mismatch_leaves_the_steady_state_error_no_integral_action_implies(model, plant):
+    """20% heavier (payload.toml): the missing weight must come from the height error, dT = K_zz * dz (model 5,
+    whose Kalman filter has no disturbance state, sags as model 4 does, on every plant)."""
     from quadsim.sim.flight import prepare_flight
     from quadsim.sim.loop import fly
 
-    flight = prepare_flight(load_scenario("payload"), controller=model, plant="mujoco")
+    flight = prepare_flight(load_scenario("payload"), controller=model, plant=plant)
     run = fly(flight)
     K = getattr(flight.controller, "K0", None)
     K = flight.controller.K if K is None else K

@@ -12,7 +12,10 @@ complete sample up to then. Consumers that stream (the recording) get the Run so
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 import time
 from collections.abc import Callable, Generator
 
@@ -275,7 +278,8 @@ def flight_loop(
                 if progress is not None and rows % progress_every == 0:
                     progress(rows, n)
                 if on_block is not None and rows - block_start >= block_samples:
-                    on_block(b.run(flight, rows, Status.COMPLETED, "", time.perf_counter() - start), block_start)
+                    with interrupts_deferred():  # a block is streamed whole, or not at all (never twice)
+                        on_block(b.run(flight, rows, Status.COMPLETED, "", time.perf_counter() - start), block_start)
                     block_start = rows
                 next_event = min(rows + progress_every - rows % progress_every if progress is not None else n + 1,
                                  block_start + block_samples if on_block is not None else n + 1)
@@ -302,6 +306,21 @@ def _changes(samples: np.ndarray) -> set[int]:
     if len(samples) < 2:
         return set()
     return set((np.flatnonzero(np.any(np.diff(samples, axis=0) != 0.0, axis=1)) + 1).tolist())
+
+
+@contextlib.contextmanager
+def interrupts_deferred():
+    """SIGINT and SIGTERM held off in the main thread for the duration, and handled when it ends: a Ctrl-C that
+    arrives while a block of the flight is being streamed ends the flight after the block, not inside it (a block
+    cut short would be sent again with the final one, and its samples recorded twice)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 class StopFlight(Exception):

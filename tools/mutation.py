@@ -1,0 +1,162 @@
+"""Mutation testing of quadsim's physics, control and metrics modules with mutmut: which small changes to the code
+(a flipped sign, a changed constant, a dropped term) the tests let through.
+
+    python tools/mutation.py                     # every group below, then the survivors
+    python tools/mutation.py physics control     # some groups
+    python tools/mutation.py --list              # the groups, their modules and their tests
+
+Not part of CI: it runs a group's tests once per mutant (mutmut 3 runs only the tests that reach the mutated
+function), from minutes for a small module to an hour for the whole list on two cores. Each group is run in a copy
+of the checkout under ``--work`` (default ``/tmp/quadsim-mutation``) with mutmut configured for the group's modules and
+the tests that are meant to pin them (``[tool.mutmut]`` written into the copy's pyproject.toml), so the checkout is
+never touched. Slow tests are left out (``-m "not slow"``).
+
+For each group it prints the counts (killed, survived, no tests, timeout) and every surviving mutant (``--diffs``:
+as a diff), except those listed in ``tools/mutation_equivalent.toml``: mutants that cannot change behaviour a user could see,
+each with the reason. Needs the test extra (``pip install -e ".[test]"``, which has mutmut).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import tomllib
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclass(frozen=True)
+class Group:
+    """Modules mutated together and the tests meant to pin them."""
+
+    name: str
+    modules: tuple[str, ...]
+    tests: tuple[str, ...]
+
+
+GROUPS = [
+    Group("physics", ("quadsim/vehicle/mixer.py", "quadsim/vehicle/dynamics.py", "quadsim/vehicle/linear.py",
+                      "quadsim/sim/plant.py", "quadsim/sim/wind.py"),
+          ("tests/test_mixer.py", "tests/test_model.py", "tests/test_linear.py", "tests/test_plants.py",
+           "tests/test_pinned.py", "tests/test_aero.py")),
+    Group("control", ("controllers/cascade.py", "controllers/lqr.py", "controllers/design.py"),
+          ("tests/test_controllers.py", "tests/test_thesis_models.py", "tests/test_pinned.py")),
+    Group("metrics", ("quadsim/outputs/metrics.py",), ("tests/test_sim.py", "tests/test_metrics.py",
+                                                       "tests/test_pinned.py")),
+    Group("mpc", ("controllers/mpc.py",), ("tests/test_mpc.py", "tests/test_pinned.py")),
+]
+"""What is mutated, and by which tests."""
+
+OUTCOMES = {1: "killed", 0: "survived", 33: "no tests", 36: "timeout", -24: "timeout", 24: "timeout",
+            None: "not run"}
+"""mutmut's exit codes per mutant (its ``.meta`` files), as words."""
+
+
+def equivalent() -> dict[str, str]:
+    """Mutants marked equivalent: name -> why it cannot change what a user sees."""
+    path = ROOT / "tools" / "mutation_equivalent.toml"
+    return tomllib.loads(path.read_text())["equivalent"] if path.exists() else {}
+
+
+def prepare(work: Path, group: Group) -> Path:
+    """A copy of the checkout's tracked files in ``work/group``, with mutmut configured for the group."""
+    target = work / group.name
+    shutil.rmtree(target, ignore_errors=True)
+    target.mkdir(parents=True)
+    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True,
+                           text=True, check=True).stdout.split()
+    for name in files:
+        source = ROOT / name
+        if source.is_file() and name != "quadsim/controllers.py":
+            # the controllers as the wheel lays them out, inside the package: mutmut names a mutant by its file's
+            # path, which must be the module's import path (quadsim.controllers.cascade, not controllers.cascade)
+            copied = target / ("quadsim/" + name if name.startswith("controllers/") else name)
+            copied.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, copied)
+    modules = ["quadsim/" + m if m.startswith("controllers/") else m for m in group.modules]
+    config = "\n".join([
+        "", "[tool.mutmut]",
+        'source_paths = ["quadsim"]',
+        f"only_mutate = {json.dumps(modules)}",
+        f"pytest_add_cli_args_test_selection = {json.dumps([*group.tests, '-m', 'not slow'])}",
+        'also_copy = ["models", "scenarios", "examples", "docs", "README.md", "benchmarks"]', "",
+    ])
+    with open(target / "pyproject.toml", "a") as f:
+        f.write(config)
+    return target
+
+
+def run(target: Path, children: int) -> None:
+    subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(children)], cwd=target, check=True,
+                   stdout=subprocess.DEVNULL)
+
+
+def outcomes(target: Path) -> dict[str, str]:
+    """Every mutant of the last run in ``target``: name -> outcome."""
+    out = {}
+    for meta in (target / "mutants").rglob("*.py.meta"):
+        codes = json.loads(meta.read_text())["exit_code_by_key"]
+        out.update({name: OUTCOMES.get(code, f"exit {code}") for name, code in codes.items()})
+    return out
+
+
+def report(group: Group, target: Path, marked: dict[str, str], diffs: bool = False) -> list[str]:
+    """Print a group's counts and its survivors (their names, or with ``diffs`` each as a diff); return the
+    survivors not marked equivalent."""
+    results = outcomes(target)
+    counts = Counter(results.values())
+    survivors = sorted(n for n, o in results.items() if o == "survived" and n not in marked)
+    equivalent_here = sum(1 for n, o in results.items() if o == "survived" and n in marked)
+    print(f"\n== {group.name}: {len(results)} mutants: " + ", ".join(f"{counts[k]} {k}" for k in
+          ("killed", "survived", "no tests", "timeout", "not run") if counts[k])
+          + (f" ({equivalent_here} of the survivors marked equivalent)" if equivalent_here else ""))
+    for name in survivors:
+        if diffs:
+            diff = subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=target, capture_output=True,
+                                  text=True).stdout
+            print(diff.rstrip())
+        else:
+            print(f"  {name}")
+    if survivors and not diffs:
+        print(f"  (see one: cd {target} && mutmut show NAME; or run with --diffs)")
+    return survivors
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("groups", nargs="*", help=f"groups to run (default all: {', '.join(g.name for g in GROUPS)})")
+    parser.add_argument("--list", action="store_true", help="list the groups, their modules and tests")
+    parser.add_argument("--work", type=Path, default=Path("/tmp/quadsim-mutation"), help="where the copies go")
+    parser.add_argument("--children", type=int, default=2, help="mutants tested at once (default 2)")
+    parser.add_argument("--report-only", action="store_true", help="report the last run in --work, run nothing")
+    parser.add_argument("--diffs", action="store_true", help="print each survivor as a diff (slower)")
+    args = parser.parse_args(argv)
+    by_name = {g.name: g for g in GROUPS}
+    unknown = [g for g in args.groups if g not in by_name]
+    if unknown:
+        parser.error(f"unknown group(s) {', '.join(unknown)}; groups: {', '.join(by_name)}")
+    chosen = [by_name[g] for g in args.groups] or GROUPS
+    if args.list:
+        for g in chosen:
+            print(f"{g.name}: {' '.join(g.modules)}\n  tests: {' '.join(g.tests)}")
+        return 0
+    marked = equivalent()
+    left = 0
+    for group in chosen:
+        target = args.work / group.name
+        if not args.report_only:
+            target = prepare(args.work, group)
+            run(target, args.children)
+        left += len(report(group, target, marked, args.diffs))
+    print(f"\n{left} surviving mutant{'s' if left != 1 else ''} not marked equivalent")
+    return 1 if left else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
