@@ -278,9 +278,9 @@ def flight_loop(
                 if progress is not None and rows % progress_every == 0:
                     progress(rows, n)
                 if on_block is not None and rows - block_start >= block_samples:
-                    with interrupts_deferred():  # a block is streamed whole, or not at all (never twice)
+                    with interrupts_deferred():  # a block is streamed whole and counted as sent, or not at all
                         on_block(b.run(flight, rows, Status.COMPLETED, "", time.perf_counter() - start), block_start)
-                    block_start = rows
+                        block_start = rows  # inside: a deferred Ctrl-C is raised as the section ends
                 next_event = min(rows + progress_every - rows % progress_every if progress is not None else n + 1,
                                  block_start + block_samples if on_block is not None else n + 1)
     except PlantFault as fault:
