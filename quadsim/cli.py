@@ -494,7 +494,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         terminated.append(signum)
         raise Terminated
 
-    previous = signal.signal(signal.SIGTERM, on_sigterm)
+    import threading
+
+    main_thread = threading.current_thread() is threading.main_thread()  # signals can be handled there only
+    previous = signal.signal(signal.SIGTERM, on_sigterm) if main_thread else None
     try:
         code = args.func(args)
         return EXIT["terminated"] if code == EXIT["interrupted"] and terminated else code
@@ -515,4 +518,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"quadsim: error: {where}{describe_os_error(exc)}", file=sys.stderr)
         return EXIT["output not written"]
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
