@@ -208,7 +208,7 @@ def _printable_key(key: str) -> str:
     """A key as it can be printed on one line: as is if it is a plain word, else quoted with escapes (a key of a
     newline is ``'\\n'``), shortened."""
     if key and all(c.isprintable() and not c.isspace() for c in key):
-        return _short(key, 60).strip("'") if len(key) > 60 else key
+        return key if len(key) <= 60 else key[:57] + "..."
     return _short(key, 60)
 
 

@@ -257,21 +257,6 @@ def test_sigterm_ends_a_parallel_compare_and_leaves_no_worker(tmp_path):
     read_recording(recording)
 
 
-def test_sigterm_ends_a_sweep_keeping_its_rows(tmp_path):
-    scenario_file(tmp_path, LONG.replace("3000.0", "300.0"), "base.toml")
-    path = scenario_file(tmp_path, SWEEP.replace("samples = 2", "samples = 6") + '[vary."plant.mass_scale"]\n'
-                         'distribution = "uniform"\nlow = 0.9\nhigh = 1.1\n', "sweep.toml")
-    out = tmp_path / "out"
-    proc = _background("sweep", path, "--workers", "1", "--out", out)
-    rows = out / "rows.csv"
-    wait_for(lambda: rows.is_file() and len(rows.read_text().splitlines()) >= 2, "the first row", 120)
-    proc.send_signal(signal.SIGTERM)
-    _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 143, stderr
-    kept = rows.read_text().splitlines()
-    assert 2 <= len(kept) <= 6 and "interrupted after" in stderr and "--resume" in stderr
-
-
 def test_a_new_run_removes_a_killed_runs_temporary_files_and_only_those(tmp_path):
     out = tmp_path / "out"
     out.mkdir()

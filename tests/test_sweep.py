@@ -123,16 +123,18 @@ def test_a_sample_that_fails_is_recorded_and_the_sweep_completes(tmp_path):
     assert sum(s["error"] for s in summarize(result.rows, ["model3", "mpc"])) == len(errors)
 
 
-def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path):
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["ctrl-c", "sigterm"])
+def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path, signum, code):
+    """Ctrl-C, or SIGTERM (what schedulers send, exit 143), ends a sweep keeping its rows; --resume flies the rest."""
     sweep = make(tmp_path, SWEEP, SCENARIO.replace("4.0", "40.0"))
     out = tmp_path / "out"
     proc = quadsim_background("sweep", sweep, "--workers", "1", "--out", out)
     rows_file = out / "rows.csv"
     wait_for(lambda: rows_file.exists() and len(rows_file.read_text().splitlines()) >= 4, "three rows", 120)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
-    assert "--resume" in stderr
+    assert proc.returncode == code, stderr
+    assert "interrupted after" in stderr and "--resume" in stderr
     kept = len(rows_file.read_text().splitlines()) - 1
     assert 3 <= kept < 12
     proc = quadsim("sweep", sweep, "--workers", "2", "--out", out)

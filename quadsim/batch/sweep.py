@@ -296,8 +296,9 @@ def flight_count(spec: SweepSpec) -> int:
 def describe_size(spec: SweepSpec) -> str:
     """``24 samples x 6 controllers = 144 flights``."""
     samples, controllers = sample_count(spec), len(spec.controllers)
+    flights = samples * controllers
     return (f"{samples:,} sample{'s' if samples != 1 else ''} x {controllers} controller"
-            f"{'s' if controllers != 1 else ''} = {flight_count(spec):,} flight{'s' if flight_count(spec) != 1 else ''}")
+            f"{'s' if controllers != 1 else ''} = {flights:,} flight{'s' if flights != 1 else ''}")
 
 
 def check_size(sweep: "Sweep", max_flights: int = MAX_FLIGHTS) -> int:

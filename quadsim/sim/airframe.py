@@ -36,8 +36,8 @@ class Airframe:
     """
 
     def __init__(self, params: VehicleParams, mismatch: Mismatch, h: float, ground: float | None = None):
-        k_eta = params.needs_motor_constant() if mismatch.needs_airframe else 1.0
-        self.motors = Motors(mismatch.motor_model, mismatch.motor_tau, k_eta, params.thrust_max, h)
+        self.motors = Motors(mismatch.motor_model, mismatch.motor_tau, params.needs_motor_constant(),
+                             params.thrust_max, h)
         self.aero = None if mismatch.aero is None else RotorAerodynamics(mismatch.aero, params.rotor_positions)
         self._ground = ground if mismatch.aero is not None and mismatch.aero.ground_effect else None
         self._radius = params.rotor_radius

@@ -140,13 +140,11 @@ def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | N
     """
     stat = Path(path).stat()
     chosen = INTEGRATORS[integrator] if integrator is not None else None
+    key = str(Path(path).resolve()), (stat.st_mtime_ns, stat.st_size)
     lag = None
     if mismatch.motor_tau > 0.0 and not mismatch.needs_airframe:
-        rk4 = chosen == mujoco.mjtIntegrator.mjINT_RK4 if chosen is not None else None
-        lag = "rk4" if rk4 else "euler"
-    key = str(Path(path).resolve()), (stat.st_mtime_ns, stat.st_size)
-    if lag is not None and chosen is None:  # the file's own integrator decides the lag's dynamics
-        lag = "rk4" if _compiled(*key, None).opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 else "euler"
+        effective = chosen if chosen is not None else _compiled(*key, None).opt.integrator  # else the file's
+        lag = "rk4" if effective == mujoco.mjtIntegrator.mjINT_RK4 else "euler"
     model = copy.copy(_compiled(*key, lag))
     body = vehicle_body_id(model)
     model.body_mass[body] *= mismatch.mass_scale

@@ -69,8 +69,3 @@ class Motors:
         """Advance one physics step."""
         ef = self._full
         self._state = [c + (v - c) * ef for v, c in zip(self._state, self._target)]
-
-    @property
-    def state(self) -> list[float]:
-        """The lagged quantity now (thrust N, or speed rad/s)."""
-        return list(self._state)
