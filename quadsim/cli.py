@@ -2,9 +2,10 @@
 
 Every subcommand reports bad input as one line on stderr with exit code 2 (``UserError``), never a traceback.
 Exit codes (``EXIT``): 0 done, 1 replay without a display, 2 bad input, 3 a flight crashed or diverged, 4 an
-output file could not be written, 130 interrupted by Ctrl-C (SIGINT), 143 stopped by SIGTERM. SIGTERM (what
-schedulers, containers and Dask send) ends a command exactly as Ctrl-C does: flights end as interrupted, what was
-flown is written, a sweep keeps its rows.
+output file could not be written, 130 interrupted by Ctrl-C (SIGINT), 143 stopped by SIGTERM, 129 by SIGHUP.
+SIGTERM (what schedulers, ``timeout`` and systemd send) and SIGHUP (a closing terminal) end a command exactly as
+Ctrl-C does (``quadsim.interrupts``): flights end as interrupted, what was flown is written, a sweep keeps its
+rows and says how to resume.
 """
 
 from __future__ import annotations
@@ -20,14 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from quadsim.errors import OutputError, UserError, describe_os_error
+from quadsim.interrupts import StopSignals, exit_code
 
 EXIT = {"done": 0, "no display": 1, "bad input": 2, "flight failed": 3, "output not written": 4,
-        "interrupted": 130, "terminated": 143}
+        "interrupted": exit_code(signal.SIGINT), "terminated": exit_code(signal.SIGTERM),
+        "hung up": exit_code(signal.SIGHUP)}
 """The command line's exit codes."""
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where Ctrl-C's KeyboardInterrupt would be, so that it ends a command the same way."""
 
 
 def _positive_float(text: str) -> float:
@@ -208,7 +207,7 @@ def _exit_code(runs) -> int:
 
     statuses = {r.status for r in runs}
     if Status.INTERRUPTED in statuses:
-        return 130
+        return EXIT["interrupted"]
     if statuses & {Status.CRASHED, Status.DIVERGED}:
         return 3
     return 0
@@ -289,9 +288,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
         axes = list(runs[0].referenced) if runs else []
         print(compare_table(rows, axes))
         print(f"\nwrote {', '.join(str(p) for p in written)}")
-    if len(runs) < len(specs):  # only a Ctrl-C leaves flights unflown
-        return 130
-    return _exit_code(runs)
+    code = EXIT["interrupted"] if len(runs) < len(specs) else _exit_code(runs)  # only a stop leaves flights unflown
+    if code == EXIT["interrupted"]:
+        complete = sum(1 for r in runs if r.status.value != "interrupted")
+        print(f"quadsim: interrupted: {complete} of {len(specs)} flights complete, {len(runs) - complete} cut short "
+              f"(in compare.json as interrupted)", file=sys.stderr)
+    return code
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -353,7 +355,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not result.complete:
         print(f"quadsim: interrupted after {len(result.rows)} of {total} flights; continue with: quadsim sweep "
               f"{args.sweep} --out {out} --resume", file=sys.stderr)
-        return 130
+        return EXIT["interrupted"]
     return 0
 
 
@@ -425,7 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="exit codes: 0 done; 2 bad input (one line naming the flag or the file and key); 3 a flight of run or "
                "compare crashed or diverged (a sweep counts them instead); 4 an output file could not be written "
                "(one line naming it and the OS error; the others are written); 130 interrupted (Ctrl-C; what was "
-               "flown is written); 143 stopped by SIGTERM (as Ctrl-C); 1 replay found no display (use --web)",
+               "flown is written); 143 stopped by SIGTERM, 129 by SIGHUP (as Ctrl-C); 1 replay found no display (use --web)",
     )
     parser.add_argument("--version", action="version", version=f"quadsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
@@ -485,38 +487,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _end_now(code: int) -> None:
+    """End this process at once with ``code``, its output flushed, without the interpreter's exit handlers."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    terminated = []
+    with StopSignals() as stops:  # SIGTERM and SIGHUP end a command as Ctrl-C does, with their own exit codes
 
-    def on_sigterm(signum, frame) -> None:
-        terminated.append(signum)
-        raise Terminated
+        def stopped(code: int) -> int:
+            """An interrupted command's exit code says which signal stopped it."""
+            return exit_code(stops.received[0]) if code == EXIT["interrupted"] and stops.received else code
 
-    import threading
-
-    main_thread = threading.current_thread() is threading.main_thread()  # signals can be handled there only
-    previous = signal.signal(signal.SIGTERM, on_sigterm) if main_thread else None
-    try:
-        code = args.func(args)
-        return EXIT["terminated"] if code == EXIT["interrupted"] and terminated else code
-    except UserError as exc:
-        print(f"quadsim: error: {exc}", file=sys.stderr)
-        return EXIT["bad input"]
-    except OutputError as exc:
-        print(f"quadsim: error: {exc}", file=sys.stderr)
-        return EXIT["output not written"]
-    except KeyboardInterrupt:  # before or after a flight (a flight itself ends as "interrupted" and is written)
-        print("quadsim: terminated" if terminated else "quadsim: interrupted", file=sys.stderr)
-        return EXIT["terminated"] if terminated else EXIT["interrupted"]
-    except BrokenPipeError:  # output piped into a command that stopped reading (e.g. head)
-        sys.stdout = open(os.devnull, "w")
-        return 0
-    except OSError as exc:  # a file or folder that could not be written (a full disk, no permission)
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"quadsim: error: {where}{describe_os_error(exc)}", file=sys.stderr)
-        return EXIT["output not written"]
-    finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
+        try:
+            return stopped(args.func(args))
+        except UserError as exc:
+            print(f"quadsim: error: {exc}", file=sys.stderr)
+            return EXIT["bad input"]
+        except OutputError as exc:
+            print(f"quadsim: error: {exc}", file=sys.stderr)
+            if exc.unreleased_writer:  # rerun's exit handler would wait for the failed writer forever
+                _end_now(EXIT["output not written"])
+            return EXIT["output not written"]
+        except KeyboardInterrupt:  # before or after a flight (a flight itself ends as "interrupted" and is written)
+            code = stopped(EXIT["interrupted"])
+            print("quadsim: interrupted" if code == EXIT["interrupted"] else
+                  f"quadsim: stopped by {signal.Signals(code - 128).name}", file=sys.stderr)
+            return code
+        except BrokenPipeError:  # output piped into a command that stopped reading (e.g. head)
+            sys.stdout = open(os.devnull, "w")
+            return 0
+        except OSError as exc:  # a file or folder that could not be written (a full disk, no permission)
+            where = f"{exc.filename}: " if exc.filename else ""
+            print(f"quadsim: error: {where}{describe_os_error(exc)}", file=sys.stderr)
+            return EXIT["output not written"]

@@ -38,14 +38,17 @@ class OutputError(Exception):
 
     Attributes:
         failures: ``(path, OSError)`` of every file not written; written: the paths that were; document: the
-            metrics document of the flight or comparison, when there is one.
+            metrics document of the flight or comparison, when there is one; unreleased_writer: a recording's
+            writer failed and could not be released (``quadsim.outputs.record``): this process would hang in
+            rerun's exit handler, so the command line ends it with ``os._exit`` once it has reported.
     """
 
-    def __init__(self, failures, written=(), document=None):
+    def __init__(self, failures, written=(), document=None, unreleased_writer: bool = False):
         path, error = failures[0]
         more = f" (and {len(failures) - 1} more file{'s' if len(failures) > 2 else ''})" if len(failures) > 1 else ""
         super().__init__(f"could not write {path}: {describe_os_error(error)}{more}")
         self.failures, self.written, self.document = list(failures), list(written), document
+        self.unreleased_writer = unreleased_writer
 
 
 def describe_os_error(error: BaseException) -> str:

@@ -1,5 +1,7 @@
 """Shared fixtures (the shipped vehicle, its compiled world and its parameters), and which tests are slow.
 
+The session fails if it leaves a process running (``tests/leftovers.py``).
+
 ``pytest -m "not slow"`` is the fast subset (under a minute on two cores): the tests that start quadsim as a
 command (a subprocess), install packages, fly sweeps or many long flights, or put RotorPy in the loop are marked
 ``slow``, by module (``SLOW_MODULES``) or one by one (``@pytest.mark.slow``).
@@ -7,6 +9,7 @@ command (a subprocess), install packages, fly sweeps or many long flights, or pu
 
 from __future__ import annotations
 
+import leftovers
 import pytest
 
 from quadsim.sim.world import build_world, resolve_model
@@ -15,6 +18,14 @@ from quadsim.vehicle.params import VehicleParams
 SLOW_MODULES = {"test_cli_run.py", "test_hostile.py", "test_packaging.py", "test_parallel.py", "test_plugins.py",
                 "test_reliability.py", "test_sweep.py", "test_messages.py", "test_cli_linearize.py", "test_record.py"}
 """Test modules whose every test runs quadsim as a command or flies many flights."""
+
+
+def pytest_configure(config):
+    leftovers.start(config)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    leftovers.finish(session)
 
 
 def pytest_collection_modifyitems(config, items):

@@ -66,3 +66,11 @@ def processes() -> dict[int, tuple[str, int, int]]:
             out[int(entry.name)] = (fields[0], int(fields[1]), int(fields[2]))
     return out
 
+
+
+def busy_workers(pid: int) -> int:
+    """How many pool workers of ``pid`` are running on a CPU now (state R): the fork server's children, which are
+    grandchildren of ``pid`` (the fork server itself, importing quadsim at start-up, is not counted)."""
+    table = processes()
+    children = {p for p, (_, parent, _) in table.items() if parent == pid}
+    return sum(1 for state, parent, _ in table.values() if parent in children and state == "R")

@@ -13,7 +13,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from helpers import assert_clean_refusal, processes, quadsim, scenario_file, wait_for
+from helpers import assert_clean_refusal, busy_workers, processes, quadsim, scenario_file, wait_for
 from rrd import read_recording, series
 
 HOVER = """
@@ -207,13 +207,53 @@ def test_a_disk_with_room_writes_everything(tmp_path):
     assert files == ["run/metrics.json", "run/recording.rrd", "run/tracking.png"]
 
 
+STUCK_WRITER = """
+import os, sys
+import quadsim.outputs.files as files
+import quadsim.outputs.record as record
+from quadsim.cli import main
+
+record.WRITER_TIMEOUT_S = 2.0
+plain = files.temporary_beside
+
+
+def a_pipe_for_the_recording(path):
+    tmp = plain(path)
+    if path.suffix == ".rrd":  # a pipe that nobody reads: rerun's writer blocks in write() once it is full
+        os.unlink(tmp)
+        os.mkfifo(tmp)
+    return tmp
+
+
+files.temporary_beside = a_pipe_for_the_recording
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_a_recording_writer_that_never_finishes_is_a_file_not_written(tmp_path):
+    """rerun's file writer blocked for good (here its file is a pipe nobody reads; a dying writer on a full disk
+    left a run asleep in rerun's flush forever, and rerun's disconnect and exit handler wait for a failed writer
+    forever too): the wait is bounded, the recording is reported as a file not written (exit 4, one line), the
+    other files are written, and the process ends."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-c", STUCK_WRITER, "run", "hover", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 4, stderr
+    assert stderr.strip() == (f"quadsim: error: could not write {out / 'recording.rrd'}: rerun's file writer did "
+                              "not finish within 2 s")
+    assert "completed" in stdout
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "tracking.png"]  # nor the pipe
+    _assert_nothing_left(proc)
+
+
 def test_an_unwritable_output_folder_is_one_line():
     proc = quadsim("run", "hover", "--plant", "linear", "--out", "/proc/quadsim-out")
     assert proc.returncode == 4 and "\n" not in proc.stderr.strip(), proc.stderr
     assert proc.stderr.startswith("quadsim: error: /proc/quadsim-out")
 
 
-# ------------------------------------------------------------------------------------------- SIGTERM
+# ------------------------------------------------------------------------------------------- stop signals
 def _background(*args, cwd=None) -> subprocess.Popen:
     """``quadsim ARGS`` in a session of its own (so that what it leaves running can be found by its group)."""
     return subprocess.Popen([sys.executable, "-m", "quadsim", *map(str, args)], stdout=subprocess.PIPE,
@@ -222,6 +262,25 @@ def _background(*args, cwd=None) -> subprocess.Popen:
 
 def _group_members(pgid: int) -> list[int]:
     return [pid for pid, (state, _, group) in processes().items() if group == pgid and state != "Z"]
+
+
+def _assert_nothing_left(proc: subprocess.Popen) -> None:
+    """Every process the command started (its session's process group: the fork server, the pool's workers, the
+    resource tracker) is gone soon after it: none is left to fly on with no one to report to."""
+    try:
+        wait_for(lambda: not _group_members(proc.pid), "every process of the command to exit", 30)
+    except AssertionError:
+        left = _group_members(proc.pid)
+        for pid in left:  # the suite leaves nothing behind, even when this fails
+            os.kill(pid, signal.SIGKILL)
+        raise AssertionError(f"left running: {left}") from None
+
+
+def _stop(proc: subprocess.Popen, signum: int, target: str) -> None:
+    if target == "group":  # what timeout(1), Slurm, systemd and a closing terminal do
+        os.killpg(proc.pid, signum)
+    else:
+        proc.send_signal(signum)
 
 
 def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
@@ -238,23 +297,68 @@ def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
     t, _ = series(read_recording(out / "recording.rrd"), "/state/position")
     assert len(t) == round(m["duration_s"] / 0.01)
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "recording.rrd", "tracking.png"]
+    _assert_nothing_left(proc)
 
 
-def test_sigterm_ends_a_parallel_compare_and_leaves_no_worker(tmp_path):
+@pytest.mark.parametrize("signum, target, code", [
+    (signal.SIGTERM, "group", 143), (signal.SIGTERM, "parent", 143), (signal.SIGHUP, "group", 129),
+], ids=["sigterm-group", "sigterm-parent", "sighup-group"])
+def test_a_stop_signal_ends_a_parallel_compare_keeping_its_flights(tmp_path, signum, target, code):
+    """A stop signal to a compare flying on two workers, sent to its process group (as ``timeout``, Slurm and a
+    closing terminal send it) or to it alone: the signal's exit code, one line, no traceback, the flights in the
+    air written as interrupted in compare.json beside a recording that loads, and no process left. (Sent to the
+    group it reached the fork server too, which died with it, and the pool broke: exit 1, two tracebacks, an
+    empty folder, three processes left that ignored SIGTERM.)"""
     path = scenario_file(tmp_path, LONG)
     out = tmp_path / "out"
     proc = _background("compare", path, "--controllers", "model3,model4", "--plants", "mujoco,nonlinear",
                        "--workers", "2", "--out", out)
-    recording = out / "compare.rrd"
-    wait_for(lambda: any(p.stat().st_size > 200_000 for p in out.glob(".compare.rrd.*.tmp")), "flights in the air", 120)
-    proc.send_signal(signal.SIGTERM)
+    wait_for(lambda: busy_workers(proc.pid) >= 2, "two flights in the air", 120)
+    _stop(proc, signum, target)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == code, stderr
+    assert "Traceback" not in stderr and "leaked semaphore" not in stderr
+    notes = [line for line in stderr.splitlines() if not line.startswith("quadsim: model")]  # the flights landing
+    statuses = [r["status"] for r in json.loads((out / "compare.json").read_text())["runs"]]
+    assert statuses.count("interrupted") >= 2 and set(statuses) == {"interrupted"}  # two were in the air
+    assert notes == [f"quadsim: interrupted: 0 of 4 flights complete, {len(statuses)} cut short (in compare.json "
+                     "as interrupted)"], stderr
+    read_recording(out / "compare.rrd")
+    assert sorted(p.name for p in out.iterdir()) == ["compare.json", "compare.png", "compare.rrd"]
+    _assert_nothing_left(proc)
+
+
+def test_a_killed_compare_leaves_no_worker_flying(tmp_path):
+    """SIGKILL of a compare's process (the OOM killer, a scheduler's hard limit) while two flights are in the air:
+    its workers end at once (they watch their owner) and the fork server and resource tracker after them; no
+    final file appears (only a temporary one, which the next run into the folder removes). The workers used to
+    fly the rest of the 3000 s flights with no one to report to."""
+    path = scenario_file(tmp_path, LONG)
+    out = tmp_path / "out"
+    proc = _background("compare", path, "--controllers", "model3,model4", "--plants", "mujoco,nonlinear",
+                       "--workers", "2", "--out", out)
+    wait_for(lambda: busy_workers(proc.pid) >= 2, "two flights in the air", 120)
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    _assert_nothing_left(proc)
+    assert not any(p.name in ("compare.json", "compare.png", "compare.rrd") for p in out.iterdir())
+
+
+def test_a_sigterm_to_a_parallel_sweep_keeps_its_rows_and_says_how_to_resume(tmp_path):
+    scenario_file(tmp_path, LONG.replace("3000.0", "300.0"), "base.toml")
+    path = scenario_file(tmp_path, SWEEP.replace("samples = 2", "samples = 8")
+                         + '[vary."plant.mass_scale"]\ndistribution = "uniform"\nlow = 0.9\nhigh = 1.1\n', "sweep.toml")
+    out = tmp_path / "out"
+    proc = _background("sweep", path, "--workers", "2", "--out", out)
+    rows = out / "rows.csv"
+    wait_for(lambda: rows.exists() and len(rows.read_text().splitlines()) >= 2, "the first row", 120)
+    os.killpg(proc.pid, signal.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 143, stderr
-    assert "leaked semaphore" not in stderr and "Traceback" not in stderr
-    wait_for(lambda: not _group_members(proc.pid), "the workers to exit", 30)
-    statuses = [r["status"] for r in json.loads((out / "compare.json").read_text())["runs"]]
-    assert "interrupted" in statuses and set(statuses) <= {"completed", "interrupted"}
-    read_recording(recording)
+    assert "Traceback" not in stderr and "interrupted after" in stderr and "--resume" in stderr
+    assert 1 <= len(rows.read_text().splitlines()) - 1 < 8
+    _assert_nothing_left(proc)
 
 
 def test_a_new_run_removes_a_killed_runs_temporary_files_and_only_those(tmp_path):

@@ -15,7 +15,7 @@ LAYERS = [
     ["quadsim.controllers"],
     ["quadsim.scenario", "quadsim.validation"],
     ["quadsim.vehicle"],
-    ["quadsim.errors", "quadsim.resources"],
+    ["quadsim.errors", "quadsim.resources", "quadsim.interrupts"],
 ]
 
 

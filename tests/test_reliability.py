@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers import processes, quadsim, quadsim_background, scenario_file, wait_for
+from helpers import busy_workers, quadsim, quadsim_background, scenario_file, wait_for
 from rrd import read_recording, series
 
 from quadsim.errors import PlantFault
@@ -91,7 +91,7 @@ def test_interrupted_parallel_compare_stops_its_workers_promptly(tmp_path):
     out = tmp_path / "out"
     proc = quadsim_background("compare", path, "--controllers", "model3,model4", "--plants", "nonlinear,mujoco",
                               "--workers", "2", "--no-recording", "--out", out)
-    wait_for(lambda: _busy_children(proc.pid) >= 2, "two flights in the air", 120)
+    wait_for(lambda: busy_workers(proc.pid) >= 2, "two flights in the air", 120)
     proc.send_signal(signal.SIGINT)
     stopped = time.monotonic()
     landed = None
@@ -104,14 +104,6 @@ def test_interrupted_parallel_compare_stops_its_workers_promptly(tmp_path):
     assert landed is not None and landed < 2.0
     statuses = [r["status"] for r in json.loads((out / "compare.json").read_text())["runs"]]
     assert "interrupted" in statuses and set(statuses) <= {"completed", "interrupted"}
-
-
-def _busy_children(pid: int) -> int:
-    """How many pool workers of ``pid`` are running on a CPU now (state R): the fork server's children, which are
-    grandchildren of ``pid`` (the fork server itself, importing quadsim at start-up, is not counted)."""
-    table = processes()
-    children = {p for p, (_, parent, _) in table.items() if parent == pid}
-    return sum(1 for state, parent, _ in table.values() if parent in children and state == "R")
 
 
 def test_a_killed_write_leaves_the_previous_file_intact(tmp_path):

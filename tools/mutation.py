@@ -50,6 +50,7 @@ GROUPS = [
     Group("metrics", ("quadsim/outputs/metrics.py",), ("tests/test_sim.py", "tests/test_metrics.py",
                                                        "tests/test_pinned.py")),
     Group("mpc", ("controllers/mpc.py",), ("tests/test_mpc.py", "tests/test_pinned.py")),
+    Group("interrupts", ("quadsim/interrupts.py",), ("tests/test_interrupts.py",)),
 ]
 """What is mutated, and by which tests."""
 

@@ -6,22 +6,31 @@ controller itself. ``run_all`` hands specs to workers and calls back with each r
 results are returned in the order of the specs, so nothing depends on the number of workers or the order in
 which they finish.
 
-Ctrl-C (SIGINT), and SIGTERM which the command line turns into the same, is handled by this process alone (pool
-workers ignore both): it cancels what has not started and
-sets a shared stop flag that every flight in the air checks at each progress tick (about 1% of its samples), so
-those flights end as "interrupted" and come back as results; ``run_all`` then returns what it has.
+A stop signal (Ctrl-C, SIGTERM, SIGHUP: ``quadsim.interrupts``), to this process or to its whole process group, is
+handled by this process alone: pool workers and the fork server they come from ignore them. While the pool runs,
+the signals are held (``interrupts.held``) so that none lands inside ``concurrent.futures``' bookkeeping (one
+did, and hung the pool's shutdown for good); a signal noted cancels what has not started and sets a shared stop
+flag that every flight in the air checks at each progress tick (about 1% of its samples), so those flights end as
+"interrupted" and come back as results; ``run_all`` then returns what it has, the pool shut down.
+
+A pool worker never outlives the process that owns the pool, however that one ends (SIGKILL, the OOM killer): it
+watches its owner (``os.pidfd_open`` on Linux, else by polling) and exits the moment the owner has gone. The fork
+server ends by itself when its owner's pipe closes, and the resource tracker when the last of them has.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import select
 import signal
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any
 
+from quadsim.interrupts import STOP_SIGNALS, held, ignored_by_children
 from quadsim.scenario import Scenario
 
 
@@ -41,12 +50,54 @@ _stop = None
 """In a pool worker: the pool's shared stop flag (a multiprocessing Event), set by ``_init_worker``."""
 
 
-def _init_worker(stop) -> None:
+def _init_worker(stop, owner: int) -> None:
     global _stop
     _stop = stop
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop, through the flag
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a SIGTERM to the whole process group too
+    for s in STOP_SIGNALS:  # the owner decides when to stop, through the flag (a signal to the group reaches us too)
+        signal.signal(s, signal.SIG_IGN)
+    end_with(owner)
     one_blas_thread()
+
+
+ORPHANED_EXIT = 70
+"""A pool worker's exit status when its owner has gone (EX_SOFTWARE; nobody is left to read it)."""
+
+OWNER_POLL_S = 0.5
+"""Where the owner cannot be watched by a pidfd (not Linux), how often a worker checks that it is still there."""
+
+
+def end_with(owner: int) -> None:
+    """End this process at once (``os._exit``: no result is owed to anyone) as soon as process ``owner`` has ended.
+
+    A daemon thread waits on a pidfd of the owner (Linux 5.3 and later: readable when the process has exited, with
+    no polling), or else checks every ``OWNER_POLL_S`` that the owner still exists.
+    """
+    try:
+        fd = os.pidfd_open(owner)
+    except ProcessLookupError:  # gone already
+        os._exit(ORPHANED_EXIT)
+    except (AttributeError, OSError):  # no pidfd here
+        fd = None
+
+    def watch() -> None:
+        if fd is not None:
+            select.select([fd], [], [])
+        else:
+            while _alive(owner):
+                threading.Event().wait(OWNER_POLL_S)
+        os._exit(ORPHANED_EXIT)
+
+    threading.Thread(target=watch, name="quadsim-owner-watch", daemon=True).start()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def one_blas_thread() -> None:
@@ -113,44 +164,56 @@ def run_all(
         except KeyboardInterrupt:  # between flights (a flight itself ends as "interrupted"): stop, keep the rest
             pass
         return results
+    return _run_pool(items, work, workers, on_result, order, results)
+
+
+POLL_S = 0.1
+"""How often the pool's owner looks for a stop signal noted while it waits for results (s)."""
+
+
+def _run_pool(items, work, workers: int, on_result, order: list[int], results: list[Any]) -> list[Any]:
+    """``run_all`` on a local process pool. Stop signals are held for the pool's whole life (see the module's
+    docstring); the first one is delivered to its handler once the pool has shut down, and a KeyboardInterrupt
+    from that handler (Ctrl-C's, or the command line's for SIGTERM) is the stop this function has already made."""
     context = _context()
+    _start_server(context)
     stop = context.Event()
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=context, initializer=_init_worker,
-                               initargs=(stop,))
     pending: dict = {}
+    stopping = False
 
     def stop_all() -> None:
+        nonlocal stopping
+        stopping = True
         stop.set()  # flights in the air end as "interrupted" at their next progress tick
         for future in pending:
             future.cancel()
 
     try:
-        for i in order:
-            pending[pool.submit(work, items[i])] = i
-    except KeyboardInterrupt:
-        stop_all()
-    try:
-        while pending:
+        with held() as signals:
+            pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=context,
+                                       initializer=_init_worker, initargs=(stop, os.getpid()))
             try:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    i = pending.pop(future)
-                    if future.cancelled():
-                        continue
-                    results[i] = future.result()
-                    if _interrupted(results[i]):
+                for i in order:
+                    pending[pool.submit(work, items[i])] = i
+                while pending:
+                    if signals.caught and not stopping:
                         stop_all()
-                    if on_result is not None:
-                        on_result(i, results[i])
-            except KeyboardInterrupt:
-                stop_all()
-    finally:
-        while True:  # a second Ctrl-C while the workers finish must not leave them behind
-            try:
+                    done, _ = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        i = pending.pop(future)
+                        if future.cancelled():
+                            continue
+                        results[i] = future.result()
+                        if _interrupted(results[i]) and not stopping:
+                            stop_all()
+                        if on_result is not None:
+                            on_result(i, results[i])
+            finally:
+                if pending:  # an error here: the flights still in the air are not waited for to their end
+                    stop.set()
                 pool.shutdown(wait=True, cancel_futures=True)
-                break
-            except KeyboardInterrupt:
-                stop.set()
+    except KeyboardInterrupt:  # the held signal, delivered: the pool has stopped and shut down already
+        pass
     return results
 
 
@@ -171,11 +234,19 @@ def _context():
 def start_early(workers: int) -> None:
     """Start the fork server now (for ``workers`` > 1), so that it imports quadsim while this process goes on with
     its own start-up; a pool created later forks its workers from it at once."""
-    context = _context()
-    if workers > 1 and context.get_start_method() == "forkserver":
+    if workers > 1:
+        _start_server(_context())
+
+
+def _start_server(context) -> None:
+    """Start the fork server (if this context has one and it is not running yet), ignoring the stop signals, so
+    that a signal to the whole process group leaves it to this process to stop the pool (a fork server killed by
+    SIGTERM breaks every worker's sentinel: the pool fails with BrokenProcessPool and its workers are orphaned)."""
+    if context.get_start_method() == "forkserver":
         from multiprocessing import forkserver
 
-        forkserver.ensure_running()
+        with ignored_by_children():
+            forkserver.ensure_running()
 
 
 def _interrupted(result: Any) -> bool:

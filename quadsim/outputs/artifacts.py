@@ -28,7 +28,7 @@ def lock(path: Path) -> int:
     """An open descriptor of ``path`` holding an exclusive advisory lock (``flock``): a temporary file is locked by
     the process writing it for as long as it writes, so that ``remove_leftovers`` can tell a live one from one whose
     writer was killed (the kernel drops the lock with the process). Close the descriptor to release it."""
-    fd = os.open(path, os.O_RDONLY)
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # no effect on a plain file; never waits for a writer
     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     return fd
 

@@ -29,8 +29,10 @@ class _StreamedRecording:
     """A recording written to a temporary name and renamed into place by ``commit``.
 
     Every call into the recording goes through ``guarded``: the first failure to write it is kept as ``failure``
-    (rerun's writer raises RuntimeError, not the OS error: that is found by writing to the file ourselves), and
-    the recording is written no further.
+    (rerun's writer raises RuntimeError, not the OS error: that is found by writing to the file ourselves, unless
+    the writer is merely stuck), and the recording is written no further and never closed: rerun cannot release a
+    failed writer (``quadsim.outputs.record``), so ``unreleased`` is set and the file's space stays held until the
+    process ends.
     """
 
     def __init__(self, path: Path, name: str, blueprint, details: bool = True):
@@ -39,15 +41,21 @@ class _StreamedRecording:
         self.path, self._tmp = path, temporary_beside(path)
         self._lock = lock(self._tmp)  # held while the recording is written (remove_leftovers leaves it alone)
         self.failure: BaseException | None = None
+        self.unreleased = False
         self.rec = Recording(self._tmp, name, blueprint, details)
 
     def guarded(self, call, *args) -> None:
+        from quadsim.outputs.record import WriterStuck
+
         if self.failure is not None:
             return
         try:
             call(*args)
+        except WriterStuck as exc:
+            self.failure, self.unreleased = OSError(str(exc)), True
         except (RuntimeError, OSError) as exc:
             self.failure = exc if isinstance(exc, OSError) else _os_error_of(self._tmp, exc)
+            self.unreleased = True
 
     def commit(self) -> Path | None:
         """Close the recording and rename it into place; None (the temporary file removed) if it failed."""
@@ -72,14 +80,9 @@ class _StreamedRecording:
             self._release()
 
     def _close(self) -> None:
-        """Close the recording and its file, also after a failure (an open file keeps its space on the disk)."""
+        """Close the recording and its file, unless its writer has failed (it could not be released)."""
         if self.failure is None:
             self.guarded(self.rec.close)
-            return
-        try:
-            self.rec.close()
-        except (RuntimeError, OSError):
-            pass  # the first failure is the one reported
 
     def _release(self) -> None:
         if self._lock is not None:
@@ -114,6 +117,10 @@ def _commit(recording: _StreamedRecording, written: list[Path], failed: list) ->
         written.append(recording.path)
     else:
         failed.append((recording.path, recording.failure))
+
+
+def _failed(failed: list, written: list[Path], document, recording: _StreamedRecording | None) -> OutputError:
+    return OutputError(failed, written, document, unreleased_writer=recording is not None and recording.unreleased)
 
 
 def _attempt(path: Path, write, written: list[Path], failed: list) -> None:
@@ -193,7 +200,7 @@ class RunOutputs:
             self.abandon()
             raise
         if failed:
-            raise OutputError(failed, written, document)
+            raise _failed(failed, written, document, self._recording)
         return document, written
 
     def abandon(self) -> None:
@@ -272,7 +279,7 @@ class CompareOutputs:
             self.abandon()
             raise
         if failed:
-            raise OutputError(failed, written, document)
+            raise _failed(failed, written, document, self._recording)
         return written
 
     def abandon(self) -> None:

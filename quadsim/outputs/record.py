@@ -38,12 +38,19 @@ and logging each at the rate it has keeps a recording small (each entity row car
 
 Timelines: ``sim_time`` (a duration, s) on everything, and ``step`` (the control-update index, a sequence) on the
 series logged at control updates.
+
+Every wait on rerun's file writer is bounded (``WRITER_TIMEOUT_S``): a writer that has died (a full disk) or is
+blocked may never answer, and an unbounded flush hung a run for good. A writer that failed cannot be released
+either: rerun's ``disconnect`` and its exit handler then wait for it forever (measured with rerun 0.41: a writer
+blocked on a full pipe, and one failed with EPIPE), so after a failure the stream is left alone, and the command
+line ends its process without the interpreter's exit handlers (``OutputError.unreleased_writer``).
 """
 
 from __future__ import annotations
 
 import math
 import os
+import time
 import uuid
 import warnings
 from collections.abc import Sequence
@@ -110,6 +117,15 @@ def compare_blueprint(referenced: Sequence[str]) -> rrb.Blueprint:
         ),
         collapse_panels=False,
     )
+
+
+WRITER_TIMEOUT_S = 30.0
+"""The longest a recording waits for rerun's file writer to take what was sent (s). A healthy writer takes
+milliseconds for a block and about a second for the whole of a large comparison on a loaded machine."""
+
+
+class WriterStuck(RuntimeError):
+    """rerun's file writer did not take the recording within ``WRITER_TIMEOUT_S``: it is blocked or has died."""
 
 
 class Recording:
@@ -204,7 +220,21 @@ class Recording:
             keep = _changes(run.wind, rows)
             self._series(f"{prefix}/wind/force", run.t[keep], None, run.wind[keep])
         self._log_airframe(run, prefix, start)
-        rec.flush()
+        self._flush()
+
+    def _flush(self) -> None:
+        """Wait for rerun's writer to take everything sent so far, at most ``WRITER_TIMEOUT_S``.
+
+        Raises:
+            WriterStuck: it did not within that time; RuntimeError: it failed.
+        """
+        start = time.monotonic()
+        try:
+            self._rec.flush(timeout_sec=WRITER_TIMEOUT_S)
+        except RuntimeError as exc:
+            if time.monotonic() - start >= WRITER_TIMEOUT_S:
+                raise WriterStuck(f"rerun's file writer did not finish within {WRITER_TIMEOUT_S:g} s") from None
+            raise RuntimeError(f"rerun's file writer failed: {exc}") from None
 
     def _log_airframe(self, run: Run, prefix: str, start: int) -> None:
         """Rotor speeds, airspeed and the rotors' aerodynamic forces of the rows from ``start`` (where the plant
@@ -259,16 +289,19 @@ class Recording:
                           static=True)
         self._rec.log(f"{prefix}/outcome", rr.TextDocument(f"{run.label}: {run.status}"
                                                            + (f" ({run.reason})" if run.reason else "")), static=True)
-        self._rec.flush()
+        self._flush()
 
     def close(self) -> None:
         """Write the file's footer, stop the stream, and check that the file is whole.
 
+        Only for a recording whose writer has not failed: after a failure, ``disconnect`` may wait forever.
+
         Raises:
-            RuntimeError: rerun's file writer failed, or the file has no footer: its writer thread failed silently
-                (it does, on a full disk, when the last bytes cannot be written).
+            WriterStuck, RuntimeError: rerun's file writer did not finish, or failed (``_flush``), or the file has
+                no footer: its writer thread failed silently (it does, on a full disk, when the last bytes cannot
+                be written).
         """
-        self._rec.flush()
+        self._flush()
         self._rec.disconnect()
         import rerun.chunk as rc
 

@@ -12,16 +12,14 @@ complete sample up to then. Consumers that stream (the recording) get the Run so
 
 from __future__ import annotations
 
-import contextlib
 import math
-import signal
-import threading
 import time
 from collections.abc import Callable, Generator
 
 import numpy as np
 
 from quadsim.errors import ControllerError, PlantFault
+from quadsim.interrupts import held
 from quadsim.sim.flight import Flight
 from quadsim.sim.run import Run
 from quadsim.sim.status import Status
@@ -278,7 +276,7 @@ def flight_loop(
                 if progress is not None and rows % progress_every == 0:
                     progress(rows, n)
                 if on_block is not None and rows - block_start >= block_samples:
-                    with interrupts_deferred():  # a block is streamed whole and counted as sent, or not at all
+                    with held():  # a block streamed whole and counted as sent, or not at all (a cut one was sent twice)
                         on_block(b.run(flight, rows, Status.COMPLETED, "", time.perf_counter() - start), block_start)
                         block_start = rows  # inside: a deferred Ctrl-C is raised as the section ends
                 next_event = min(rows + progress_every - rows % progress_every if progress is not None else n + 1,
@@ -306,21 +304,6 @@ def _changes(samples: np.ndarray) -> set[int]:
     if len(samples) < 2:
         return set()
     return set((np.flatnonzero(np.any(np.diff(samples, axis=0) != 0.0, axis=1)) + 1).tolist())
-
-
-@contextlib.contextmanager
-def interrupts_deferred():
-    """SIGINT and SIGTERM held off in the main thread for the duration, and handled when it ends: a Ctrl-C that
-    arrives while a block of the flight is being streamed ends the flight after the block, not inside it (a block
-    cut short would be sent again with the final one, and its samples recorded twice)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 class StopFlight(Exception):
