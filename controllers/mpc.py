@@ -59,7 +59,11 @@ class MPCOptions(DesignOptions):
     tilt_limit: Positive = 0.5
     """rad, soft limit on |phi| and |theta| over the horizon"""
     rate_limit: Positive | None = None
-    """rad/s, optional soft limit on the Euler rates"""
+    """rad/s, optional soft limit on the Euler rates (sharing the tilt limit's slack and penalty). Half of what a
+    manoeuvre wants holds (the 1 m step wants 1.6 rad/s: 0.8 holds to 0.1 %, tested). A third does not: at 0.5
+    rad/s the default penalty lets the row give to 0.93 rad/s, and with ``slack_linear = 1e5`` it holds but the
+    0.2 s horizon cannot see far enough to brake in time, and the vehicle swings metres past the step (measured);
+    lengthen the horizon with the limit"""
     slack_quadratic: Positive = 1.0e4
     """rho_q of the penalty rho_q s^2 + rho_l s on the soft constraints' slack s (rad or rad/s)"""
     slack_linear: Positive = 1.0e3

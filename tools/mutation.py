@@ -49,7 +49,7 @@ GROUPS = [
           ("tests/test_controllers.py", "tests/test_thesis_models.py", "tests/test_pinned.py")),
     Group("metrics", ("quadsim/outputs/metrics.py",), ("tests/test_sim.py", "tests/test_metrics.py",
                                                        "tests/test_pinned.py")),
-    Group("mpc", ("controllers/mpc.py",), ("tests/test_mpc.py", "tests/test_pinned.py")),
+    Group("mpc", ("controllers/mpc.py",), ("tests/test_mpc.py", "tests/test_mpc_constraints.py", "tests/test_pinned.py")),
     Group("interrupts", ("quadsim/interrupts.py",), ("tests/test_interrupts.py",)),
 ]
 """What is mutated, and by which tests."""

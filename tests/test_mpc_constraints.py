@@ -1,0 +1,230 @@
+"""The MPC's paths that shipped flights do not reach: each constraint row binding, the soft rows giving, a failing
+solver, the time budget.
+
+Independent sources: quadprog (an exact dual active-set solver, called through qpsolvers here with the QP written
+out from the controller's matrices, not through quadsim's backends) for the solutions; the predicted states
+rebuilt by stepping the hover model (x+ = A x + B (M f - u_op) + E d) one sample at a time, not through the
+condensed prediction matrices; python-control's ``dlqr`` for the fallback law.
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+import qpsolvers
+from helpers import flown
+
+from quadsim.controllers.base import DesignContext, ReferenceSamples
+from quadsim.controllers.mpc import ConstrainedMPC, MPCOptions
+from quadsim.controllers.mpc_qp import INF
+from quadsim.scenario import load_scenario
+from quadsim.sim.status import Status
+from quadsim.vehicle import state as S
+
+HORIZON = 20
+
+
+def mpc(params, **options) -> ConstrainedMPC:
+    return ConstrainedMPC(DesignContext(params=params, rate_hz=100.0, options=MPCOptions(**options)))
+
+
+def hover_window(params, n: int = HORIZON + 1) -> tuple[np.ndarray, np.ndarray]:
+    """A reference holding hover at (0, 0, 1): n states and n wrenches."""
+    X = np.zeros((n, S.NX))
+    X[:, S.Z] = 1.0
+    U = np.tile([params.hover_thrust, 0.0, 0.0, 0.0], (n, 1))
+    return X, U
+
+
+def quadprog_solution(c: ConstrainedMPC, q, lower, upper) -> np.ndarray:
+    """The QP min 1/2 z'Hz + q'z, lower <= A z <= upper, lb <= z <= ub of the controller's condensed formulation,
+    solved by quadprog (rows with an infinite side dropped)."""
+    qp = c.qp
+    G, h = [], []
+    for row, lo, hi in zip(qp.A, lower, upper):
+        if hi < INF:
+            G.append(row)
+            h.append(hi)
+        if lo > -INF:
+            G.append(-row)
+            h.append(-lo)
+    ub = np.where(qp.ub >= INF, np.inf, qp.ub)
+    z = qpsolvers.solve_qp(qp.H, q, np.array(G), np.array(h), lb=qp.lb, ub=ub, solver="quadprog")
+    assert z is not None
+    return z
+
+
+def predicted(c: ConstrainedMPC, x0: np.ndarray, d: np.ndarray, thrusts: np.ndarray) -> np.ndarray:
+    """x_1 .. x_N of the plan, stepped one sample at a time through the hover model."""
+    p = c.problem
+    x, out = x0.copy(), []
+    for f in thrusts:
+        x = p.A @ x + p.B @ (p.M @ f - p.u_op) + p.E @ d
+        out.append(x)
+    return np.array(out)
+
+
+def solved(c: ConstrainedMPC, params, x0: np.ndarray, d: np.ndarray | None = None):
+    """(daqp's z, quadprog's z, predicted states of daqp's plan) for state x0 and disturbance d, hover reference."""
+    d = np.zeros(6) if d is None else d
+    X, U = hover_window(params)
+    q, lower, upper = (v.copy() for v in c.qp.vectors(x0, d, X[1:], U[:-1]))
+    z = c.solve(q, lower, upper)
+    assert z is not None
+    exact = quadprog_solution(c, q, lower, upper)
+    return z, exact, predicted(c, x0, d, c.qp.thrusts(z))
+
+
+def designed(params, **options) -> ConstrainedMPC:
+    return mpc(params, horizon=HORIZON, **options)
+
+
+def start(params, **offsets) -> np.ndarray:
+    x0 = hover_window(params)[0][0].copy()
+    for name, value in offsets.items():
+        x0[getattr(S, name.upper())] += value
+    return x0
+
+
+def test_the_thrust_bounds_bind(params):
+    """3 m below the reference and falling: the plan runs rotors at full thrust, within the bound."""
+    c = designed(params, tilt_limit=1.0)
+    z, exact, _ = solved(c, params, start(params, z=-3.0, zdot=-2.0))
+    thrusts = c.qp.thrusts(z)
+    assert thrusts.max() == pytest.approx(params.thrust_max, abs=1e-6)
+    assert thrusts.min() >= params.thrust_min - 1e-9 and thrusts.max() <= params.thrust_max + 1e-9
+    assert z == pytest.approx(exact, abs=1e-5)
+
+
+def test_the_tilt_limit_binds(params):
+    """0.3 m behind the reference: unconstrained the plan leans to 0.174 rad; limited to 0.15 rad, its predicted
+    tilt peaks at the limit, with no slack (the limit can be met at a small cost in tracking)."""
+    x0 = start(params, x=-0.3)
+    _, _, states = solved(designed(params, tilt_limit=10.0), params, x0)
+    assert np.abs(states[:, S.THETA]).max() > 0.17
+    c = designed(params, tilt_limit=0.15)
+    z, exact, states = solved(c, params, x0)
+    assert z == pytest.approx(exact, abs=1e-5)
+    assert z[-1] == pytest.approx(0.0, abs=1e-7)
+    assert np.abs(states[:, S.THETA]).max() == pytest.approx(0.15, abs=1e-6)
+    assert np.abs(states[:, S.PHI]).max() <= 0.15 + 1e-6
+
+
+def test_the_rate_limit_binds(params):
+    """1 m behind: unconstrained the plan pitches at 5.8 rad/s; with ``rate_limit`` 0.5 rad/s its predicted Euler
+    rates peak at the limit, with no slack, and the tilt stays within its own limit."""
+    x0 = start(params, x=-1.0)
+    _, _, states = solved(designed(params), params, x0)
+    assert np.abs(states[:, S.RATE]).max() > 5.0
+    c = designed(params, rate_limit=0.5)
+    z, exact, states = solved(c, params, x0)
+    assert z == pytest.approx(exact, abs=1e-5)
+    assert z[-1] == pytest.approx(0.0, abs=1e-7)
+    assert np.abs(states[:, S.RATE]).max() == pytest.approx(0.5, abs=1e-6)
+    assert np.abs(states[:, [S.PHI, S.THETA]]).max() <= 0.5 + 1e-6
+
+
+def test_a_soft_limit_that_cannot_be_met_gives_by_the_slack(params):
+    """Already pitched 0.4 rad and pitching on at 3 rad/s, with a 0.1 rad limit: no plan keeps within it at the
+    next sample, so the shared slack takes the excess, and it is exactly the worst predicted excess."""
+    c = designed(params, tilt_limit=0.1)
+    z, exact, states = solved(c, params, start(params, theta=0.4, thetadot=3.0))
+    assert z == pytest.approx(exact, abs=1e-5)
+    excess = np.abs(states[:, [S.PHI, S.THETA]]).max() - 0.1
+    assert excess > 0.3
+    assert z[-1] == pytest.approx(excess, abs=1e-6)
+
+
+def test_a_flown_manoeuvre_keeps_its_rates_within_the_limit():
+    """The shipped 1 m step on the nonlinear plant: unlimited, the MPC pitches at up to 1.6 rad/s; with
+    ``rate_limit`` 0.8 rad/s its flown Euler rates stay within the limit to 0.1 % and it settles on the step.
+    (At 0.5 rad/s it does neither: MPCOptions.rate_limit says why.)"""
+    free = flown("step", controller="mpc", plant="nonlinear")
+    limited = flown("step", controller="mpc", plant="nonlinear", options={"rate_limit": 0.8})
+    assert free.status is limited.status is Status.COMPLETED
+    assert np.abs(free.x[:, S.RATE]).max() > 1.5
+    assert 0.75 < np.abs(limited.x[:, S.RATE]).max() < 0.8 * 1.001
+    settled = limited.t > limited.t[-1] - 1.0  # the last second
+    assert np.abs(limited.x[settled, S.X] - 1.0).max() < 1e-4
+
+
+def _reset(c: ConstrainedMPC, params, n: int = 200) -> np.ndarray:
+    X, U = hover_window(params, n + HORIZON)
+    x0 = X[0].copy()
+    c.reset(x0, ReferenceSamples(X, U))
+    return x0
+
+
+def test_a_failing_solver_flies_the_last_plan_then_the_dlqr_law(params):
+    """The solver fails from update 5 on: updates 5 .. 5 + N - 2 fly the last plan's next moves (its thrusts,
+    through the mixer), the rest the DLQR law on the estimate (python-control's gain), each counted."""
+    c = designed(params, explicit_unconstrained=False)
+    x0 = _reset(c, params)
+    y = x0.copy()
+    y[S.X] -= 0.3  # an error to correct, so that the plan is not hover
+    real = c.solve
+    plans = []
+
+    def solve(q, lower, upper):
+        if len(plans) >= 5:
+            return None
+        z = real(q, lower, upper)
+        plans.append(c.qp.thrusts(z))
+        return z
+
+    c.solve = solve
+    estimates = []
+    correct = c.kf.correct
+
+    def recording(measured):
+        estimates.append(correct(measured).copy())
+        return estimates[-1]
+
+    c.kf.correct = recording
+    commands = [c.update(j, j * 0.01, y) for j in range(5 + HORIZON + 3)]
+    last = plans[-1]
+    for age in range(1, HORIZON):
+        assert commands[4 + age] == pytest.approx(c.problem.M @ last[age], abs=1e-12), age
+    p = c.problem
+    K, _, _ = control.dlqr(p.A, p.B, p.Q, p.R)
+    X, U = hover_window(params)
+    for j in range(4 + HORIZON, len(commands)):
+        est = estimates[j]
+        shift = c._shift @ est[S.NX:]
+        law = U[0] + shift[S.NX:] - K @ (est[:S.NX] - X[0] - shift[:S.NX])
+        assert commands[j] == pytest.approx(law, rel=1e-9, abs=1e-12), j
+    stats = c.stats()
+    assert stats["mpc_fallbacks"] == len(commands) - 5
+    assert stats["mpc_lqr_fallbacks"] == len(commands) - 5 - (HORIZON - 1)
+
+
+def test_a_budget_that_every_solve_misses_flies_the_dlqr_law(params):
+    """``time_budget`` far below any solve: no plan is ever on time, so every update is the DLQR fallback (the
+    explicit step too is late), counted as both kinds of fallback."""
+    c = designed(params, time_budget=1e-12)
+    x0 = _reset(c, params)
+    y = x0.copy()
+    y[S.Z] -= 0.2
+    estimates = []
+    correct = c.kf.correct
+    c.kf.correct = lambda measured: estimates.append(correct(measured).copy()) or estimates[-1]
+    p = c.problem
+    K, _, _ = control.dlqr(p.A, p.B, p.Q, p.R)
+    X, U = hover_window(params)
+    for j in range(10):
+        command = c.update(j, j * 0.01, y)
+        est = estimates[j]
+        shift = c._shift @ est[S.NX:]
+        assert command == pytest.approx(U[0] + shift[S.NX:] - K @ (est[:S.NX] - X[0] - shift[:S.NX]), rel=1e-9)
+    assert c.stats() == {"mpc_fallbacks": 10.0, "mpc_lqr_fallbacks": 10.0}
+    assert command[0] > params.hover_thrust  # 0.2 m low: it climbs
+
+
+def test_a_budget_that_the_solves_meet_changes_nothing(params):
+    """A generous budget: the same flight as without one, and no fallback."""
+    sc = load_scenario("step").with_overrides(duration=3.0)
+    a = flown(sc, controller="mpc", plant="nonlinear")
+    b = flown(sc, controller="mpc", plant="nonlinear", options={"time_budget": 10.0})
+    assert b.controller_stats["mpc_fallbacks"] == 0
+    assert np.array_equal(a.thrust, b.thrust)
