@@ -13,9 +13,10 @@ if TYPE_CHECKING:
     from quadsim.sim.status import Status
 
 
-class UserError(Exception):
+class UserError(ValueError):
     """Bad input from the user: a file, a key or a command-line value. The message's first line names the source
-    (``file: key: ...``, ``--flag: ...``); a document with several problems lists the others on the lines after."""
+    (``file: key: ...``, ``--flag: ...``); a document with several problems lists the others on the lines after.
+    A ``ValueError``, so that a caller's ``except ValueError`` around quadsim's API catches bad input too."""
 
 
 class VehicleModelError(ValueError):

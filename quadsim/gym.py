@@ -21,7 +21,9 @@ action that holds hover: tracking error and control effort in Bryson's units (0.
 
 **Episode**: ``terminated`` when the flight crashes or diverges, ``truncated`` at the scenario's end; ``info``
 holds ``t`` (s), ``status`` and, at the end, ``run`` (the ``Run``: metrics, plots, recording as ``quadsim.fly``'s).
-``reset(seed=...)`` draws new sensor noise; the physics is deterministic.
+``reset(seed=N)`` flies the scenario with sensor-noise seed N; ``reset()`` draws the noise seed from the env's
+``np_random`` (Gymnasium's convention: fresh noise each episode, a reproducible sequence after a seeded reset).
+The physics is deterministic.
 """
 
 from __future__ import annotations
@@ -99,6 +101,8 @@ class QuadsimEnv(gymnasium.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        if seed is None:  # Gymnasium's convention: an unseeded episode gets fresh randomness from np_random
+            seed = int(self.np_random.integers(2**31))
         y = self.sim.reset(seed=seed)
         return self._observe(y), {"t": 0.0, "status": "flying"}
 

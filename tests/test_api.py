@@ -248,3 +248,64 @@ def test_the_gym_environment_passes_gymnasiums_checker_and_flies_model3_as_quads
     assert flown["status"] == cli["status"] == "completed" and flown["duration_s"] == cli["duration_s"]
     for key in ("rmse", "max_abs_error", "final_position_error_m", "max_tilt_deg", "energy_J"):
         assert flown[key] == pytest.approx(cli[key], rel=1e-9, abs=1e-15), key
+
+
+def test_the_gym_environment_draws_fresh_noise_for_each_unseeded_episode():
+    """Gymnasium's convention (``Env.reset``: randomness from ``np_random``): unseeded resets give new sensor noise
+    each episode, a seeded reset its own noise again, and the unseeded episodes after it the same sequence."""
+    pytest.importorskip("gymnasium")
+    from quadsim.gym import QuadsimEnv
+
+    env = QuadsimEnv("noisy", plant="linear")
+    seeded = env.reset(seed=7)[0]
+    after = [env.reset()[0] for _ in range(2)]
+    assert not np.array_equal(after[0], after[1]) and not np.array_equal(seeded, after[0])
+    assert np.array_equal(env.reset(seed=7)[0], seeded)
+    assert all(np.array_equal(env.reset()[0], a) for a in after)
+
+
+class CountsOnItsClass(Hover):
+    """Declares its fallback count on the class, and counts on the instance from its second update on."""
+
+    fallbacks = 0
+
+    def update(self, j, t, y):
+        if j >= 1:
+            self.fallbacks = j
+        return super().update(j, t, y)
+
+
+class EstimatesFromReset(Hover):
+    """No estimate until reset (as the contract allows): then one, the measurement shifted by 1."""
+
+    def reset(self, x0, reference):
+        super().reset(x0, reference)
+        self.estimate = x0 + 1.0
+
+    def update(self, j, t, y):
+        self.estimate = y + 1.0
+        return super().update(j, t, y)
+
+
+def test_the_contracts_optional_parts_are_read_as_documented():
+    """controllers/base.py: ``fallbacks`` set on the instance or the class is recorded at every update, and an
+    ``estimate`` that is an array once ``reset`` has run is recorded at every sample."""
+    counted = api.fly("hover", CountsOnItsClass, plant="linear")
+    assert counted.fallbacks[:4].tolist() == [0, 1, 2, 3]
+    estimated = api.fly("hover", EstimatesFromReset, plant="linear")
+    assert estimated.estimate is not None
+    assert np.array_equal(estimated.estimate, estimated.y + 1.0)
+
+
+class WritesIntoItsMeasurement(Hover):
+    def update(self, j, t, y):
+        y[0] = 99.0  # the contract: y is read-only
+        return super().update(j, t, y)
+
+
+@pytest.mark.parametrize("scenario", ["hover", "noisy"])
+def test_a_controller_cannot_write_into_the_recorded_measurement(scenario):
+    """y is read-only, in a noiseless flight (where it is the recorded state itself) and a noisy one: writing into
+    it is the controller breaking its contract, reported as such, not a silently changed recording."""
+    with pytest.raises(UserError, match="WritesIntoItsMeasurement.*read-only"):
+        api.fly(scenario, WritesIntoItsMeasurement, plant="linear")

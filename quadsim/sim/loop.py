@@ -18,6 +18,7 @@ from collections.abc import Callable, Generator
 
 import numpy as np
 
+from quadsim.controllers.base import Controller
 from quadsim.errors import ControllerError, PlantFault
 from quadsim.interrupts import held
 from quadsim.sim.flight import Flight
@@ -44,8 +45,7 @@ class _Buffers:
         self.y = self.x if measurement_is_state else np.empty((n, S.NX))  # no noise: the measurement is the state
         self.u = np.empty((n, S.NU))
         self.thrust = np.empty((n, 4))
-        estimates = isinstance(getattr(flight.controller, "estimate", None), np.ndarray)
-        self.estimate = np.empty((n, S.NX)) if estimates else None
+        self.estimate: np.ndarray | None = None  # allocated by ``record_estimates`` once the controller is reset
         self.saturated = np.zeros(n_updates, dtype=bool)
         self.solve = np.zeros(n_updates)
         self.fallbacks = np.zeros(n_updates, dtype=np.int64)
@@ -54,6 +54,13 @@ class _Buffers:
         aero = observes and flight.air is not None
         self.airspeed = np.zeros((n, 3)) if aero else None
         self.rotor_aero = np.zeros((n, 4, 3)) if aero else None
+
+    def record_estimates(self, controller) -> np.ndarray | None:
+        """The estimate's rows, if the controller has one: an array as its ``estimate`` once it is reset (the
+        contract, ``quadsim.controllers.base``)."""
+        if isinstance(getattr(controller, "estimate", None), np.ndarray):
+            self.estimate = np.empty((len(self.x), S.NX))
+        return self.estimate
 
     def observe(self, k: int, plant) -> None:
         """Row k of what the plant's airframe saw over the sample just flown."""
@@ -83,6 +90,16 @@ class _Buffers:
             rotor_speed=None if self.rotor_speed is None else self.rotor_speed[:rows],
             rotor_aero=None if self.rotor_aero is None else self.rotor_aero[:rows],
         )
+
+
+def _counts_fallbacks(controller) -> bool:
+    """Whether a controller keeps a ``fallbacks`` count of its own, on the instance or on a class of its own (not
+    only the base class's 0): only then is it read at every update."""
+    if controller is None:
+        return False
+    if "fallbacks" in getattr(controller, "__dict__", {}):
+        return True
+    return any("fallbacks" in vars(k) for k in type(controller).__mro__ if k not in (Controller, object))
 
 
 def _stats(controller) -> dict[str, float]:
@@ -160,7 +177,9 @@ def flight_loop(
     has_noise = bool(np.any(flight.noise))
     progress_every = progress_every or max(1, n // 100)
     b = _Buffers(flight, measurement_is_state=not has_noise)
-    X, Y, U, TH, E = b.x, b.y, b.u, b.thrust, b.estimate
+    X, Y, U, TH = b.x, b.y, b.u, b.thrust
+    seen = Y.view()  # what the controller is handed: the recorded measurement, read-only (the state, if noiseless)
+    seen.flags.writeable = False
     X_bytes = memoryview(X).cast("B")  # the plant packs each sample's state straight into X, the mixer its thrusts
     TH_bytes = memoryview(TH).cast("B")  # straight into TH
     row_bytes, thrust_bytes = X.itemsize * S.NX, TH.itemsize * 4
@@ -173,6 +192,7 @@ def flight_loop(
     plant.reset(flight.x0, hover)
     if controller is not None:
         controller.reset(flight.x0.copy(), flight.reference_samples())
+    E = b.record_estimates(controller)
     if n:
         plant.set_wind(wind[0])
         if air is not None:
@@ -187,7 +207,7 @@ def flight_loop(
     block_start = 0
     next_event = min(progress_every if progress is not None else n + 1, block_samples if on_block is not None else n + 1)
     clock = time.perf_counter_ns
-    counts_fallbacks = "fallbacks" in getattr(controller, "__dict__", {})  # set by the controller, not the default
+    counts_fallbacks = _counts_fallbacks(controller)
     update = controller.update if controller is not None else None
     controller_thrusts = getattr(controller, "command", "wrench") == "thrusts"
     builtin = flight.controller_source == "built-in"
@@ -217,9 +237,8 @@ def flight_loop(
             if k % every == 0:
                 j = k // every
                 if has_noise:
-                    y = np.add(x, noise[j], out=Y[k])
-                else:
-                    y = x
+                    np.add(x, noise[j], out=Y[k])
+                y = seen[k]
                 if controller is not None:
                     asked = clock()
                     try:

@@ -188,10 +188,3 @@ def rotate_horizontal(x: np.ndarray, indices: tuple[int, int], c: float, s: floa
     x[i] = c * p + s * q
     x[j] = c * q - s * p
 
-
-def unrotate_horizontal(x: np.ndarray, indices: tuple[int, int], c: float, s: float) -> None:
-    """In place: the inverse of ``rotate_horizontal`` (a heading-frame vector back into the world, Rz(+psi_h))."""
-    i, j = indices
-    p, q = x.item(i), x.item(j)
-    x[i] = c * p - s * q
-    x[j] = s * p + c * q
