@@ -74,7 +74,7 @@ def prepare(work: Path, group: Group) -> Path:
                            text=True, check=True).stdout.split()
     for name in files:
         source = ROOT / name
-        if source.is_file() and name != "quadsim/controllers.py":
+        if source.is_file() and not source.is_symlink():  # quadsim/controllers, a link to controllers/, is laid out:
             # the controllers as the wheel lays them out, inside the package: mutmut names a mutant by its file's
             # path, which must be the module's import path (quadsim.controllers.cascade, not controllers.cascade)
             copied = target / ("quadsim/" + name if name.startswith("controllers/") else name)
