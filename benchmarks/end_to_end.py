@@ -35,7 +35,8 @@ def main() -> None:
     two, files = timed("compare", "thesis", "--workers", "2", repeats=args.repeats)
     bare, _ = timed("compare", "thesis", "--workers", "2", "--no-recording", repeats=args.repeats)
     print(f"quadsim compare thesis (21 flights, 2100 s simulated): {one:.1f} s on one worker, {two:.1f} s on two "
-          f"({one / two:.2f}x), {bare:.1f} s on two without the recording; compare.rrd {files['compare.rrd'] / 1e6:.1f} MB")
+          f"({one / two:.2f}x), {bare:.1f} s on two without the recording; "
+          f"compare.rrd {files['compare.rrd'] / 1e6:.1f} MB")
     run, files = timed("run", "thesis", repeats=args.repeats)
     print(f"quadsim run thesis (100 s simulated, plot and recording): {run:.2f} s; recording.rrd "
           f"{files['recording.rrd'] / 1e6:.2f} MB")

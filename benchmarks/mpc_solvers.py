@@ -94,7 +94,8 @@ class CvxpyMPC(ConstrainedMPC):
         for j, Qj in enumerate(p.stage_weights()):
             LQ = np.linalg.cholesky(Qj).T
             cons.append(x[j + 1] == p.A @ x[j] + p.B @ p.M @ f[j] + c)
-            cost += cp.sum_squares(LQ @ (x[j + 1] - self._Xr[j] - dx)) + cp.sum_squares(LR @ (p.M @ f[j] - self._Ur[j] - du))
+            cost += (cp.sum_squares(LQ @ (x[j + 1] - self._Xr[j] - dx))
+                     + cp.sum_squares(LR @ (p.M @ f[j] - self._Ur[j] - du)))
         cons += [f >= p.thrust_min, f <= p.thrust_max]
         for i, limit in zip(p.soft_index, p.soft_limit):
             cons.append(cp.abs(x[1:, i]) <= limit + s)

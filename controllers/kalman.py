@@ -2,9 +2,10 @@
 
 Design model: the hover model discretized (ZOH) at the controller's period, ``x+ = Ad x + Bd (u - u_op) + w``,
 measured ``y = C x + v``, where C picks the measured entries of the state (the channels the scenario's sensors
-provide, by default: ``[sensors] channels``; the ``measure`` option chooses fewer). Measurement covariance R from the scenario's noise levels
-(with a floor, so an ideal sensor does not make the filter singular); process noise W from white acceleration
-disturbances on the translational and rotational channels, discretized exactly (Van Loan's method).
+provide, by default: ``[sensors] channels``; the ``measure`` option chooses fewer). Measurement covariance R from
+the scenario's noise levels (with a floor, so an ideal sensor does not make the filter singular); process noise W
+from white acceleration disturbances on the translational and rotational channels, discretized exactly (Van Loan's
+method).
 
 The filter runs on the controller's own commands, each period::
 

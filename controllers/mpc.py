@@ -189,7 +189,6 @@ class ConstrainedMPC(Controller):
         self._plan_age = 0
         self.fallbacks = 0
         self.lqr_fallbacks = 0
-        self.last_solve_ok = True
         self.timings: list | None = None
         """Set to a list to have every update append its pieces' times (estimator, vectors, solve, mapping to
         thrusts, prediction), ns; benchmarks/mpc_solvers.py does."""
@@ -260,7 +259,6 @@ class ConstrainedMPC(Controller):
                 if on_time and checked.max() <= 1.0 and checked.min() >= -1.0:  # no constraint binds: the optimum
                     self._plan, self._plan_age = checked, 0
                     wrench = normalised[self._explicit.checked:]
-                    self.last_solve_ok = True
                     if marks is not None:
                         marks += [clock(), clock()]
         if wrench is None:
@@ -296,9 +294,7 @@ class ConstrainedMPC(Controller):
         if plan is not None and not late:
             self._plan, self._plan_age = ((plan - mid) / half).reshape(-1), 0
             wrench = self._M.dot(plan[0].clip(self._tmin, self._tmax))
-            self.last_solve_ok = True
         else:
-            self.last_solve_ok = False
             self.fallbacks += 1
             self._plan_age += 1
             if self._plan is not None and self._plan_age < N:

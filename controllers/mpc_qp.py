@@ -236,7 +236,8 @@ class SparseQP(_Formulation):
         nf, nX = N * nu, N * nx
         self.n = nf + nX + 1
         MRM = prob.M.T @ prob.R @ prob.M
-        self.H = sp.block_diag([sp.kron(sp.eye(N), 2.0 * MRM)] + [sp.csc_matrix(2.0 * Qj) for Qj in prob.stage_weights()]
+        self.H = sp.block_diag([sp.kron(sp.eye(N), 2.0 * MRM)]
+                               + [sp.csc_matrix(2.0 * Qj) for Qj in prob.stage_weights()]
                                + [sp.csc_matrix([[2.0 * prob.slack_quadratic]])], format="csc")
         # dynamics: x_{j+1} - A x_j - BM f_j = c (with x_0 given: x_1 - BM f_0 = A x0 + c)
         dyn_f = sp.kron(sp.eye(N), -BM)

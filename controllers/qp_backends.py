@@ -84,7 +84,8 @@ class QpsolversBackend:
         import qpsolvers
 
         if solver not in qpsolvers.available_solvers:
-            raise ValueError(f"qpsolvers has no solver {solver!r} here (available: {', '.join(qpsolvers.available_solvers)})")
+            available = ", ".join(qpsolvers.available_solvers)
+            raise ValueError(f"qpsolvers has no solver {solver!r} here (available: {available})")
         self.name = f"qpsolvers:{solver}"
         self._solver = solver
         self._H = qp.H

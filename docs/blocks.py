@@ -218,7 +218,8 @@ def heading_crash_table() -> str:
         aware = [flight(h, controller, world_law=False) for h in spot]
         statuses = {r.status.value for r in aware}
         rmse = [M.rmse(r)["position"] for r in aware]
-        rows.append([controller, "none up to pi" if first is None else f"{first:.2f} rad ({math.degrees(first):.0f} deg)",
+        lost = "none up to pi" if first is None else f"{first:.2f} rad ({math.degrees(first):.0f} deg)"
+        rows.append([controller, lost,
                      num(rmse_small) if rmse_small is not None else "-",
                      "all completed" if statuses == {"completed"} else ", ".join(sorted(statuses)),
                      num(rmse[0]) + (" at every heading" if num(min(rmse)) == num(max(rmse)) else

@@ -120,7 +120,8 @@ def _options(pairs: Sequence[str]) -> dict:
     for pair in pairs or ():
         key, sep, value = pair.partition("=")
         if not sep or not key:
-            raise UserError(f"--option {pair!r}: expected KEY=VALUE (e.g. max_position=0.05 or model3.max_position=0.05)")
+            raise UserError(f"--option {pair!r}: expected KEY=VALUE (e.g. max_position=0.05 or "
+                            "model3.max_position=0.05)")
         out[key.strip()] = parse_option_value(value.strip())
     return out
 
@@ -340,7 +341,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"quadsim: sweep {sweep.title}: {describe_size(sweep.spec)}{estimate}", file=sys.stderr, flush=True)
     bar = tqdm(total=total, desc=f"sweep {sweep.title}", unit="flight", disable=None, file=sys.stderr)
 
-    def on_row(row, done, total_runs) -> None:
+    def on_row(row, done, _total) -> None:
         bar.n = done
         bar.set_postfix_str(f"sample {row['sample']} {row['controller']}: {row['status']}")
         bar.refresh()
@@ -427,7 +428,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="exit codes: 0 done; 2 bad input (one line naming the flag or the file and key); 3 a flight of run or "
                "compare crashed or diverged (a sweep counts them instead); 4 an output file could not be written "
                "(one line naming it and the OS error; the others are written); 130 interrupted (Ctrl-C; what was "
-               "flown is written); 143 stopped by SIGTERM, 129 by SIGHUP (as Ctrl-C); 1 replay found no display (use --web)",
+               "flown is written); 143 stopped by SIGTERM, 129 by SIGHUP (as Ctrl-C); 1 replay found no display "
+               "(use --web)",
     )
     parser.add_argument("--version", action="version", version=f"quadsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)

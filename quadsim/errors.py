@@ -62,7 +62,7 @@ def describe_os_error(error: BaseException) -> str:
 class PlantFault(Exception):
     """Raised by a plant when the flight cannot go on; carries the status and a one-line reason."""
 
-    def __init__(self, status: "Status", reason: str):
+    def __init__(self, status: Status, reason: str):
         super().__init__(reason)
         self.status = status
         self.reason = reason

@@ -77,7 +77,7 @@ class ControllerSpec(BaseModel):
     """Hz; None means each controller's own default (the thesis's 10 Hz for the discrete models)."""
 
     @model_validator(mode="after")
-    def _extras_are_tables(self) -> "ControllerSpec":
+    def _extras_are_tables(self) -> ControllerSpec:
         for key, value in (self.model_extra or {}).items():
             if not isinstance(value, dict):
                 raise ValueError(
@@ -114,7 +114,8 @@ class FigureEightSpec(BaseModel):
     period: Annotated[float, Field(ge=0.1, le=MAX_DURATION)] = 12.0
     """s per loop."""
     cycles: Annotated[float, Field(gt=0.0, le=1.0e5)] = 1.0
-    size: Annotated[list[Annotated[float, Field(ge=0.0, le=MAX_COORDINATE)]], Field(min_length=2, max_length=2)] = [1.5, 0.75]
+    size: Annotated[list[Annotated[float, Field(ge=0.0, le=MAX_COORDINATE)]],
+                    Field(min_length=2, max_length=2)] = [1.5, 0.75]
     """(Lx, Ly), full extents in m."""
     ramp: Annotated[float, Field(gt=0.0, le=MAX_DURATION)] | None = None
     """s to speed up and to slow down; default half a period."""
@@ -131,7 +132,7 @@ class ReferenceSpec(BaseModel):
     figure_eight: FigureEightSpec | None = None
 
     @model_validator(mode="after")
-    def _times_increase(self) -> "ReferenceSpec":
+    def _times_increase(self) -> ReferenceSpec:
         for i in range(1, len(self.waypoints)):
             if not self.waypoints[i].t > self.waypoints[i - 1].t:
                 raise ValueError(
@@ -177,7 +178,7 @@ class WindSpec(BaseModel):
     turbulence: TurbulenceSpec | None = None
 
     @model_validator(mode="after")
-    def _carried(self) -> "WindSpec":
+    def _carried(self) -> WindSpec:
         if self.turbulence is not None and self.turbulence.intensity > 0.0:
             speed = math.sqrt(sum(v * v for v in self.velocity))
             if speed < MIN_TURBULENCE_WIND:
@@ -218,7 +219,7 @@ class AeroSpec(BaseModel):
         return {"preset": value} if isinstance(value, str) else value
 
     @model_validator(mode="after")
-    def _filled(self) -> "AeroSpec":
+    def _filled(self) -> AeroSpec:
         from quadsim.vehicle.aero import PRESETS
 
         base = PRESETS.get(self.preset or "", {})
@@ -264,7 +265,7 @@ class SensorsSpec(BaseModel):
     channels: Annotated[list[Channel], Field(min_length=1)] = ["position", "velocity", "attitude", "rate"]
 
     @model_validator(mode="after")
-    def _unique(self) -> "SensorsSpec":
+    def _unique(self) -> SensorsSpec:
         if len(set(self.channels)) != len(self.channels):
             raise ValueError(f"channels: each channel once, got {self.channels}")
         return self
@@ -305,7 +306,7 @@ class Scenario(BaseModel):
     """The file it was read from (not a TOML key)."""
 
     @model_validator(mode="after")
-    def _air_needs_aerodynamics(self) -> "Scenario":
+    def _air_needs_aerodynamics(self) -> Scenario:
         moving = any(v != 0.0 for v in self.wind.velocity) or self.wind.turbulence is not None
         if moving and self.aero is None:
             raise ValueError("wind.velocity and wind.turbulence move the air, which acts on the vehicle through its "
@@ -323,7 +324,7 @@ class Scenario(BaseModel):
     def base_dir(self) -> Path:
         return self.source.parent if self.source else Path.cwd()
 
-    def with_overrides(self, **sections: dict[str, Any]) -> "Scenario":
+    def with_overrides(self, **sections: dict[str, Any]) -> Scenario:
         """A copy with keys of some sections replaced, validated like the file (e.g. ``plant={"kind": "linear"}``)."""
         data = self.model_dump()
         for section, values in sections.items():
@@ -333,7 +334,7 @@ class Scenario(BaseModel):
                 data[section] = values
         return _validate(data, self.source)
 
-    def rotated(self, angle: float) -> "Scenario":
+    def rotated(self, angle: float) -> Scenario:
         """The same scenario turned by ``angle`` (rad) about the world's vertical axis through the origin.
 
         Waypoint positions, the figure-eight, the wind and the initial offsets are rotated and every yaw target is

@@ -56,8 +56,8 @@ class FlownRun:
         if failed:
             run = self.run
             status = f"{run.status}" + (f": {run.reason}" if run.reason else "")
-            raise AssertionError(f"{failed} ({run.scenario}: {run.label}, {status}); plot: {self.folder / 'tracking.png'}"
-                                 f", recording: {self.folder / 'recording.rrd'}")
+            raise AssertionError(f"{failed} ({run.scenario}: {run.label}, {status}); "
+                                 f"plot: {self.folder / 'tracking.png'}, recording: {self.folder / 'recording.rrd'}")
 
 
 def _show(value: Any) -> str:

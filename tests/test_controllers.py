@@ -143,7 +143,10 @@ def test_thesis_recursion_is_a_terminal_equality_rhc_and_its_printed_code_is_uns
     K_thesis = thesis_rhc_gain(A, B, Q, R, 5)
     K_equality, _, _ = preview_gains(A, B, Q, R, 1e9 * np.eye(12), 4)
     assert K_thesis == pytest.approx(K_equality, rel=1e-5, abs=1e-6)
-    rho = lambda K: np.abs(np.linalg.eigvals(A - B @ K)).max()
+
+    def rho(K):
+        return np.abs(np.linalg.eigvals(A - B @ K)).max()
+
     assert rho(K_thesis) < 0.6  # stable: deadbeat on the x-theta and y-phi chains, which reach in 4 steps
     assert rho(thesis_rhc_gain(A, B, Q, R, 5, elementwise=True)) > 2.0  # as printed: unstable
     assert rho(thesis_rhc_gain(A, B, Q, R, 4)) > 1.0  # one step short of the reachability index: unstable

@@ -42,7 +42,7 @@ def cli(env, cwd, *args, timeout=300):
 def test_the_plugin_is_listed_and_flies_a_run(plugin, tmp_path):
     proc = cli(plugin, tmp_path, "controllers")
     assert proc.returncode == 0
-    (line,) = [l for l in proc.stdout.splitlines() if l.startswith("pd ")]
+    (line,) = [t for t in proc.stdout.splitlines() if t.startswith("pd ")]
     assert "cascaded PD" in line and "[plugin pd-controller]" in line
     proc = cli(plugin, tmp_path, "run", "figure8", "--controller", "PD", "--plant", "mujoco", "--no-recording",
                "--out", "run")
@@ -119,7 +119,7 @@ def test_the_examples_own_tests_pass_through_the_pytest_plugin_and_fail_clearly(
     proc = subprocess.run(pytest_cmd + [str(tests)], capture_output=True, text=True, env=plugin, cwd=tmp_path,
                           timeout=300)
     assert proc.returncode == 1 and "1 failed, 1 passed" in proc.stdout
-    (message,) = [l for l in proc.stdout.splitlines() if l.startswith("E ") and "rmse.position" in l]
+    (message,) = [t for t in proc.stdout.splitlines() if t.startswith("E ") and "rmse.position" in t]
     assert "not below its limit 1e-06" in message and "(figure8: pd on mujoco, completed)" in message
     plot = message.split("plot: ")[1].split(",")[0]
     assert plot.endswith("tracking.png") and Path(plot).is_file()

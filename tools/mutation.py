@@ -12,8 +12,8 @@ the tests that are meant to pin them (``[tool.mutmut]`` written into the copy's 
 never touched. Slow tests are left out (``-m "not slow"``).
 
 For each group it prints the counts (killed, survived, no tests, timeout) and every surviving mutant (``--diffs``:
-as a diff), except those listed in ``tools/mutation_equivalent.toml``: mutants that cannot change behaviour a user could see,
-each with the reason. Needs the test extra (``pip install -e ".[test]"``, which has mutmut).
+as a diff), except those listed in ``tools/mutation_equivalent.toml``: mutants that cannot change behaviour a user
+could see, each with the reason. Needs the test extra (``pip install -e ".[test]"``, which has mutmut).
 """
 
 from __future__ import annotations
@@ -49,7 +49,8 @@ GROUPS = [
           ("tests/test_controllers.py", "tests/test_thesis_models.py", "tests/test_pinned.py")),
     Group("metrics", ("quadsim/outputs/metrics.py",), ("tests/test_sim.py", "tests/test_metrics.py",
                                                        "tests/test_pinned.py")),
-    Group("mpc", ("controllers/mpc.py",), ("tests/test_mpc.py", "tests/test_mpc_constraints.py", "tests/test_pinned.py")),
+    Group("mpc", ("controllers/mpc.py",),
+          ("tests/test_mpc.py", "tests/test_mpc_constraints.py", "tests/test_pinned.py")),
     Group("interrupts", ("quadsim/interrupts.py",), ("tests/test_interrupts.py",)),
 ]
 """What is mutated, and by which tests."""

@@ -67,7 +67,7 @@ class Distribution(BaseModel):
     values: Annotated[list[Bound], Field(min_length=1)] | None = None
 
     @model_validator(mode="after")
-    def _complete(self) -> "Distribution":
+    def _complete(self) -> Distribution:
         need = {"uniform": ("low", "high"), "normal": ("mean", "std"),
                 "grid": ("values",) if self.values is not None else ("low", "high", "count")}[self.distribution]
         missing = [k for k in need if getattr(self, k) is None]
@@ -112,7 +112,7 @@ class SweepSpec(BaseModel):
     vary: dict[str, Distribution]
 
     @model_validator(mode="after")
-    def _known_parameters(self) -> "SweepSpec":
+    def _known_parameters(self) -> SweepSpec:
         for key in self.vary:
             if key not in VARIABLE:
                 hint = did_you_mean(key, VARIABLE)
@@ -241,7 +241,7 @@ def sample_points(spec: SweepSpec) -> list[dict[str, np.ndarray]]:
     grid = list(itertools.product(*[_grid_values(spec.vary[k], VARIABLE[k]) for k in grid_keys])) or [()]
     draws = spec.samples if random_keys else 1
     points = []
-    for g, d in itertools.product(range(len(grid)), range(draws)):
+    for g, _ in itertools.product(range(len(grid)), range(draws)):
         index = len(points)
         rng = np.random.default_rng([spec.seed, index])
         point = dict(zip(grid_keys, grid[g]))
@@ -259,7 +259,7 @@ ESTIMATE_FLIGHT_S = 1.0
 """s of simulated flight per controller timed by ``estimate_seconds``."""
 
 
-def estimate_seconds(sweep: "Sweep", workers: int) -> float:
+def estimate_seconds(sweep: Sweep, workers: int) -> float:
     """Wall time the sweep should take on ``workers`` processes, from one short flight of each controller on the
     base scenario (``ESTIMATE_FLIGHT_S`` of it), scaled to the scenario's duration and the number of samples."""
     import time
@@ -301,7 +301,7 @@ def describe_size(spec: SweepSpec) -> str:
             f"{'s' if controllers != 1 else ''} = {flights:,} flight{'s' if flights != 1 else ''}")
 
 
-def check_size(sweep: "Sweep", max_flights: int = MAX_FLIGHTS) -> int:
+def check_size(sweep: Sweep, max_flights: int = MAX_FLIGHTS) -> int:
     """The sweep's flight count, or a UserError when it exceeds ``max_flights`` (before anything is listed)."""
     flights = flight_count(sweep.spec)
     if flights > max_flights:
@@ -459,7 +459,10 @@ def summary_table(summary: list[dict[str, Any]]) -> str:
 
     head = ["controller", "runs", "success", "RMSE median [m]", "RMSE p95 [m]", "worst [m]", "crashed", "diverged",
             "error"]
-    fmt = lambda v: "-" if v != v else f"{v:.3g}"
+
+    def fmt(v: float) -> str:
+        return "-" if v != v else f"{v:.3g}"
+
     body = [[s["controller"], str(s["runs"]), f"{100 * s['success_rate']:.0f}%", fmt(s["rmse_median_m"]),
              fmt(s["rmse_p95_m"]), fmt(s["rmse_worst_m"]), str(s["crashed"]), str(s["diverged"]), str(s["error"])]
             for s in summary]
@@ -494,10 +497,12 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
     kept: list[dict[str, Any]] = []
     if log.path.exists() or meta_path.exists():
         if not resume:
-            raise UserError(f"{out_dir} already holds a sweep's rows; add --resume to continue it, or choose another --out")
+            raise UserError(f"{out_dir} already holds a sweep's rows; add --resume to continue it, or choose another "
+                            "--out")
         meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
         if meta.get("fingerprint") != sweep.fingerprint:
-            raise UserError(f"{out_dir}: --resume: its rows belong to a different sweep (the file or its scenario changed)")
+            raise UserError(f"{out_dir}: --resume: its rows belong to a different sweep (the file or its scenario "
+                            "changed)")
         kept = log.read()
     write_json(meta_path, {"sweep": str(sweep.source), "title": sweep.title, "fingerprint": sweep.fingerprint,
                            "controllers": sweep.spec.controllers, "samples": sample_count(sweep.spec)})

@@ -154,14 +154,14 @@ class RunOutputs:
             self._recording.guarded(self._recording.rec.log_scene, vehicle, floor_height, t, x_ref, referenced)
 
     @classmethod
-    def for_flight(cls, out_dir: Path, flight: Flight, record: bool = True) -> "RunOutputs":
+    def for_flight(cls, out_dir: Path, flight: Flight, record: bool = True) -> RunOutputs:
         """The outputs of a flight about to fly (its recording streamed as it flies)."""
         n, traj = flight.n_samples, flight.trajectory
         title = f"{flight.scenario.title}: {flight.controller_name} on {flight.plant.kind}"
         return cls(out_dir, title, flight.params, flight.floor_height, traj.t[:n], traj.x[:n], traj.referenced, record)
 
     @classmethod
-    def for_run(cls, out_dir: Path, run: Run, record: bool = True) -> "RunOutputs":
+    def for_run(cls, out_dir: Path, run: Run, record: bool = True) -> RunOutputs:
         """The outputs of a flight already flown (its recording written from the Run)."""
         outputs = cls(out_dir, f"{run.scenario}: {run.label}", run.vehicle, run.floor_height, run.t, run.x_ref,
                       run.referenced, record)

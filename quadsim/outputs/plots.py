@@ -212,7 +212,8 @@ def compare_figure(runs: Sequence[Run], title: str) -> Figure:
     controllers = list(dict.fromkeys(r.controller for r in runs))
     colors = {c: f"C{k % 10}" for k, c in enumerate(controllers)}
     # earlier controllers drawn wider, so that two that fly alike (models 1 and 2) both stay visible
-    widths = {c: 1.0 + 1.6 * (len(controllers) - 1 - k) / max(1, len(controllers) - 1) for k, c in enumerate(controllers)}
+    last = max(1, len(controllers) - 1)
+    widths = {c: 1.0 + 1.6 * (len(controllers) - 1 - k) / last for k, c in enumerate(controllers)}
     failures = {p: [f"{r.controller} {r.status}" for r in runs if r.plant == p and _failed(r)] for p in plants}
     fig, grid = _canvas(max(1, len(referenced)), max(1, len(plants)), right_in=1.5, wspace=0.06, hspace=0.12,
                         sharex=True, sharey="row")
@@ -254,8 +255,3 @@ def save_png(fig: Figure, path: Path) -> Path:
     """Write a figure to a PNG atomically."""
     return atomic_write(Path(path), lambda tmp: fig.savefig(tmp, format="png"))
 
-
-def image_size(fig: Figure) -> tuple[int, int]:
-    """(width, height) in pixels that ``save_png`` produces."""
-    w, h = fig.get_size_inches() * fig.dpi
-    return int(round(w)), int(round(h))

@@ -209,7 +209,8 @@ class Recording:
                 self._series(f"{prefix}/control", run.t[at], updates, run.u[at])
                 self._series(f"{prefix}/controller/solve_time_ms", run.t[at], updates,
                              run.solve_time_s[updates] * 1e3)
-            for name, values in (("saturated", run.saturated.astype(float)), ("fallbacks", run.fallbacks.astype(float))):
+            counts = (("saturated", run.saturated.astype(float)), ("fallbacks", run.fallbacks.astype(float)))
+            for name, values in counts:
                 keep = _changes(values, updates)
                 self._series(f"{prefix}/controller/{name}", run.t[run.update_rows[keep]], keep, values[keep])
         if np.any(run.wind[:run.samples]):
@@ -330,8 +331,8 @@ class Recording:
         color = self._color(prefix)
         rec.log(f"{prefix}/world/quad/hull", rr.Boxes3D(half_sizes=[[0.3 * d, 0.3 * d, 0.12 * d]],
                                                          colors=[(40, 40, 46)], fill_mode="solid"), static=True)
-        rec.log(f"{prefix}/world/quad/arms", rr.LineStrips3D([[[-d, 0, 0.01], [d, 0, 0.01]], [[0, -d, 0.01], [0, d, 0.01]]],
-                                                              radii=[0.008], colors=[(90, 90, 100)]), static=True)
+        arms = [[[-d, 0, 0.01], [d, 0, 0.01]], [[0, -d, 0.01], [0, d, 0.01]]]
+        rec.log(f"{prefix}/world/quad/arms", rr.LineStrips3D(arms, radii=[0.008], colors=[(90, 90, 100)]), static=True)
         rec.log(f"{prefix}/world/quad/rotors", rr.Cylinders3D(
             lengths=[0.004] * 4, radii=[r] * 4, centers=self._rotor_positions(),
             colors=[(60, 130, 230, 110), (60, 200, 100, 110), (230, 60, 50, 110), (60, 200, 100, 110)]), static=True)

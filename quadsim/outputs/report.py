@@ -15,7 +15,8 @@ def _num(v: Any, digits: int = 3) -> str:
 def run_summary(m: dict[str, Any]) -> str:
     """A few lines describing one run's metrics document."""
     lines = [
-        f"{m['scenario']}: {m['controller']} on {m['plant']}, {m['duration_s']:.1f} of {m['requested_duration_s']:.1f} s "
+        f"{m['scenario']}: {m['controller']} on {m['plant']}, "
+        f"{m['duration_s']:.1f} of {m['requested_duration_s']:.1f} s "
         f"at {m['control_rate']:g} Hz -> {m['status']}" + (f" ({m['reason']})" if m["reason"] else ""),
         "  RMSE      " + "  ".join(f"{a} {_num(v)} {UNITS[a]}" for a, v in m["rmse"].items()),
         "  max error " + "  ".join(f"{a} {_num(v)} {UNITS[a]}" for a, v in m["max_abs_error"].items()),
@@ -23,7 +24,8 @@ def run_summary(m: dict[str, Any]) -> str:
         f"rotors {_num(m['rotor_thrust_min_N'])}..{_num(m['rotor_thrust_max_N'])} N, "
         f"saturated {100 * m['saturation_fraction']:.1f}% of updates",
         f"  energy {_num(m['energy_J'], 4)} J, thrust variation {_num(m['thrust_variation_N'])} N, "
-        f"controller {_num(m['solve_time_ms']['median'] * 1e3)} us median / {_num(m['solve_time_ms']['p99'] * 1e3)} us p99, "
+        f"controller {_num(m['solve_time_ms']['median'] * 1e3)} us median / "
+        f"{_num(m['solve_time_ms']['p99'] * 1e3)} us p99, "
         f"{_num(m['realtime_factor'])}x real time",
     ]
     if m.get("estimate_rmse"):

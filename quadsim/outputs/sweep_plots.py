@@ -44,7 +44,8 @@ def _completed(row) -> bool:
     return row["status"] == "completed" and row["rmse_position"] == row["rmse_position"]
 
 
-def sweep_figures(rows: Sequence[dict[str, Any]], controllers: Sequence[str], parameters: Sequence) -> dict[str, Figure]:
+def sweep_figures(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
+                  parameters: Sequence) -> dict[str, Figure]:
     """The sweep's figures by file stem; ``parameters`` are ``quadsim.batch.sweep.SweptParameter``s."""
     if not rows or not parameters:
         return {}

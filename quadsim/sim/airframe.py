@@ -83,7 +83,8 @@ class Airframe:
         extra = (0.0, 0.0, 0.0, 0.0)
         if heights is not None:
             thrusts = self.motors.thrusts(values)
-            extra = tuple((ground_effect_gain(z, self._radius) - 1.0) * self._scale * t for z, t in zip(heights, thrusts))
+            extra = tuple((ground_effect_gain(z, self._radius) - 1.0) * self._scale * t
+                          for z, t in zip(heights, thrusts))
         forces = [] if record else None
         wrench = self.aero.wrench(airspeed, rates, speeds, extra, forces)
         if record:

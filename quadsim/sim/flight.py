@@ -95,11 +95,6 @@ def build_reference(spec: ReferenceSpec, params: VehicleParams) -> Reference:
     return Reference(axes=axes, figure_eight=eight, params=params)
 
 
-def referenced_axes(spec: ReferenceSpec) -> tuple[str, ...]:
-    """The axes a reference names, in state order (they do not depend on the vehicle)."""
-    return build_reference(spec, params=None).referenced  # type: ignore[arg-type]
-
-
 def parse_option_value(text: str) -> Any:
     """A command-line option value as TOML (``0.05``, ``[1, 2]``, ``"daqp"``), else the bare string."""
     import tomllib
@@ -196,14 +191,16 @@ class _Choice:
     rate_from: str
 
 
-def _choose(scenario: Scenario, controller: ControllerSpec, rate_hz: float | None, options, sources: Sources) -> _Choice:
+def _choose(scenario: Scenario, controller: ControllerSpec, rate_hz: float | None, options,
+            sources: Sources) -> _Choice:
     where = str(scenario.source or "<scenario>")
     built, entry = None, None
     if controller is None or isinstance(controller, str):
         try:
             entry = registry.lookup(controller or scenario.controller.name)
         except UserError as exc:
-            raise UserError(f"{sources.controller}: {exc}" if controller else f"{where}: controller.name: {exc}") from None
+            raise UserError(f"{sources.controller}: {exc}" if controller
+                            else f"{where}: controller.name: {exc}") from None
     elif isinstance(controller, registry.ControllerEntry):
         entry = controller
     elif isinstance(controller, type) or not callable(getattr(controller, "update", None)):

@@ -2,8 +2,9 @@
 
 Time is an integer sample counter (``t = k * sample_dt``, never accumulated). At every sample the true state is
 read and checked; at every ``updates_every``-th sample the controller (which was given the whole reference at
-its own period before take-off) sees the state plus its precomputed noise, its wrench goes through the mixer, and the rotor thrusts are held (zero-order hold) while
-the plant advances ``physics_steps`` physics steps with the sample's wind. Everything is written into arrays
+its own period before take-off) sees the state plus its precomputed noise, its wrench goes through the mixer, and
+the rotor thrusts are held (zero-order hold) while the plant advances ``physics_steps`` physics steps with the
+sample's wind. Everything is written into arrays
 allocated before take-off; the reference, the noise and the wind were computed before take-off too.
 
 A flight that fails is a result: a crash, a divergence or a Ctrl-C ends the loop early and the Run holds every
@@ -205,7 +206,8 @@ def flight_loop(
     status, reason = Status.COMPLETED, ""
     rows = 0
     block_start = 0
-    next_event = min(progress_every if progress is not None else n + 1, block_samples if on_block is not None else n + 1)
+    next_event = min(progress_every if progress is not None else n + 1,
+                     block_samples if on_block is not None else n + 1)
     clock = time.perf_counter_ns
     counts_fallbacks = _counts_fallbacks(controller)
     update = controller.update if controller is not None else None
@@ -263,7 +265,8 @@ def flight_loop(
                 if as_thrusts:
                     command = _checked(command, j, name, True)
                     if not math.isfinite(command.sum()):
-                        status, reason = Status.DIVERGED, f"controller returned a non-finite command at t = {k * dt:.3f} s"
+                        status = Status.DIVERGED
+                        reason = f"controller returned a non-finite command at t = {k * dt:.3f} s"
                         break
                     np.clip(command, lo, hi, out=TH[k])
                     thrusts = TH[k]
@@ -275,7 +278,8 @@ def flight_loop(
                         thrusts = TH[k]
                     except (ValueError, TypeError):  # a non-finite wrench, or not a wrench at all
                         _checked(command, j, name, False)  # raises ControllerError for the wrong shape
-                        status, reason = Status.DIVERGED, f"controller returned a non-finite command at t = {k * dt:.3f} s"
+                        status = Status.DIVERGED
+                        reason = f"controller returned a non-finite command at t = {k * dt:.3f} s"
                         break
                     u = command
             else:
@@ -341,5 +345,6 @@ def _checked(command, j: int, name: str, as_thrusts: bool) -> np.ndarray:
         raise ControllerError(f"controller {name} returned an array of shape {value.shape} at update {j}; expected "
                               f"{what}, shape (4,)")
     if j == 0 and not np.all(np.isfinite(value)):
-        raise ControllerError(f"controller {name} returned a non-finite first command {value.tolist()}; expected {what}")
+        raise ControllerError(f"controller {name} returned a non-finite first command {value.tolist()}; "
+                              f"expected {what}")
     return value

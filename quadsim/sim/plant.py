@@ -140,7 +140,8 @@ class MujocoPlant:
         mujoco.mj_resetData(m, d)
         px, vx, py, vy, pz, vz, phi, phidot, theta, thetadot, psi, psidot = (float(v) for v in x0)
         d.qpos[self._qadr:self._qadr + 7] = (px, py, pz, *S.euler_to_quat(phi, theta, psi))
-        d.qvel[self._vadr:self._vadr + 6] = (vx, vy, vz, *S.euler_rates_to_body_rates(phi, theta, phidot, thetadot, psidot))
+        body_rates = S.euler_rates_to_body_rates(phi, theta, phidot, thetadot, psidot)
+        d.qvel[self._vadr:self._vadr + 6] = (vx, vy, vz, *body_rates)
         d.ctrl[:4] = thrusts
         if m.na:
             d.act[:4] = thrusts

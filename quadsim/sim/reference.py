@@ -26,8 +26,6 @@ import numpy as np
 from quadsim.vehicle import state as S
 from quadsim.vehicle.params import VehicleParams
 
-INTERPOLATIONS = ("linear", "smooth", "step", "spline")
-
 
 def cumulative_trapezoid(y: np.ndarray, dx: float) -> np.ndarray:
     """The running trapezoidal integral of samples y spaced dx apart, starting at 0 (as scipy's with initial=0,
@@ -124,7 +122,8 @@ class FigureEight:
         s[rise], ds[rise], dds[rise] = w * tr * (u**3 - u**4 / 2), w * (3 * u**2 - 2 * u**3), w * 6 * u * (1 - u) / tr
         s[cruise], ds[cruise] = w * (tr / 2 + t[cruise] - self.start - tr), w
         v = (self.end - t[fall]) / tr
-        s[fall], ds[fall], dds[fall] = total - w * tr * (v**3 - v**4 / 2), w * (3 * v**2 - 2 * v**3), -w * 6 * v * (1 - v) / tr
+        s[fall], ds[fall], dds[fall] = (total - w * tr * (v**3 - v**4 / 2), w * (3 * v**2 - 2 * v**3),
+                                        -w * 6 * v * (1 - v) / tr)
         s[t >= self.end] = total
         return s, ds, dds
 
@@ -133,7 +132,8 @@ class FigureEight:
         s, ds, dds = self._phase(t)
         ax, ay = self.size[0] / 2.0, self.size[1] / 2.0
         x = (ax * np.sin(s), ax * np.cos(s) * ds, ax * (-np.sin(s) * ds**2 + np.cos(s) * dds))
-        y = (ay * np.sin(2 * s), 2 * ay * np.cos(2 * s) * ds, ay * (-4 * np.sin(2 * s) * ds**2 + 2 * np.cos(2 * s) * dds))
+        y = (ay * np.sin(2 * s), 2 * ay * np.cos(2 * s) * ds,
+             ay * (-4 * np.sin(2 * s) * ds**2 + 2 * np.cos(2 * s) * dds))
         if self.rotation == 0.0:
             return x, y
         c, r = math.cos(self.rotation), math.sin(self.rotation)

@@ -180,7 +180,8 @@ def _compiled(path: str, version: tuple[int, int], lag: str | None) -> mujoco.Mj
             pos=[0.0, 0.0, floor_height(nominal)],
             rgba=[0.25, 0.3, 0.35, 1.0],
         )
-        spec.worldbody.add_light(pos=[0.0, 0.0, 5.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+        spec.worldbody.add_light(pos=[0.0, 0.0, 5.0], dir=[0.0, 0.0, -1.0],
+                                 type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     if lag is not None:
         for name in ROTOR_NAMES:
             act = spec.actuator(name)

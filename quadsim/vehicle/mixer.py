@@ -45,7 +45,7 @@ class Mixer:
     thrust_max: float
 
     @classmethod
-    def from_params(cls, params: VehicleParams) -> "Mixer":
+    def from_params(cls, params: VehicleParams) -> Mixer:
         return cls(params.arm, params.yaw_coeff, params.thrust_min, params.thrust_max)
 
     @property
@@ -159,6 +159,7 @@ class Mixer:
         return thrusts, saturated
 
 
-def wrench_of(f1: float, f2: float, f3: float, f4: float, arm: float, yaw_coeff: float) -> tuple[float, float, float, float]:
+def wrench_of(f1: float, f2: float, f3: float, f4: float, arm: float,
+              yaw_coeff: float) -> tuple[float, float, float, float]:
     """Scalar form of ``Mixer.wrench`` for hot loops: [T, tau_x, tau_y, tau_z] of rotor thrusts (N)."""
     return (f1 + f2 + f3 + f4, arm * (f2 - f4), arm * (f1 - f3), yaw_coeff * (-f1 + f2 - f3 + f4))

@@ -84,7 +84,7 @@ class VehicleParams:
         """Area swept by one rotor, m^2."""
         return math.pi * self.rotor_radius**2
 
-    def scaled(self, mass_scale: float = 1.0, inertia_scale: float = 1.0) -> "VehicleParams":
+    def scaled(self, mass_scale: float = 1.0, inertia_scale: float = 1.0) -> VehicleParams:
         """A copy with mass and inertia multiplied by the given factors (model mismatch)."""
         return dataclasses.replace(
             self,
@@ -93,7 +93,7 @@ class VehicleParams:
         )
 
     @classmethod
-    def from_model(cls, model: mujoco.MjModel) -> "VehicleParams":
+    def from_model(cls, model: mujoco.MjModel) -> VehicleParams:
         """Read the parameters from a compiled MuJoCo model (vehicle alone or in a scene)."""
         body = vehicle_body_id(model)
         if not np.allclose(model.body_ipos[body], 0.0, atol=1e-9):
