@@ -179,12 +179,14 @@ def _in_a_small_filesystem(tmp_path: Path, size: str, *args: str) -> tuple[subpr
                                                                             for a in args)])
     script = (f"mount -t tmpfs -o size={size} tmpfs '{disk}' || exit 99\n{command}\ncode=$?\n"
               f"echo '--- files'\nfind '{disk}' -type f -printf '%P\\n'\nexit $code\n")
-    proc = subprocess.run(["unshare", "-rm", "sh", "-c", script], capture_output=True, text=True, timeout=300,
-                          cwd=tmp_path)
-    if proc.returncode == 99 or "unshare: " in proc.stderr:
-        pytest.skip(f"cannot mount a tmpfs here: {proc.stderr.strip()}")
-    output, _, files = proc.stdout.partition("--- files\n")
-    return subprocess.CompletedProcess(proc.args, proc.returncode, output, proc.stderr), sorted(files.split())
+    proc = subprocess.Popen(["unshare", "-rm", "sh", "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, cwd=tmp_path, start_new_session=True)
+    stdout, stderr = proc.communicate(timeout=300)
+    if proc.returncode == 99 or "unshare: " in stderr:
+        pytest.skip(f"cannot mount a tmpfs here: {stderr.strip()}")
+    _assert_nothing_left(proc)  # a recording's writer that failed on the full disk once kept a run asleep for good
+    output, _, files = stdout.partition("--- files\n")
+    return subprocess.CompletedProcess(proc.args, proc.returncode, output, stderr), sorted(files.split())
 
 
 @pytest.mark.parametrize("size, kept", [("100k", ["run/metrics.json"]),
