@@ -28,9 +28,11 @@ from typing import Any
 from quadsim.scenario import Scenario, load_scenario
 from quadsim.sim.flight import ControllerSpec, prepare_flight
 from quadsim.sim.loop import fly as _fly
+from quadsim.sim.plant import COMPARED_PLANTS
 from quadsim.sim.run import Run
 
-PLANTS = ("linear", "nonlinear", "mujoco")
+PLANTS = COMPARED_PLANTS
+"""The plants ``compare`` flies by default."""
 
 
 def _scenario(scenario: str | Path | Scenario) -> Scenario:

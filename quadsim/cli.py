@@ -209,7 +209,7 @@ def _exit_code(runs) -> int:
     statuses = {r.status for r in runs}
     if Status.INTERRUPTED in statuses:
         return EXIT["interrupted"]
-    if statuses & {Status.CRASHED, Status.DIVERGED}:
+    if any(s.failed for s in statuses):
         return 3
     return 0
 
@@ -235,11 +235,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from quadsim.outputs.report import compare_table
     from quadsim.scenario import load_scenario
     from quadsim.sim.flight import COMPARE_COMMAND_LINE, scene
-    from quadsim.sim.plant import PLANT_KINDS
+    from quadsim.sim.plant import COMPARED_PLANTS, PLANT_KINDS
+    from quadsim.sim.status import Status
 
     scenario = load_scenario(args.scenario)
     controllers = _names(args.controllers, "controllers") or registry.names()
-    plants = _names(args.plants, "plants") or ["linear", "nonlinear", "mujoco"]
+    plants = _names(args.plants, "plants") or list(COMPARED_PLANTS)
     for p in plants:
         if p not in PLANT_KINDS:
             raise UserError(f"--plants: unknown plant {p!r} (expected {', '.join(PLANT_KINDS)})")
@@ -291,7 +292,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print(f"\nwrote {', '.join(str(p) for p in written)}")
     code = EXIT["interrupted"] if len(runs) < len(specs) else _exit_code(runs)  # only a stop leaves flights unflown
     if code == EXIT["interrupted"]:
-        complete = sum(1 for r in runs if r.status.value != "interrupted")
+        complete = sum(1 for r in runs if r.status is not Status.INTERRUPTED)
         print(f"quadsim: interrupted: {complete} of {len(specs)} flights complete, {len(runs) - complete} cut short "
               f"(in compare.json as interrupted)", file=sys.stderr)
     return code
@@ -446,8 +447,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", help="scenario file or shipped scenario name (see 'quadsim scenarios')")
     run.add_argument("--controller", help="controller name, alias or import path module:factory (default: the "
                      "scenario's; see 'quadsim controllers')")
-    run.add_argument("--plant", choices=("mujoco", "nonlinear", "linear"), help="mujoco, nonlinear or linear "
-                     "(default: the scenario's)")
+    run.add_argument("--plant", help="mujoco, nonlinear or linear (default: the scenario's)")
     run.add_argument("--viewer", action="store_true", help="watch live in MuJoCo's viewer (needs a display)")
     run.set_defaults(func=cmd_run)
 

@@ -126,7 +126,7 @@ class QuadsimEnv(gymnasium.Env):
         if done:
             run = self.sim.result()
             info.update(status=str(run.status), run=run)
-            terminated = run.status.value in ("crashed", "diverged")
+            terminated = run.status.failed
             truncated = not terminated
         if not math.isfinite(reward):
             reward, terminated, truncated = -1e6, True, False

@@ -37,6 +37,11 @@ ForceVector = Annotated[list[Force], Field(min_length=3, max_length=3)]
 NoiseStd = Annotated[float, Field(ge=0.0, le=1.0e3)]
 
 
+PlantKind = Literal["mujoco", "nonlinear", "linear"]
+"""The plants a flight can fly on (``quadsim.sim.plant``): MuJoCo's rigid body, the thesis's nonlinear ODE, the
+linear hover model. The one list of them: ``quadsim.sim.plant.PLANT_KINDS`` is read from it."""
+
+
 class VehicleSpec(BaseModel):
     """``[vehicle]``: which MJCF to fly."""
 
@@ -49,7 +54,7 @@ class PlantSpec(BaseModel):
     """``[plant]``: the simulated vehicle and how it differs from the design model."""
 
     model_config = _STRICT
-    kind: Literal["mujoco", "nonlinear", "linear"] = "mujoco"
+    kind: PlantKind = "mujoco"
     mass_scale: Scale = 1.0
     inertia_scale: Scale = 1.0
     thrust_scale: Scale = 1.0

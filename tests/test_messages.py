@@ -67,8 +67,8 @@ def test_a_rate_from_the_scenario_file_names_the_file_and_key(tmp_path):
 
 
 def test_a_bad_choice_of_plant_is_one_line_with_the_choices():
-    text = refusal(quadsim("run", "hover", "--plant", "foo"), "argument --plant: invalid choice: 'foo'")
-    assert "'mujoco', 'nonlinear', 'linear'" in text and "usage:" not in text
+    text = refusal(quadsim("run", "hover", "--plant", "mujocoo"), "--plant: unknown plant 'mujocoo'")
+    assert "(expected mujoco, nonlinear, linear) (did you mean 'mujoco'?)" in text and "usage:" not in text
 
 
 def test_compare_names_its_own_flags(tmp_path):

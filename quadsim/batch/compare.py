@@ -10,6 +10,7 @@ from quadsim.scenario import Scenario
 from quadsim.sim.flight import Sources, prepare_flight, validate_flight
 from quadsim.sim.loop import BlockSink, fly
 from quadsim.sim.run import Run
+from quadsim.sim.status import Status
 
 
 def comparison(scenario: Scenario, controllers: Sequence[Any], plants: Sequence[str], rate_hz: float | None = None,
@@ -57,7 +58,7 @@ def compare(
             runs.append(run)
             if on_run is not None:
                 on_run(run)
-            if run.status.value == "interrupted":
+            if run.status is Status.INTERRUPTED:
                 break
     except KeyboardInterrupt:  # between flights: the runs flown so far are the result
         pass

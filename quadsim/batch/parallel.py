@@ -32,6 +32,7 @@ from typing import Any
 
 from quadsim.interrupts import STOP_SIGNALS, held, ignored_by_children
 from quadsim.scenario import Scenario
+from quadsim.sim.status import Status
 
 
 @dataclass(frozen=True)
@@ -250,8 +251,7 @@ def _start_server(context) -> None:
 
 
 def _interrupted(result: Any) -> bool:
-    status = getattr(result, "status", None)
-    return getattr(status, "value", status) == "interrupted"
+    return getattr(result, "status", None) == Status.INTERRUPTED
 
 
 def _run_dask(items, work, address: str, on_result, order: list[int]) -> list[Any]:

@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from quadsim.errors import UserError
 from quadsim.resources import scenarios_dir
-from quadsim.scenario import Scenario, load_scenario, resolve_scenario
+from quadsim.scenario import PlantKind, Scenario, load_scenario, resolve_scenario
 from quadsim.validation import MAX_NAME_LENGTH, describe_error, did_you_mean, read_toml, resolve_named_file
 
 VARIABLE = {
@@ -105,7 +105,7 @@ class SweepSpec(BaseModel):
     scenario: str
     """a shipped scenario's name, or a path relative to the sweep file"""
     controllers: Annotated[list[str], Field(min_length=1)]
-    plant: Literal["mujoco", "nonlinear", "linear"] | None = None
+    plant: PlantKind | None = None
     samples: Annotated[int, Field(ge=1, le=100000)] = 1
     """random draws (per grid point, when there is a grid)"""
     seed: Annotated[int, Field(ge=0)] = 0

@@ -43,7 +43,6 @@ ROTOR_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
 LIMIT = "dimgray"
 NEAR_LIMIT = 0.2
 """Fraction of the rotors' range: thrusts that come this close to a limit are drawn on the whole range."""
-FAILED = ("crashed", "diverged")
 
 
 def _canvas(rows: int, cols: int, right_in: float = 0.25, wspace: float = 0.22, hspace: float = 0.42,
@@ -82,7 +81,7 @@ def error_scale(axis: str, largest: float) -> tuple[float, str]:
 
 
 def _failed(run: Run) -> bool:
-    return str(run.status) in FAILED
+    return run.status.failed
 
 
 def _mark_end(ax, run: Run, label: bool) -> None:

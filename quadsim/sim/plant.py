@@ -15,12 +15,13 @@ from __future__ import annotations
 import math
 import struct
 from pathlib import Path
-from typing import Protocol
+from typing import Protocol, get_args
 
 import mujoco
 import numpy as np
 
 from quadsim.errors import PlantFault
+from quadsim.scenario import PlantKind
 from quadsim.sim.airframe import Airframe
 from quadsim.sim.status import Status
 from quadsim.sim.world import Mismatch, build_world, floor_height, geom_bottom
@@ -30,7 +31,10 @@ from quadsim.vehicle.linear import hover_model, zoh_matrices
 from quadsim.vehicle.mixer import Mixer, wrench_of
 from quadsim.vehicle.params import VehicleParams, rotor_actuator_ids, vehicle_body_id
 
-PLANT_KINDS = ("mujoco", "nonlinear", "linear")
+PLANT_KINDS: tuple[str, ...] = get_args(PlantKind)
+"""Every plant kind, the default first."""
+COMPARED_PLANTS = ("linear", "nonlinear", "mujoco")
+"""The plants a comparison flies by default, in the order of the model's fidelity (the thesis's progression)."""
 
 CRASH_SPEED = 2.0
 """m/s: touching the ground while descending faster than this is a crash (and any touch by a non-landing geom)."""

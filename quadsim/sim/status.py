@@ -16,3 +16,8 @@ class Status(str, Enum):
     def __str__(self) -> str:
         return self.value
 
+    @property
+    def failed(self) -> bool:
+        """A crash or a divergence: the flight did not do what it was asked (an interruption is not a failure)."""
+        return self in (Status.CRASHED, Status.DIVERGED)
+
