@@ -358,7 +358,9 @@ def speed_long_flight() -> str:
 # ------------------------------------------------------------------------------------------------- testing
 def mutation_counts() -> str:
     """The mutation tool's counts per group (``tools/mutation.py``; it runs for about an hour). With
-    ``QUADSIM_MUTATION_REUSE=1`` the last run in the tool's work folder is reported instead of run again."""
+    ``QUADSIM_MUTATION_REUSE=1`` the last run in the tool's work folder (``QUADSIM_MUTATION_WORK``, default
+    ``/tmp/quadsim-mutation``) is reported instead of run again; ``QUADSIM_MUTATION_GROUPS=mpc,interrupts``
+    measures those groups only and keeps the other rows of the table as last generated (their groups' own run)."""
     import os
     from collections import Counter
 
@@ -367,10 +369,17 @@ def mutation_counts() -> str:
         import mutation as M
     finally:
         sys.path.remove(str(ROOT / "tools"))
-    work = Path("/tmp/quadsim-mutation")
+    work = Path(os.environ.get("QUADSIM_MUTATION_WORK", "/tmp/quadsim-mutation"))
+    only = [g for g in os.environ.get("QUADSIM_MUTATION_GROUPS", "").split(",") if g]
+    kept = _generated_rows("docs/testing.md", "mutation-counts") if only else {}
     marked = M.equivalent()
     rows = []
     for group in M.GROUPS:
+        if only and group.name not in only:
+            if group.name not in kept:
+                raise RuntimeError(f"mutation group {group.name}: no row of an earlier run to keep; measure it")
+            rows.append(kept[group.name])
+            continue
         target = work / group.name
         if os.environ.get("QUADSIM_MUTATION_REUSE") != "1" or not (target / "mutants").is_dir():
             target = M.prepare(work, group)
@@ -384,3 +393,16 @@ def mutation_counts() -> str:
     return markdown_table(["group", "modules", "mutants", "killed", "survived", "equivalent", "no tests", "timeout"],
                           rows, "llrrrrrr")
 
+
+
+def _generated_rows(file: str, name: str) -> dict[str, list[str]]:
+    """The table rows of a generated block as it stands in ``file``, by their first cell."""
+    text = (ROOT / file).read_text()
+    start = text.index(f"<!-- generated: {name} ")
+    block = text[start:text.index(f"<!-- end generated: {name} -->")]
+    rows = {}
+    for line in block.splitlines()[3:]:  # the marker, the head and the rule
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            rows[cells[0]] = cells
+    return rows
