@@ -72,3 +72,31 @@ def test_nothing_is_held_without_a_signal():
         with held() as section:
             pass
     assert section.caught == [] and stops.received == []
+
+
+def test_the_interruption_says_its_signal():
+    with StopSignals(), pytest.raises(Interrupted, match="^SIGTERM$"):
+        signal.raise_signal(signal.SIGTERM)
+
+
+def test_outside_the_main_thread_nothing_is_installed_and_nothing_fails():
+    """Only the main thread may handle signals: there, StopSignals and held do nothing (the same object, used in the
+    main thread first, included)."""
+    import threading
+
+    stops = StopSignals()
+    with stops:
+        pass
+    errors, seen = [], []
+
+    def elsewhere():
+        try:
+            with stops, held() as section:
+                seen.append((signal.getsignal(signal.SIGTERM), section.caught))
+        except Exception as exc:  # reported to the main thread below
+            errors.append(exc)
+
+    thread = threading.Thread(target=elsewhere)
+    thread.start()
+    thread.join()
+    assert errors == [] and seen == [(signal.SIG_DFL, [])]

@@ -19,6 +19,8 @@ from quadsim.controllers.base import DesignContext, ReferenceSamples
 from quadsim.controllers.mpc import ConstrainedMPC, MPCOptions
 from quadsim.controllers.mpc_qp import INF
 from quadsim.scenario import load_scenario
+from quadsim.sim.flight import prepare_flight
+from quadsim.sim.loop import fly
 from quadsim.sim.status import Status
 from quadsim.vehicle import state as S
 
@@ -228,3 +230,17 @@ def test_a_budget_that_the_solves_meet_changes_nothing(params):
     b = flown(sc, controller="mpc", plant="nonlinear", options={"time_budget": 10.0})
     assert b.controller_stats["mpc_fallbacks"] == 0
     assert np.array_equal(a.thrust, b.thrust)
+
+
+def test_without_offset_free_a_heavier_vehicle_keeps_its_offset():
+    """``offset_free = false``: the disturbance states are pinned at zero (no force or torque is estimated) and
+    the reference is not shifted, so the mismatch scenario's heavier vehicle and steady wind leave a steady error,
+    as every design without integral action does; offset-free, the same flight ends within 2 cm."""
+    flight = prepare_flight(load_scenario("mismatch"), controller="mpc", plant="nonlinear",
+                            options={"offset_free": False})
+    plain = fly(flight)
+    free = flown("mismatch", controller="mpc", plant="nonlinear")
+    assert np.abs(flight.controller.disturbance).max() < 0.02  # N, N m: pinned, against 0.5 N of wind alone
+    assert plain.status is free.status is Status.COMPLETED
+    final = [np.linalg.norm(r.x[-1, S.POSITION] - r.x_ref[-1, S.POSITION]) for r in (plain, free)]
+    assert final[0] > 0.05 and final[1] < 0.02
