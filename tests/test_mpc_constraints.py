@@ -244,3 +244,19 @@ def test_without_offset_free_a_heavier_vehicle_keeps_its_offset():
     assert plain.status is free.status is Status.COMPLETED
     final = [np.linalg.norm(r.x[-1, S.POSITION] - r.x_ref[-1, S.POSITION]) for r in (plain, free)]
     assert final[0] > 0.05 and final[1] < 0.02
+
+
+@pytest.mark.parametrize("explicit", [True, False], ids=["explicit-step", "solver"])
+def test_each_update_times_its_five_pieces_when_asked(params, explicit):
+    """``timings`` (what benchmarks/mpc_solvers.py reads): every update appends the nanoseconds of its estimator,
+    its QP vectors (or the explicit step), its solve, its mapping to thrusts and its prediction, on the explicit
+    step's path and on the solver's."""
+    c = designed(params, explicit_unconstrained=explicit)
+    x0 = _reset(c, params)
+    c.timings = []
+    y = x0.copy()
+    y[S.X] -= 0.1
+    for j in range(3):
+        c.update(j, j * 0.01, y)
+    assert len(c.timings) == 3
+    assert all(t.shape == (5,) and t.dtype.kind == "i" and (t >= 0).all() for t in c.timings)
