@@ -8,6 +8,7 @@ and pulls in neither MuJoCo nor rerun, matplotlib or Dask.
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
 
 __version__ = "0.2.0"
 
@@ -26,16 +27,35 @@ _EXPORTS = {
     "UserError": "quadsim.errors",
     "ControllerError": "quadsim.errors",
 }
-__all__ = sorted(_EXPORTS) + ["__version__"]
+_MODULES = {"state": "quadsim.vehicle.state"}
+"""Public modules under a short name: ``quadsim.state`` holds the state's indices (``quadsim.state.Z``, ...)."""
+
+__all__ = [
+    "Comparison", "Controller", "ControllerError", "DesignContext", "ReferenceSamples", "Run", "Scenario", "Simulator",
+    "Status", "UserError", "__version__", "compare", "fly", "load_scenario", "state",
+]
+
+if TYPE_CHECKING:  # what the lazy attributes below hand out, for type checkers and IDEs
+    from quadsim.api import Comparison, compare, fly
+    from quadsim.controllers.base import Controller, DesignContext, ReferenceSamples
+    from quadsim.errors import ControllerError, UserError
+    from quadsim.scenario import Scenario, load_scenario
+    from quadsim.sim.run import Run
+    from quadsim.sim.simulator import Simulator
+    from quadsim.sim.status import Status
+    from quadsim.vehicle import state
 
 
 def __getattr__(name: str):
     if name in _EXPORTS:
         value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'quadsim' has no attribute {name!r}")
+    elif name in _MODULES:
+        value = importlib.import_module(_MODULES[name])
+    else:
+        raise AttributeError(f"module 'quadsim' has no attribute {name!r}")
+    globals()[name] = value
+    return value
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+    return sorted(set(globals()) | set(_EXPORTS) | set(_MODULES))

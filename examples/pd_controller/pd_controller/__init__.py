@@ -6,6 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import quadsim
+from quadsim import state as S
 
 
 @dataclass
@@ -28,19 +29,19 @@ class PDController(quadsim.Controller):
     def __init__(self, ctx: quadsim.DesignContext):
         self.o, self.p = ctx.options, ctx.params
         self.regulated = np.ones(3)
-        self.regulated[[i for i, s in enumerate((0, 2, 4)) if s in ctx.free]] = 0.0  # free axes: no position error
+        self.regulated[[i for i, s in enumerate(S.POSITION) if s in ctx.free]] = 0.0  # free axes: no position error
 
     def update(self, j, t, y):
         o, p, r = self.o, self.p, self.reference.x[j]
-        e = self.regulated * (r[[0, 2, 4]] - y[[0, 2, 4]])
-        a = o.kp * e + o.kd * (r[[1, 3, 5]] - y[[1, 3, 5]])            # world-frame acceleration, m/s^2
-        c, s = math.cos(y[10]), math.sin(y[10])
+        e = self.regulated * (r[S.POSITION] - y[S.POSITION])
+        a = o.kp * e + o.kd * (r[S.VELOCITY] - y[S.VELOCITY])          # world-frame acceleration, m/s^2
+        c, s = math.cos(y[S.PSI]), math.sin(y[S.PSI])
         ax, ay = c * a[0] + s * a[1], -s * a[0] + c * a[1]              # in the heading frame
-        theta = float(np.clip(r[8] + ax / p.gravity, -o.max_tilt, o.max_tilt))
-        phi = float(np.clip(r[6] - ay / p.gravity, -o.max_tilt, o.max_tilt))
-        thrust = p.mass * (p.gravity + a[2]) / (math.cos(y[6]) * math.cos(y[8]))
-        yaw = (r[10] - y[10] + math.pi) % (2 * math.pi) - math.pi
+        theta = float(np.clip(r[S.THETA] + ax / p.gravity, -o.max_tilt, o.max_tilt))
+        phi = float(np.clip(r[S.PHI] - ay / p.gravity, -o.max_tilt, o.max_tilt))
+        thrust = p.mass * (p.gravity + a[2]) / (math.cos(y[S.PHI]) * math.cos(y[S.THETA]))
+        yaw = (r[S.PSI] - y[S.PSI] + math.pi) % (2 * math.pi) - math.pi
         Jx, Jy, Jz = p.inertia
-        return [thrust, Jx * (o.kp_attitude * (phi - y[6]) - o.kd_attitude * y[7]),
-                Jy * (o.kp_attitude * (theta - y[8]) - o.kd_attitude * y[9]),
-                Jz * (0.3 * o.kp_attitude * yaw - 0.5 * o.kd_attitude * y[11])]
+        return [thrust, Jx * (o.kp_attitude * (phi - y[S.PHI]) - o.kd_attitude * y[S.PHIDOT]),
+                Jy * (o.kp_attitude * (theta - y[S.THETA]) - o.kd_attitude * y[S.THETADOT]),
+                Jz * (0.3 * o.kp_attitude * yaw - 0.5 * o.kd_attitude * y[S.PSIDOT])]
