@@ -151,20 +151,53 @@ def test_a_flown_manoeuvre_keeps_its_rates_within_the_limit():
     assert np.abs(limited.x[settled, S.X] - 1.0).max() < 1e-4
 
 
-def _reset(c: ConstrainedMPC, params, n: int = 200) -> np.ndarray:
-    X, U = hover_window(params, n + HORIZON)
-    x0 = X[0].copy()
-    c.reset(x0, ReferenceSamples(X, U))
-    return x0
+def climbing(params, n: int) -> ReferenceSamples:
+    """A reference climbing at 0.5 m/s from 1 m while drifting in x (no two rows alike): n rows at 100 Hz."""
+    t = np.arange(n) * 0.01
+    X = np.zeros((n, S.NX))
+    X[:, S.Z], X[:, S.ZDOT] = 1.0 + 0.5 * t, 0.5
+    X[:, S.X], X[:, S.XDOT] = 0.2 * t, 0.2
+    U = np.tile([params.hover_thrust, 0.0, 0.0, 0.0], (n, 1))
+    U[:, 0] += 0.01 * np.arange(n)  # a feed-forward that changes at every row
+    return ReferenceSamples(X, U)
 
 
-def test_a_failing_solver_flies_the_last_plan_then_the_dlqr_law(params):
+def _reset(c: ConstrainedMPC, params, n: int = 200) -> ReferenceSamples:
+    reference = climbing(params, n + HORIZON)
+    c.reset(reference.x[0].copy(), reference)
+    return reference
+
+
+def _recording_estimates(c: ConstrainedMPC) -> list[np.ndarray]:
+    """The filter's corrected estimate at each update, as ``update`` uses it (a test double around the filter)."""
+    estimates = []
+    correct = c.kf.correct
+
+    def recording(measured):
+        estimates.append(correct(measured).copy())
+        return estimates[-1]
+
+    c.kf.correct = recording
+    return estimates
+
+
+def dlqr_law(c: ConstrainedMPC, est: np.ndarray, reference: ReferenceSamples, j: int) -> np.ndarray:
+    """The fallback law, from python-control's DLQR gain on the MPC's model and weights, at a heading of 0 (the
+    law frame and the world agree there): the wrench reference plus the disturbance's steady shift, minus the gain
+    times the error to the shifted reference."""
+    p = c.problem
+    K, _, _ = control.dlqr(p.A, p.B, p.Q, p.R)
+    shift = c._shift @ est[S.NX:]
+    return reference.u[j] + shift[S.NX:] - K @ (est[:S.NX] - reference.x[j] - shift[:S.NX])
+
+
+@pytest.mark.parametrize("heading_frame", [True, False], ids=["heading-frame", "world-frame"])
+def test_a_failing_solver_flies_the_last_plan_then_the_dlqr_law(params, heading_frame):
     """The solver fails from update 5 on: updates 5 .. 5 + N - 2 fly the last plan's next moves (its thrusts,
-    through the mixer), the rest the DLQR law on the estimate (python-control's gain), each counted."""
-    c = designed(params, explicit_unconstrained=False)
-    x0 = _reset(c, params)
-    y = x0.copy()
-    y[S.X] -= 0.3  # an error to correct, so that the plan is not hover
+    through the mixer), the rest the DLQR law on the estimate (python-control's gain), each counted; in the
+    heading-aligned law frame and in the thesis's world frame."""
+    c = designed(params, explicit_unconstrained=False, heading_frame=heading_frame)
+    reference = _reset(c, params)
     real = c.solve
     plans = []
 
@@ -176,51 +209,70 @@ def test_a_failing_solver_flies_the_last_plan_then_the_dlqr_law(params):
         return z
 
     c.solve = solve
-    estimates = []
-    correct = c.kf.correct
-
-    def recording(measured):
-        estimates.append(correct(measured).copy())
-        return estimates[-1]
-
-    c.kf.correct = recording
-    commands = [c.update(j, j * 0.01, y) for j in range(5 + HORIZON + 3)]
+    estimates = _recording_estimates(c)
+    commands = []
+    for j in range(5 + HORIZON + 3):
+        y = reference.x[j].copy()
+        y[S.X] -= 0.3  # an error to correct, so that the plan is not the reference's
+        commands.append(c.update(j, j * 0.01, y))
     last = plans[-1]
     for age in range(1, HORIZON):
         assert commands[4 + age] == pytest.approx(c.problem.M @ last[age], abs=1e-12), age
-    p = c.problem
-    K, _, _ = control.dlqr(p.A, p.B, p.Q, p.R)
-    X, U = hover_window(params)
     for j in range(4 + HORIZON, len(commands)):
-        est = estimates[j]
-        shift = c._shift @ est[S.NX:]
-        law = U[0] + shift[S.NX:] - K @ (est[:S.NX] - X[0] - shift[:S.NX])
-        assert commands[j] == pytest.approx(law, rel=1e-9, abs=1e-12), j
+        assert commands[j] == pytest.approx(dlqr_law(c, estimates[j], reference, j), rel=1e-9, abs=1e-12), j
     stats = c.stats()
     assert stats["mpc_fallbacks"] == len(commands) - 5
     assert stats["mpc_lqr_fallbacks"] == len(commands) - 5 - (HORIZON - 1)
+
+
+def test_a_failure_after_the_explicit_step_flies_the_explicit_plan(params):
+    """The explicit step (no constraint binding) made the last plan; then a large error makes a constraint bind,
+    the solver is called and fails: the next command is that plan's next move, un-normalised from the explicit
+    step's own scaling."""
+    c = designed(params)
+    reference = _reset(c, params)
+    c.solve = lambda q, lower, upper: None
+    for j in range(3):
+        c.update(j, j * 0.01, reference.x[j])
+    assert c.stats()["mpc_fallbacks"] == 0  # the explicit step, every time
+    for j in range(3, 30):  # 2 m off: as the estimate follows, a constraint binds and the solver is called
+        planned = c._explicit.thrusts(c._plan)
+        y = reference.x[j].copy()
+        y[S.X] -= 2.0
+        command = c.update(j, j * 0.01, y)
+        if c.stats()["mpc_fallbacks"]:
+            break
+    assert c.stats()["mpc_fallbacks"] == 1
+    assert command == pytest.approx(c.problem.M @ planned[1], abs=1e-12)
 
 
 def test_a_budget_that_every_solve_misses_flies_the_dlqr_law(params):
     """``time_budget`` far below any solve: no plan is ever on time, so every update is the DLQR fallback (the
     explicit step too is late), counted as both kinds of fallback."""
     c = designed(params, time_budget=1e-12)
-    x0 = _reset(c, params)
-    y = x0.copy()
-    y[S.Z] -= 0.2
-    estimates = []
-    correct = c.kf.correct
-    c.kf.correct = lambda measured: estimates.append(correct(measured).copy()) or estimates[-1]
-    p = c.problem
-    K, _, _ = control.dlqr(p.A, p.B, p.Q, p.R)
-    X, U = hover_window(params)
+    reference = _reset(c, params)
+    estimates = _recording_estimates(c)
     for j in range(10):
+        y = reference.x[j].copy()
+        y[S.Z] -= 0.2
         command = c.update(j, j * 0.01, y)
-        est = estimates[j]
-        shift = c._shift @ est[S.NX:]
-        assert command == pytest.approx(U[0] + shift[S.NX:] - K @ (est[:S.NX] - X[0] - shift[:S.NX]), rel=1e-9)
+        assert command == pytest.approx(dlqr_law(c, estimates[j], reference, j), rel=1e-9)
     assert c.stats() == {"mpc_fallbacks": 10.0, "mpc_lqr_fallbacks": 10.0}
-    assert command[0] > params.hover_thrust  # 0.2 m low: it climbs
+    assert command[0] > reference.u[9][0]  # 0.2 m low: it climbs harder than the reference's feed-forward
+
+
+def test_the_reference_heading_flies_the_direct_plan(params):
+    """``heading = "reference"`` takes the direct path (the plan from the rotated state and reference window, not
+    the fold): on figure8_fast at heading 0, where the two headings differ by the yaw error alone, it flies the
+    measured heading's flight to a tenth of a millimetre, and at a heading of 1 rad it flies it too."""
+    sc = load_scenario("figure8_fast").with_overrides(duration=4.0)
+    measured = flown(sc, controller="mpc", plant="nonlinear")
+    direct = flown(sc, controller="mpc", plant="nonlinear", options={"heading": "reference"})
+    assert np.abs(direct.x[:, S.POSITION] - measured.x[:, S.POSITION]).max() < 1e-4
+    turned = flown(sc.rotated(1.0), controller="mpc", plant="nonlinear", options={"heading": "reference"})
+    assert turned.status is Status.COMPLETED
+    error = turned.x[:, S.POSITION] - turned.x_ref[:, S.POSITION]
+    assert np.sqrt((error**2).sum(axis=1).mean()) < 0.02
 
 
 def test_a_budget_that_the_solves_meet_changes_nothing(params):
@@ -252,9 +304,9 @@ def test_each_update_times_its_five_pieces_when_asked(params, explicit):
     its QP vectors (or the explicit step), its solve, its mapping to thrusts and its prediction, on the explicit
     step's path and on the solver's."""
     c = designed(params, explicit_unconstrained=explicit)
-    x0 = _reset(c, params)
+    reference = _reset(c, params)
     c.timings = []
-    y = x0.copy()
+    y = reference.x[0].copy()
     y[S.X] -= 0.1
     for j in range(3):
         c.update(j, j * 0.01, y)
