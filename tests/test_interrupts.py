@@ -91,6 +91,8 @@ def test_outside_the_main_thread_nothing_is_installed_and_nothing_fails():
 
     def elsewhere():
         try:
+            with StopSignals():  # a fresh one, never entered in the main thread
+                pass
             with stops, held() as section:
                 seen.append((signal.getsignal(signal.SIGTERM), section.caught))
         except Exception as exc:  # reported to the main thread below
