@@ -22,15 +22,21 @@ import numpy as np
 from quadsim.controllers.base import Controller
 from quadsim.errors import ControllerError, PlantFault
 from quadsim.interrupts import held
+from quadsim.sim.endings import (
+    COMPLETED,
+    RUNAWAY,
+    RUNAWAY_CHECK_EVERY,
+    Ending,
+    diverged,
+    interrupted,
+    non_finite_command,
+    plant_fault,
+    tipped_over,
+)
 from quadsim.sim.flight import Flight
 from quadsim.sim.run import Run
 from quadsim.sim.status import Status
 from quadsim.vehicle import state as S
-
-RUNAWAY = 1.0e4
-"""A state of norm beyond this (m, m/s, rad, rad/s) means the flight diverged."""
-RUNAWAY_CHECK_EVERY = 50
-"""Samples between runaway checks; a non-finite state is caught at every sample (through the tilt test)."""
 
 Progress = Callable[[int, int], None]
 BlockSink = Callable[[Run, int], None]
@@ -170,23 +176,23 @@ def flight_loop(
     controller (``fly``) asks it for every command itself and never yields. A flight without one
     (``quadsim.Simulator``) yields a ``Request`` at every control update and is sent a ``Command``; a
     KeyboardInterrupt or ``StopFlight`` thrown in ends the flight as interrupted. Arguments as ``fly_unlimited``.
+
+    Each sample, in order: read the state (and check it, ``quadsim.sim.endings``); tell the plant of a change of
+    wind or air; at a control update, measure, ask for a command and actuate it (``_Actuators``), else hold the
+    thrusts; record; advance the physics; report (``_Events``).
     """
     n, every, steps = flight.n_samples, flight.updates_every, flight.physics_steps
-    plant, controller, mixer = flight.plant, flight.controller, flight.mixer
-    read_into, advance, allocate = plant.read_into, plant.advance, mixer.allocate_into
-    lo, hi = mixer.thrust_min, mixer.thrust_max
+    plant, controller = flight.plant, flight.controller
+    read_into, advance = plant.read_into, plant.advance
     has_noise = bool(np.any(flight.noise))
-    progress_every = progress_every or max(1, n // 100)
     b = _Buffers(flight, measurement_is_state=not has_noise)
-    X, Y, U, TH = b.x, b.y, b.u, b.thrust
+    X, Y, U = b.x, b.y, b.u
     seen = Y.view()  # what the controller is handed: the recorded measurement, read-only (the state, if noiseless)
     seen.flags.writeable = False
-    X_bytes = memoryview(X).cast("B")  # the plant packs each sample's state straight into X, the mixer its thrusts
-    TH_bytes = memoryview(TH).cast("B")  # straight into TH
-    row_bytes, thrust_bytes = X.itemsize * S.NX, TH.itemsize * 4
-    # rows at which the wind (and the air) change: the plant is told only then
+    X_bytes = memoryview(X).cast("B")  # the plant packs each sample's state straight into X
+    row_bytes = X.itemsize * S.NX
     wind, air, noise, dt = flight.wind, flight.air, flight.noise, flight.sample_dt
-    wind_changes = _changes(wind)
+    wind_changes = _changes(wind)  # rows at which the wind (and the air) change: the plant is told only then
     air_changes = _changes(air) if air is not None else set()
 
     hover = np.full(4, flight.params.hover_rotor_thrust)
@@ -199,127 +205,186 @@ def flight_loop(
         if air is not None:
             plant.set_air(air[0])
     observe = b.observe if b.rotor_speed is not None else None
-    y = flight.x0.copy()
-    thrusts = hover.copy()
-    u = np.array([flight.params.hover_thrust, 0.0, 0.0, 0.0])
-    limit2 = RUNAWAY**2
-    status, reason = Status.COMPLETED, ""
-    rows = 0
-    block_start = 0
-    next_event = min(progress_every if progress is not None else n + 1,
-                     block_samples if on_block is not None else n + 1)
-    clock = time.perf_counter_ns
-    counts_fallbacks = _counts_fallbacks(controller)
-    update = controller.update if controller is not None else None
-    controller_thrusts = getattr(controller, "command", "wrench") == "thrusts"
-    builtin = flight.controller_source == "built-in"
+    act = _Actuators(flight, b, hover)
+    events = _Events(flight, b, progress, progress_every, on_block, block_samples)
     name = flight.controller_name or "the caller"
-    start = time.perf_counter()
+    ask = _asker(controller, name, flight.controller_source == "built-in")
+    counts_fallbacks = _counts_fallbacks(controller)
+    as_thrusts = getattr(controller, "command", "wrench") == "thrusts"
+    y = flight.x0.copy()
+    limit2 = RUNAWAY**2
+    ending, rows = COMPLETED, 0
+    clock = time.perf_counter_ns
+    events.start = time.perf_counter()
     try:
         for k in range(n):
             up = read_into(X_bytes, k * row_bytes)
             x = X[k]
-            if not up > 0.0 or (k % RUNAWAY_CHECK_EVERY == 0 and not x.dot(x) < limit2):
-                if not (math.isfinite(up) and x.dot(x) < limit2):  # NaN, infinity, or runaway
-                    status, reason = Status.DIVERGED, f"state left the finite range at t = {k * dt:.3f} s"
-                    break
-                if not up > 0.0:  # body z at or below the horizon: keep this last sample, as it was held
-                    U[k], TH[k] = u, thrusts
+            if not up > 0.0 or (k % RUNAWAY_CHECK_EVERY == 0 and not x.dot(x) < limit2):  # the cheap gate
+                ending = diverged(up, x, k * dt) or tipped_over(up, k * dt)
+                if ending.status is Status.CRASHED:  # keep this last sample, as it was held
+                    U[k] = act.u
+                    act.hold(k)
                     if has_noise:
                         Y[k] = y
                     if E is not None:
                         E[k] = controller.estimate
                     rows = k + 1
-                    status, reason = Status.CRASHED, f"tilted past 90 degrees at t = {k * dt:.3f} s"
-                    break
+                break
             if k in wind_changes:
                 plant.set_wind(wind[k])
             if k in air_changes:
                 plant.set_air(air[k])
-            if k % every == 0:
+            if k % every == 0:  # a control update: measure, ask, actuate
                 j = k // every
                 if has_noise:
                     np.add(x, noise[j], out=Y[k])
                 y = seen[k]
-                if controller is not None:
-                    asked = clock()
-                    try:
-                        command = update(j, k * dt, y)
-                    except KeyboardInterrupt:
-                        raise
-                    except Exception as exc:
-                        if builtin:
-                            raise  # a bug of ours: its traceback is what is needed
-                        raise ControllerError(f"controller {name} raised {type(exc).__name__} at update {j} "
-                                              f"(t = {k * dt:.3f} s): {exc}") from exc
+                asked = clock()
+                if ask is not None:
+                    command = ask(j, k * dt, y)
                     b.solve[j] = (clock() - asked) * 1e-9
-                    as_thrusts = controller_thrusts
                 else:  # the caller's command; its time is the wait between asking and the answer
-                    asked = clock()
                     command, as_thrusts, solve = yield j, k * dt, y
                     b.solve[j] = (clock() - asked) * 1e-9 if solve is None else solve
                 if j == 0:
                     command = _checked(command, j, name, as_thrusts)
                 if counts_fallbacks:
                     b.fallbacks[j] = controller.fallbacks
-                if as_thrusts:
-                    command = _checked(command, j, name, True)
-                    if not math.isfinite(command.sum()):
-                        status = Status.DIVERGED
-                        reason = f"controller returned a non-finite command at t = {k * dt:.3f} s"
-                        break
-                    np.clip(command, lo, hi, out=TH[k])
-                    thrusts = TH[k]
-                    b.saturated[j] = bool(np.any(thrusts != command))
-                    u = mixer.wrench(command)
-                else:
-                    try:
-                        b.saturated[j] = allocate(command, TH_bytes, k * thrust_bytes)
-                        thrusts = TH[k]
-                    except (ValueError, TypeError):  # a non-finite wrench, or not a wrench at all
-                        _checked(command, j, name, False)  # raises ControllerError for the wrong shape
-                        status = Status.DIVERGED
-                        reason = f"controller returned a non-finite command at t = {k * dt:.3f} s"
-                        break
-                    u = command
+                if not act.apply(command, as_thrusts, k, j, name):
+                    ending = non_finite_command(k * dt)
+                    break
             else:
-                TH[k] = thrusts
+                act.hold(k)
                 if has_noise:
                     Y[k] = y
-            U[k] = u
+            U[k] = act.u
             if E is not None:
                 E[k] = controller.estimate
             rows = k + 1
-            advance(thrusts, steps)
+            advance(act.thrusts, steps)
             if observe is not None:
                 observe(k, plant)
             if on_sample is not None:
                 on_sample(k)
-            if rows == next_event:  # progress and streaming, at their own intervals
-                if progress is not None and rows % progress_every == 0:
-                    progress(rows, n)
-                if on_block is not None and rows - block_start >= block_samples:
-                    with held():  # a block streamed whole and counted as sent, or not at all (a cut one was sent twice)
-                        on_block(b.run(flight, rows, Status.COMPLETED, "", time.perf_counter() - start), block_start)
-                        block_start = rows  # inside: a deferred Ctrl-C is raised as the section ends
-                next_event = min(rows + progress_every - rows % progress_every if progress is not None else n + 1,
-                                 block_start + block_samples if on_block is not None else n + 1)
+            if rows == events.next:
+                events.report(rows)
     except PlantFault as fault:
-        status, reason = fault.status, f"{fault.reason} at t = {rows * dt:.3f} s"
+        ending = plant_fault(fault, rows * dt)
     except KeyboardInterrupt:
-        status, reason = Status.INTERRUPTED, f"stopped at t = {rows * dt:.3f} s"
+        ending = interrupted(rows * dt)
     except StopFlight as stop:
-        status, reason = Status.INTERRUPTED, f"{stop} at t = {rows * dt:.3f} s"
-    wall = time.perf_counter() - start
-    if progress is not None:
+        ending = interrupted(rows * dt, str(stop))
+    return events.finish(rows, ending)
+
+
+def _asker(controller, name: str, builtin: bool) -> Callable[[int, float, np.ndarray], object] | None:
+    """The controller's ``update`` (None without a controller); a user's controller that raises is reported as a
+    ``ControllerError`` naming it, the update and the time (a built-in one's exception is a bug of ours and keeps
+    its traceback)."""
+    if controller is None:
+        return None
+    update = controller.update
+    if builtin:
+        return update
+
+    def ask(j: int, t: float, y: np.ndarray):
         try:
-            progress(rows, n)
-        except KeyboardInterrupt:  # the flight is over either way; its result is what matters now
-            pass
-    run = b.run(flight, rows, status, reason, wall)
-    if on_block is not None:
-        on_block(run, block_start)
-    return run
+            return update(j, t, y)
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:
+            raise ControllerError(f"controller {name} raised {type(exc).__name__} at update {j} "
+                                  f"(t = {t:.3f} s): {exc}") from exc
+
+    return ask
+
+
+class _Actuators:
+    """The mixer and the rotors: a command becomes the thrusts held until the next update.
+
+    ``u`` is the wrench in force [T, tau_x, tau_y, tau_z] (N, N m) and ``thrusts`` the rotor thrusts (N), a row of
+    the recorded thrusts; both start at hover.
+    """
+
+    def __init__(self, flight: Flight, b: _Buffers, hover: np.ndarray):
+        mixer = flight.mixer
+        self.mixer, self.allocate, self.lo, self.hi = mixer, mixer.allocate_into, mixer.thrust_min, mixer.thrust_max
+        self.TH, self.saturated = b.thrust, b.saturated
+        self.TH_bytes = memoryview(b.thrust).cast("B")  # the mixer writes each update's thrusts straight into TH
+        self.thrust_bytes = b.thrust.itemsize * 4
+        self.thrusts = hover.copy()
+        self.u = np.array([flight.params.hover_thrust, 0.0, 0.0, 0.0])
+
+    def apply(self, command, as_thrusts: bool, k: int, j: int, name: str) -> bool:
+        """Actuate update j's command at sample k: rotor thrusts clipped to their limits, or a wrench through the
+        mixer; records whether it saturated. False if the command is not finite (the flight ends)."""
+        if as_thrusts:
+            command = _checked(command, j, name, True)
+            if not math.isfinite(command.sum()):
+                return False
+            np.clip(command, self.lo, self.hi, out=self.TH[k])
+            self.thrusts = self.TH[k]
+            self.saturated[j] = bool(np.any(self.thrusts != command))
+            self.u = self.mixer.wrench(command)
+            return True
+        try:
+            self.saturated[j] = self.allocate(command, self.TH_bytes, k * self.thrust_bytes)
+        except (ValueError, TypeError):  # a non-finite wrench, or not a wrench at all
+            _checked(command, j, name, False)  # raises ControllerError for the wrong shape
+            return False
+        self.thrusts = self.TH[k]
+        self.u = command
+        return True
+
+    def hold(self, k: int) -> None:
+        """Between updates, sample k records the thrusts held since the last one."""
+        self.TH[k] = self.thrusts
+
+
+class _Events:
+    """Progress calls and the streamed blocks of the Run so far, each at its own interval, and the end of it all.
+
+    ``next`` is the row count at which the loop calls ``report`` next (beyond the flight if neither is asked for).
+    """
+
+    def __init__(self, flight: Flight, b: _Buffers, progress: Progress | None, progress_every: int,
+                 on_block: BlockSink | None, block_samples: int):
+        self.flight, self.b, self.n = flight, b, flight.n_samples
+        self.progress, self.on_block = progress, on_block
+        self.progress_every = progress_every or max(1, self.n // 100)
+        self.block_samples = block_samples
+        self.block_start = 0
+        self.start = time.perf_counter()
+        self.next = self._next(0)
+
+    def _next(self, rows: int) -> int:
+        beyond = self.n + 1
+        return min(rows + self.progress_every - rows % self.progress_every if self.progress is not None else beyond,
+                   self.block_start + self.block_samples if self.on_block is not None else beyond)
+
+    def report(self, rows: int) -> None:
+        if self.progress is not None and rows % self.progress_every == 0:
+            self.progress(rows, self.n)
+        if self.on_block is not None and rows - self.block_start >= self.block_samples:
+            with held():  # a block streamed whole and counted as sent, or not at all (a cut one was sent twice)
+                self.on_block(self.b.run(self.flight, rows, Status.COMPLETED, "", time.perf_counter() - self.start),
+                              self.block_start)
+                self.block_start = rows  # inside: a deferred Ctrl-C is raised as the section ends
+        self.next = self._next(rows)
+
+    def finish(self, rows: int, ending: Ending) -> Run:
+        """The Run of the flight as it ended: the last progress call, the last block, the Run itself."""
+        wall = time.perf_counter() - self.start
+        if self.progress is not None:
+            try:
+                self.progress(rows, self.n)
+            except KeyboardInterrupt:  # the flight is over either way; its result is what matters now
+                pass
+        run = self.b.run(self.flight, rows, ending.status, ending.reason, wall)
+        if self.on_block is not None:
+            self.on_block(run, self.block_start)
+        return run
 
 
 def _changes(samples: np.ndarray) -> set[int]:

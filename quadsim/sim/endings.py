@@ -1,0 +1,66 @@
+"""How a flight ends before its time: each check the loop makes, by name, and the reason it gives.
+
+A flight that ends early is a result (``quadsim.sim.status.Status``), not an exception: the loop
+(``quadsim.sim.loop.flight_loop``) stops at the first check that answers, keeps every complete sample up to then and
+gives the Run this ``Ending``'s status and reason. The checks on the state run only when the loop's cheap gate
+trips (the body's z axis at or below the horizon or not finite, at every sample; the state's norm beyond
+``RUNAWAY``, every ``RUNAWAY_CHECK_EVERY`` samples), so a healthy sample costs nothing here. Times are the
+sample's, s.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from quadsim.errors import PlantFault
+from quadsim.sim.status import Status
+
+RUNAWAY = 1.0e4
+"""A state of norm beyond this (m, m/s, rad, rad/s) means the flight diverged."""
+RUNAWAY_CHECK_EVERY = 50
+"""Samples between runaway checks; a non-finite state is caught at every sample (through the tilt test)."""
+
+
+class Ending(NamedTuple):
+    """Why a flight ended early: its status and a one-line reason with the time."""
+
+    status: Status
+    reason: str
+
+
+def diverged(up: float, x: np.ndarray, t: float) -> Ending | None:
+    """The state left the finite range: ``up`` (the body z axis' world z component) or the state ``x`` is not
+    finite, or the state's norm is ``RUNAWAY`` or more."""
+    if math.isfinite(up) and x.dot(x) < RUNAWAY**2:
+        return None
+    return Ending(Status.DIVERGED, f"state left the finite range at t = {t:.3f} s")
+
+
+def tipped_over(up: float, t: float) -> Ending | None:
+    """The body's z axis at or below the horizon (tilted 90 degrees or more): a crash, whatever the plant."""
+    if up > 0.0:
+        return None
+    return Ending(Status.CRASHED, f"tilted past 90 degrees at t = {t:.3f} s")
+
+
+def non_finite_command(t: float) -> Ending:
+    """The controller returned a command with a NaN or an infinity (after its first update, which is refused
+    outright as a ``ControllerError``: a controller that cannot start is a bug, one that blows up later a result)."""
+    return Ending(Status.DIVERGED, f"controller returned a non-finite command at t = {t:.3f} s")
+
+
+def plant_fault(fault: PlantFault, t: float) -> Ending:
+    """The plant refused to go on (MuJoCo's instability warnings, a hard ground contact): its status and reason."""
+    return Ending(fault.status, f"{fault.reason} at t = {t:.3f} s")
+
+
+def interrupted(t: float, why: str = "stopped") -> Ending:
+    """Ctrl-C or a stop signal (``why`` = "stopped"), or a ``StopFlight`` thrown in with its own reason."""
+    return Ending(Status.INTERRUPTED, f"{why} at t = {t:.3f} s")
+
+
+COMPLETED = Ending(Status.COMPLETED, "")
+"""A flight flown to its end."""
