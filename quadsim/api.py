@@ -26,8 +26,9 @@ from pathlib import Path
 from typing import Any
 
 from quadsim.scenario import Scenario, load_scenario
-from quadsim.sim.flight import ControllerSpec, prepare_flight
+from quadsim.sim.flight import prepare_flight
 from quadsim.sim.loop import fly as _fly
+from quadsim.sim.plan import ControllerSpec
 from quadsim.sim.plant import COMPARED_PLANTS
 from quadsim.sim.run import Run
 
@@ -122,7 +123,7 @@ def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpe
     outputs = None
     if out is not None:
         from quadsim.outputs.files import CompareOutputs
-        from quadsim.sim.flight import scene
+        from quadsim.outputs.scene import scene
 
         outputs = CompareOutputs(Path(out), sc.title, scene(sc), record=record)
     try:

@@ -17,6 +17,7 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -113,9 +114,17 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     return 0
 
 
-def _options(pairs: Sequence[str]) -> dict:
-    from quadsim.sim.flight import parse_option_value
+def parse_option_value(text: str) -> Any:
+    """A command-line option value as TOML (``0.05``, ``[1, 2]``, ``"daqp"``), else the bare string."""
+    import tomllib
 
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _options(pairs: Sequence[str]) -> dict:
     out = {}
     for pair in pairs or ():
         key, sep, value = pair.partition("=")
@@ -145,8 +154,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from quadsim.outputs.report import run_summary
     from quadsim.outputs.viewer import LiveViewer, has_display
     from quadsim.scenario import load_scenario
-    from quadsim.sim.flight import COMMAND_LINE, prepare_flight
+    from quadsim.sim.flight import prepare_flight
     from quadsim.sim.loop import fly
+    from quadsim.sim.plan import COMMAND_LINE
 
     scenario = load_scenario(args.scenario)
     flight = prepare_flight(scenario, controller=args.controller, plant=args.plant, rate_hz=args.rate,
@@ -233,8 +243,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from quadsim.outputs.files import CompareOutputs
     from quadsim.outputs.metrics import metrics
     from quadsim.outputs.report import compare_table
+    from quadsim.outputs.scene import scene
     from quadsim.scenario import load_scenario
-    from quadsim.sim.flight import COMPARE_COMMAND_LINE, scene
+    from quadsim.sim.plan import COMPARE_COMMAND_LINE
     from quadsim.sim.plant import COMPARED_PLANTS, PLANT_KINDS
     from quadsim.sim.status import Status
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from quadsim.scenario import ReferenceSpec
-from quadsim.sim.flight import build_reference, prepare_flight
-from quadsim.sim.reference import FigureEight, KeyframeAxis, Reference
+from quadsim.sim.flight import prepare_flight
+from quadsim.sim.reference import FigureEight, KeyframeAxis, Reference, build_reference
 from quadsim.vehicle import state as S
 
 

@@ -7,8 +7,9 @@ from typing import Any
 
 from quadsim.batch.parallel import FlightSpec, fly_spec, run_all
 from quadsim.scenario import Scenario
-from quadsim.sim.flight import Sources, prepare_flight, validate_flight
+from quadsim.sim.flight import prepare_flight, validate_flight
 from quadsim.sim.loop import BlockSink, fly
+from quadsim.sim.plan import Sources
 from quadsim.sim.run import Run
 from quadsim.sim.status import Status
 

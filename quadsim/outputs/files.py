@@ -21,7 +21,8 @@ from typing import Any
 from quadsim.errors import OutputError
 from quadsim.outputs.artifacts import lock, remove_leftovers, temporary_beside, write_json
 from quadsim.outputs.metrics import metrics
-from quadsim.sim.flight import Flight, Scene
+from quadsim.outputs.scene import Scene
+from quadsim.sim.flight import Flight
 from quadsim.sim.run import Run
 
 
@@ -218,7 +219,7 @@ class CompareOutputs:
     """Artifacts of a comparison in ``out_dir``: one recording with an entity tree per run.
 
     Args:
-        scene: what the recording draws before any run (``quadsim.sim.flight.scene``); title: the scenario's.
+        scene: what the recording draws before any run (``quadsim.outputs.scene.scene``); title: the scenario's.
     """
 
     def __init__(self, out_dir: Path, title: str, scene: Scene, record: bool = True):

@@ -20,11 +20,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from quadsim.vehicle import state as S
 from quadsim.vehicle.params import VehicleParams
+
+if TYPE_CHECKING:
+    from quadsim.scenario import ReferenceSpec
 
 
 def cumulative_trapezoid(y: np.ndarray, dx: float) -> np.ndarray:
@@ -270,3 +274,22 @@ class Reference:
             if sig is not None:
                 x0[S.AXIS_INDEX[axis]] = sig[0][0]
         return x0
+
+
+def build_reference(spec: ReferenceSpec, params: VehicleParams) -> Reference:
+    """The scenario's reference: each axis through the waypoints that name it, plus a figure-eight.
+
+    An axis interpolates between the waypoints that name it, holds its first value before the first of them and
+    its last value after the last; waypoints that do not name it do not affect it.
+    """
+    axes: dict[str, KeyframeAxis] = {}
+    for axis in S.AXES:
+        named = [(w.t, getattr(w, axis)) for w in spec.waypoints if getattr(w, axis) is not None]
+        if named:
+            times, values = zip(*named)
+            axes[axis] = KeyframeAxis(tuple(times), tuple(values), spec.interpolation)
+    eight = None
+    if spec.figure_eight is not None:
+        f = spec.figure_eight
+        eight = FigureEight(f.start, f.period, f.cycles, (f.size[0], f.size[1]), f.ramp or f.period / 2, f.rotation)
+    return Reference(axes=axes, figure_eight=eight, params=params)

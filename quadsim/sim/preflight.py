@@ -1,0 +1,76 @@
+"""Checks made before take-off on what was built: a controller that reads a sensor the scenario does not provide is
+refused; settings that are legal but physically doubtful (too little thrust, a continuous design sampled too
+slowly, an option that does not act on the chosen plant) are said, and the flight still flies."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from quadsim.controllers import registry
+from quadsim.controllers.base import Controller
+from quadsim.errors import UserError
+from quadsim.scenario import Scenario
+from quadsim.vehicle import state as S
+from quadsim.vehicle.params import VehicleParams
+
+SAMPLES_PER_MODE = 5.0
+"""A continuous design sampled at fewer than this many times its fastest closed-loop mode gets a warning."""
+
+
+def check_sensors(scenario: Scenario, name: str, reads: Sequence[str]) -> None:
+    """Refuse (UserError, naming the scenario's ``sensors.channels``) a controller that reads a sensor channel the
+    scenario does not provide."""
+    missing = [c for c in reads if c not in scenario.sensors.channels]
+    if missing:
+        where = str(scenario.source or "<scenario>")
+        estimators = " and ".join(e.name for e in registry.BUILT_IN if e.needs is None)
+        raise UserError(f"{where}: sensors.channels: {name} reads {', '.join(missing)}, which the sensors do not "
+                        f"provide (they provide {', '.join(scenario.sensors.channels)}); {estimators} estimate "
+                        f"what is not measured")
+
+
+def rate_warnings(name: str, continuous: bool, controller: Controller, params: VehicleParams,
+                  rate_hz: float) -> list[str]:
+    """A continuous design run too slowly for its own closed loop is said before the flight (it still flies)."""
+    K = getattr(controller, "K", None)
+    if not continuous or not isinstance(K, np.ndarray) or K.shape != (S.NU, S.NX):
+        return []
+    from quadsim.vehicle.linear import hover_model
+
+    model = hover_model(params)
+    fastest = float(np.abs(np.linalg.eigvals(model.A - model.B @ K)).max())  # rad/s
+    needed = SAMPLES_PER_MODE * fastest / (2.0 * math.pi)
+    if rate_hz >= needed:
+        return []
+    return [f"{name} is a continuous design whose fastest closed-loop mode is {fastest:.3g} rad/s; at "
+            f"{rate_hz:g} Hz it is sampled too slowly to behave as designed (use at least {needed:.3g} Hz, or a "
+            f"discrete design such as model4)"]
+
+
+def feasibility_warnings(scenario: Scenario, params: VehicleParams, rate_hz: float) -> list[str]:
+    """Legal but physically doubtful settings, said before the flight (the flight still runs)."""
+    p = scenario.plant
+    out = []
+    available = 4 * params.thrust_max * p.thrust_scale
+    needed = params.hover_thrust * p.mass_scale
+    if available <= needed:
+        out.append(f"the rotors deliver at most {available:.3g} N but hovering needs {needed:.3g} N "
+                   f"(thrust_scale {p.thrust_scale:g}, mass_scale {p.mass_scale:g}): the vehicle cannot fly")
+    elif available < 1.3 * needed:
+        out.append(f"thrust margin is only {available / needed:.2f}x the hover thrust: expect saturation")
+    if p.integrator != "euler" and p.kind != "mujoco":
+        where = str(scenario.source or "<scenario>")
+        how = "integrates with RK4 at plant.physics_dt" if p.kind == "nonlinear" else "is stepped exactly (ZOH)"
+        out.append(f"{where}: plant.integrator = {p.integrator!r} is MuJoCo's integrator and applies to the mujoco "
+                   f"plant only; the {p.kind} plant {how}")
+    if scenario.aero is not None and p.kind == "linear":
+        where = str(scenario.source or "<scenario>")
+        out.append(f"{where}: aero: the linear plant has no aerodynamics (and the air's velocity does not act on "
+                   f"it); fly the mujoco or nonlinear plant to feel them")
+    elif scenario.aero is not None and scenario.aero.ground_effect and p.kind != "mujoco":
+        where = str(scenario.source or "<scenario>")
+        out.append(f"{where}: aero.ground_effect: the {p.kind} plant has no ground, so no ground effect")
+    return out
