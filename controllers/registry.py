@@ -55,7 +55,7 @@ class ControllerEntry:
         aliases: other accepted names.
         continuous: designed in continuous time (its rate must be fast against its closed-loop modes).
         source: ``built-in``, ``plugin <distribution>`` or ``import path``.
-        needs: the sensor channels it reads, when that is known before it is designed (the built-in full-state
+        measures: the sensor channels it reads, when that is known before it is designed (the built-in full-state
             laws: all four); None when its design decides (``Controller.measures``, checked once it is built).
     """
 
@@ -67,7 +67,7 @@ class ControllerEntry:
     aliases: tuple[str, ...] = ()
     continuous: bool = False
     source: str = "built-in"
-    needs: tuple[str, ...] | None = None
+    measures: tuple[str, ...] | None = None
 
     def matches(self, name: str) -> bool:
         """Whether ``name`` is this entry's name or one of its aliases, without regard to case."""
@@ -81,21 +81,21 @@ THESIS_TS_HZ = 10.0
 BUILT_IN: tuple[ControllerEntry, ...] = (
     ControllerEntry("model1", cascade.make_model1, DesignOptions, 100.0,
                     "thesis model 1: continuous LQR on x-y, z and attitude, cascaded", ("cascade-3",), True,
-                    needs=ALL_CHANNELS),
+                    measures=ALL_CHANNELS),
     ControllerEntry("model2", cascade.make_model2, DesignOptions, 100.0,
                     "thesis model 2: continuous LQR on translation and rotation, cascaded", ("cascade-2",), True,
-                    needs=ALL_CHANNELS),
+                    measures=ALL_CHANNELS),
     ControllerEntry("model3", lqr.make_model3, DesignOptions, 100.0,
                     "thesis model 3: continuous LQR on all twelve states", ("lqr", "full-lqr"), True,
-                    needs=ALL_CHANNELS),
+                    measures=ALL_CHANNELS),
     ControllerEntry("model4", lqr.make_model4, DesignOptions, THESIS_TS_HZ,
                     "thesis model 4: discrete LQR on the ZOH model at the control period", ("dlqr",),
-                    needs=ALL_CHANNELS),
+                    measures=ALL_CHANNELS),
     ControllerEntry("model5", kalman.make_model5, kalman.KalmanOptions, THESIS_TS_HZ,
                     "thesis model 5: discrete LQR on a steady-state Kalman filter's estimate", ("lqg", "dlqr-kalman")),
     ControllerEntry("model6", rhc.make_model6, rhc.RHCOptions, THESIS_TS_HZ,
                     "thesis model 6: receding-horizon Riccati recursion with reference preview", ("rhc",),
-                    needs=ALL_CHANNELS),
+                    measures=ALL_CHANNELS),
     ControllerEntry("mpc", mpc.make_mpc, mpc.MPCOptions, 100.0,
                     "constrained, offset-free MPC on the rotor thrusts (DAQP by default)", ("constrained-mpc",)),
 )

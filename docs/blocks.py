@@ -249,7 +249,7 @@ def controllers_table() -> str:
     rows = []
     for e in registry.BUILT_IN:
         aliases = ", ".join(f"`{a}`" for a in e.aliases)
-        sensors = "all four channels" if e.needs else "what the scenario provides (it estimates the rest)"
+        sensors = "all four channels" if e.measures else "what the scenario provides (it estimates the rest)"
         rows.append([f"`{e.name}`" + (f" ({aliases})" if aliases else ""), e.summary, f"{e.default_rate_hz:g} Hz",
                      sensors])
     return markdown_table(["name (aliases)", "design", "default rate", "sensors it reads"], rows, "llll")

@@ -119,8 +119,8 @@ def validate_flight(scenario: Scenario, controller: ControllerSpec = None, plant
     choice = choose(scenario, controller, rate_hz, options, sources)
     if choice.entry is not None:
         controller_options(scenario, choice.entry, options or {}, sources)
-        if choice.entry.needs is not None:
-            check_sensors(scenario, choice.name, choice.entry.needs)
+        if choice.entry.measures is not None:
+            check_sensors(scenario, choice.name, choice.entry.measures)
     timing(scenario, choice.rate, choice.rate_from)
     try:
         resolve_model(scenario.vehicle.model, scenario.base_dir)

@@ -26,7 +26,7 @@ def check_sensors(scenario: Scenario, name: str, reads: Sequence[str]) -> None:
     missing = [c for c in reads if c not in scenario.sensors.channels]
     if missing:
         where = str(scenario.source or "<scenario>")
-        estimators = " and ".join(e.name for e in registry.BUILT_IN if e.needs is None)
+        estimators = " and ".join(e.name for e in registry.BUILT_IN if e.measures is None)
         raise UserError(f"{where}: sensors.channels: {name} reads {', '.join(missing)}, which the sensors do not "
                         f"provide (they provide {', '.join(scenario.sensors.channels)}); {estimators} estimate "
                         f"what is not measured")
