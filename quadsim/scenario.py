@@ -326,6 +326,11 @@ class Scenario(BaseModel):
         return self.name or (re.sub(r"[\x00-\x1f\x7f]", "?", self.source.stem) if self.source else "scenario")
 
     @property
+    def where(self) -> str:
+        """Where the scenario came from, as errors and warnings name it: its file, or ``<scenario>``."""
+        return str(self.source or "<scenario>")
+
+    @property
     def base_dir(self) -> Path:
         return self.source.parent if self.source else Path.cwd()
 

@@ -37,7 +37,8 @@ from quadsim.sim.status import Status
 
 @dataclass(frozen=True)
 class FlightSpec:
-    """One flight to prepare and fly (see ``quadsim.sim.flight.prepare_flight`` for the fields)."""
+    """One flight to plan, build and fly, as its input (see ``quadsim.sim.plan.plan_flight`` for the fields): the
+    parent plans it to check it, and the worker plans it again from this (cheap: nothing is built) and builds it."""
 
     scenario: Scenario
     controller: str

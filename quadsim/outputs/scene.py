@@ -32,7 +32,7 @@ class Scene:
 
 def scene(scenario: Scenario) -> Scene:
     """The scene of a scenario, its reference sampled every ``SAMPLE_DT_TARGET`` s over the flight."""
-    where = str(scenario.source or "<scenario>")
+    where = scenario.where
     try:
         world = build_world(resolve_model(scenario.vehicle.model, scenario.base_dir))
         params = VehicleParams.from_model(world)

@@ -1,7 +1,8 @@
-"""Assembling a flight from a scenario: vehicle, plant, controller, reference, noise and wind, all before take-off.
+"""A flight built from its plan: vehicle, plant, controller, reference, noise and wind, all before take-off.
 
-Everything that can be wrong with the input is found here and reported as a one-line ``UserError`` naming the
-file and key, so that a flight that starts has nothing left to refuse.
+The input was checked when the flight was planned (``quadsim.sim.plan``); what only building can find (a vehicle
+file that does not load, a designed controller that reads a sensor the scenario lacks) is reported here, as a
+one-line ``UserError`` naming the file and key, so that a flight that starts has nothing left to refuse.
 """
 
 from __future__ import annotations
@@ -17,12 +18,12 @@ from quadsim.controllers import registry
 from quadsim.controllers.base import Controller, DesignContext, NoiseLevels, ReferenceSamples
 from quadsim.errors import UserError, VehicleModelError
 from quadsim.scenario import Scenario
-from quadsim.sim.plan import ControllerSpec, Sources, choose, controller_options, overridden, timing
+from quadsim.sim.plan import ControllerSpec, FlightPlan, Sources, plan_flight, plan_open_loop
 from quadsim.sim.plant import Plant, make_plant
 from quadsim.sim.preflight import check_sensors, feasibility_warnings, rate_warnings
 from quadsim.sim.reference import Trajectory, build_reference
 from quadsim.sim.wind import air_samples, force_samples
-from quadsim.sim.world import Mismatch, build_world, ground_height, resolve_model
+from quadsim.sim.world import Mismatch, build_world, ground_height
 from quadsim.vehicle import state as S
 from quadsim.vehicle.mixer import Mixer
 from quadsim.vehicle.params import VehicleParams
@@ -74,102 +75,36 @@ class Flight:
                                 np.ascontiguousarray(self.trajectory.u[::every]))
 
 
-def prepare_flight(
-    scenario: Scenario,
-    controller: ControllerSpec = None,
-    plant: str | None = None,
-    rate_hz: float | None = None,
-    seed: int | None = None,
-    options: Mapping[str, Any] | None = None,
-    sources: Sources = Sources(),
-) -> Flight:
-    """Everything a flight needs, from a scenario and optional overrides.
+def build_flight(plan: FlightPlan) -> Flight:
+    """The flight of a plan, built: the vehicle loaded, the controller designed, the plant, the reference, the
+    initial state, the noise and the wind computed, and the pre-flight checks made (``quadsim.sim.preflight``).
 
-    Args:
-        scenario: the validated scenario.
-        controller: what flies (``ControllerSpec``); default the scenario's ``controller.name``.
-        plant: "mujoco", "nonlinear" or "linear"; default the scenario's ``plant.kind``.
-        rate_hz: control rate; default the scenario's ``controller.rate``, else the controller's own default.
-        seed: random seed; default the scenario's.
-        options: controller options, ``key`` or ``controller.key`` -> value (over the scenario's tables).
-        sources: where the overrides came from, for the errors.
+    Raises:
+        UserError: the vehicle file does not load, the reference cannot be sampled, or the designed controller
+            reads a sensor the scenario does not provide or asks for a negative preview.
     """
-    scenario = overridden(scenario, plant, seed, sources)
-    where = str(scenario.source or "<scenario>")
-    choice = choose(scenario, controller, rate_hz, options, sources)
-    if choice.built is not None:
-        built = choice.built
-        return _assemble(scenario, choice.name, lambda ctx: built, choice.rate, choice.rate_from,
-                         bool(getattr(built, "continuous", False)), source="object")
-    entry = choice.entry
-    return _assemble(scenario, entry.name, lambda ctx: registry.build(entry, ctx, where), choice.rate,
-                     choice.rate_from, entry.continuous,
-                     lambda: controller_options(scenario, entry, options or {}, sources), entry.source)
-
-
-def validate_flight(scenario: Scenario, controller: ControllerSpec = None, plant: str | None = None,
-                    rate_hz: float | None = None, seed: int | None = None,
-                    options: Mapping[str, Any] | None = None, sources: Sources = Sources()) -> None:
-    """Refuse (UserError) what ``prepare_flight`` would refuse of the input itself, without building anything:
-    the controller's name and options, the rate, the vehicle file. A batch checks every flight this way before
-    any flies, and prepares each only in the process that flies it (a design that cannot be computed is still
-    found there, as it is designed)."""
-    scenario = overridden(scenario, plant, seed, sources)
-    where = str(scenario.source or "<scenario>")
-    choice = choose(scenario, controller, rate_hz, options, sources)
-    if choice.entry is not None:
-        controller_options(scenario, choice.entry, options or {}, sources)
-        if choice.entry.measures is not None:
-            check_sensors(scenario, choice.name, choice.entry.measures)
-    timing(scenario, choice.rate, choice.rate_from)
+    scenario, name, clock = plan.scenario, plan.controller_name, plan.timing
+    where = scenario.where
     try:
-        resolve_model(scenario.vehicle.model, scenario.base_dir)
-    except FileNotFoundError as exc:
-        raise UserError(f"{where}: vehicle.model: {exc}") from None
-
-
-def prepare_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float | None = None,
-                      seed: int | None = None, sources: Sources = Sources()) -> Flight:
-    """A flight with no controller, for a loop the caller writes (``quadsim.Simulator``): the control rate is
-    ``rate_hz``, else the scenario's, else 100 Hz."""
-    scenario = overridden(scenario, plant, seed, sources)
-    where = str(scenario.source or "<scenario>")
-    if rate_hz:
-        rate, rate_from = float(rate_hz), sources.rate
-    elif scenario.controller.rate:
-        rate, rate_from = float(scenario.controller.rate), f"{where}: controller.rate"
-    else:
-        rate, rate_from = 100.0, "the default rate of a Simulator"
-    return _assemble(scenario, "", None, rate, rate_from, False)
-
-
-def _assemble(scenario: Scenario, name: str, design, rate: float, rate_from: str, continuous: bool,
-              options=lambda: None, source: str = "built-in") -> Flight:
-    """The flight of a scenario at a rate; ``design(ctx)`` builds its controller (None: no controller)."""
-    where = str(scenario.source or "<scenario>")
-    try:
-        vehicle_path = resolve_model(scenario.vehicle.model, scenario.base_dir)
-        nominal_world = build_world(vehicle_path)
+        nominal_world = build_world(plan.vehicle_path)
         params = VehicleParams.from_model(nominal_world)
     except (FileNotFoundError, VehicleModelError, ValueError) as exc:
         raise UserError(f"{where}: vehicle.model: {exc}") from None
 
-    sample_dt, updates_every, physics_steps, n_samples = timing(scenario, rate, rate_from)
     reference = build_reference(scenario.reference, params)
     noise_levels = NoiseLevels(**scenario.noise.model_dump())
     sensors = tuple(scenario.sensors.channels)
-    ctrl = None
-    if design is not None:
-        ctx = DesignContext(params=params, rate_hz=rate, free=reference.free, noise=noise_levels, sensors=sensors,
-                            options=options())
-        ctrl = design(ctx)
+    ctrl = _design(plan, DesignContext(params=params, rate_hz=plan.rate_hz, free=reference.free, noise=noise_levels,
+                                       sensors=sensors, options=plan.options))
+    if ctrl is not None:
         check_sensors(scenario, name, tuple(getattr(ctrl, "measures", S.ALL_CHANNELS)))
     preview = int(getattr(ctrl, "preview", 0) or 0)
     if preview < 0:
         raise UserError(f"controller {name}: preview must be a whole number >= 0, got {preview}")
+    n_samples, updates_every = clock.n_samples, clock.updates_every
     pad = (preview + 1) * updates_every
     try:
-        trajectory = reference.sample(sample_dt, n_samples + pad)
+        trajectory = reference.sample(clock.sample_dt, n_samples + pad)
     except ValueError as exc:
         raise UserError(f"{where}: reference: {exc}") from None
 
@@ -178,10 +113,11 @@ def _assemble(scenario: Scenario, name: str, design, rate: float, rate_from: str
     mismatch = Mismatch(p.mass_scale, p.inertia_scale, p.thrust_scale, p.motor_tau, p.motor_model, aero)
     if mismatch.needs_airframe and p.kind != "linear" and params.motor_constant is None:
         why = "plant.motor_model = \"speed\"" if p.motor_model == "speed" else "[aero]"
-        raise UserError(f"{where}: vehicle.model: {why} needs rotor speeds, and {vehicle_path.name} has no "
+        raise UserError(f"{where}: vehicle.model: {why} needs rotor speeds, and {plan.vehicle_path.name} has no "
                         f"<numeric name=\"motor_constant\" data=\"...\"/> (k_eta, thrust per squared rotor speed, "
                         f"N/(rad/s)^2)")
-    sim_plant = make_plant(p.kind, vehicle_path, mismatch, p.physics_dt, nominal=params, integrator=p.integrator)
+    sim_plant = make_plant(p.kind, plan.vehicle_path, mismatch, p.physics_dt, nominal=params,
+                           integrator=p.integrator)
 
     x0 = reference.initial_state()
     x0[S.POSITION] += scenario.initial.position_offset
@@ -194,17 +130,51 @@ def _assemble(scenario: Scenario, name: str, design, rate: float, rate_from: str
     unmeasured = np.setdiff1d(np.arange(S.NX), S.measured_states(sensors))
     noise[:, unmeasured] = np.nan  # what the sensors do not provide, the controller does not see
     wind = force_samples(scenario.wind, trajectory.t[:n_samples])
-    air = None if aero is None else air_samples(scenario.wind, n_samples, sample_dt, scenario.seed)
+    air = None if aero is None else air_samples(scenario.wind, n_samples, clock.sample_dt, scenario.seed)
 
-    warnings = feasibility_warnings(scenario, params, rate)
+    warnings = feasibility_warnings(scenario, params, plan.rate_hz)
     if ctrl is not None:
-        warnings += rate_warnings(name, continuous, ctrl, params, rate)
+        warnings += rate_warnings(name, plan.continuous, ctrl, params, plan.rate_hz)
     return Flight(
         scenario=scenario, controller_name=name, plant=sim_plant, controller=ctrl,
-        mixer=Mixer.from_params(params), params=params, rate_hz=rate, sample_dt=sample_dt,
-        updates_every=updates_every, physics_steps=physics_steps, n_samples=n_samples, trajectory=trajectory,
-        x0=x0, noise=noise, wind=wind, floor_height=ground_height(nominal_world), warnings=tuple(warnings),
-        controller_source=source, air=air,
+        mixer=Mixer.from_params(params), params=params, rate_hz=plan.rate_hz, sample_dt=clock.sample_dt,
+        updates_every=updates_every, physics_steps=clock.physics_steps, n_samples=n_samples,
+        trajectory=trajectory, x0=x0, noise=noise, wind=wind, floor_height=ground_height(nominal_world),
+        warnings=tuple(warnings), controller_source=plan.controller_source, air=air,
     )
 
 
+def _design(plan: FlightPlan, ctx: DesignContext) -> Controller | None:
+    """The plan's controller: designed by its entry on ``ctx``, the object given built, or None (an open loop)."""
+    if plan.entry is not None:
+        return registry.build(plan.entry, ctx, plan.scenario.where)
+    return plan.built
+
+
+def prepare_flight(
+    scenario: Scenario,
+    controller: ControllerSpec = None,
+    plant: str | None = None,
+    rate_hz: float | None = None,
+    seed: int | None = None,
+    options: Mapping[str, Any] | None = None,
+    sources: Sources = Sources(),
+) -> Flight:
+    """Everything a flight needs, from a scenario and optional overrides: ``build_flight(plan_flight(...))``
+    (arguments as ``quadsim.sim.plan.plan_flight``)."""
+    return build_flight(plan_flight(scenario, controller, plant, rate_hz, seed, options, sources))
+
+
+def validate_flight(scenario: Scenario, controller: ControllerSpec = None, plant: str | None = None,
+                    rate_hz: float | None = None, seed: int | None = None,
+                    options: Mapping[str, Any] | None = None, sources: Sources = Sources()) -> None:
+    """Refuse (UserError) what is wrong with a flight's input, building nothing (``plan_flight``, its plan
+    discarded)."""
+    plan_flight(scenario, controller, plant, rate_hz, seed, options, sources)
+
+
+def prepare_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float | None = None,
+                      seed: int | None = None, sources: Sources = Sources()) -> Flight:
+    """A flight with no controller, for a loop the caller writes (``quadsim.Simulator``): ``build_flight`` of
+    ``plan_open_loop`` (the control rate is ``rate_hz``, else the scenario's, else 100 Hz)."""
+    return build_flight(plan_open_loop(scenario, plant, rate_hz, seed, sources))

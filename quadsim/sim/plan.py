@@ -1,8 +1,10 @@
-"""Resolving a flight's input before anything is built: which controller, at which rate, with which options, on
-which plant and seed, and where each came from (so that an error names it).
+"""A flight's plan: its input resolved before anything is built - which controller, at which rate, with which
+options, on which plant and seed and vehicle file - and where each came from, so that an error names it.
 
-Every check here is of the input itself: a batch (``quadsim.batch.compare``) runs them on every flight before any
-flies.
+``plan_flight`` makes every check of the input itself (a one-line ``UserError`` naming the file and key, or the
+flag). A batch (``quadsim.batch.compare``) plans every flight before any flies; each is then built from its plan
+(``quadsim.sim.flight.build_flight``) in the process that flies it, where what only a build can find (a model that
+does not load, a design that cannot be computed) is found.
 """
 
 from __future__ import annotations
@@ -10,12 +12,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from quadsim.controllers import registry
 from quadsim.errors import UserError
 from quadsim.scenario import Scenario
 from quadsim.sim.plant import PLANT_KINDS
+from quadsim.sim.preflight import check_sensors
+from quadsim.sim.world import resolve_model
 from quadsim.validation import did_you_mean
 
 SAMPLE_DT_TARGET = 0.01
@@ -44,9 +49,9 @@ COMPARE_COMMAND_LINE = Sources(controller="--controllers", rate="--rate", option
 
 
 def controller_options(scenario: Scenario, entry: registry.ControllerEntry,
-                        cli_options: Mapping[str, Any], sources: Sources = Sources()) -> Any:
+                       cli_options: Mapping[str, Any], sources: Sources = Sources()) -> Any:
     """The controller's options: its table in the scenario (``[controller.NAME]``, any alias), then --option."""
-    where = str(scenario.source or "<scenario>")
+    where = scenario.where
     from_file, table_key = {}, entry.name
     for key, table in scenario.controller.option_tables.items():
         try:
@@ -75,9 +80,20 @@ def controller_options(scenario: Scenario, entry: registry.ControllerEntry,
     return registry.parse_options(entry, {**from_file, **mine}, sources.options, "")
 
 
-def timing(scenario: Scenario, rate_hz: float, where: str) -> tuple[float, int, int, int]:
-    """(sample_dt, updates_every, physics_steps per sample, n_samples) for a rate; refuses impossible rates, naming
-    ``where`` the rate came from."""
+@dataclass(frozen=True)
+class Timing:
+    """A flight's clock: ``sample_dt`` s between recorded samples, ``updates_every`` samples per control update,
+    ``physics_steps`` physics steps per sample, ``n_samples`` samples in the whole flight."""
+
+    sample_dt: float
+    updates_every: int
+    physics_steps: int
+    n_samples: int
+
+
+def timing(scenario: Scenario, rate_hz: float, where: str) -> Timing:
+    """The clock of a flight at a control rate (Hz); refuses a rate that is not a whole number of physics steps,
+    naming ``where`` the rate came from."""
     dt = scenario.plant.physics_dt
     steps = 1.0 / (rate_hz * dt)
     per_update = round(steps)
@@ -89,7 +105,7 @@ def timing(scenario: Scenario, rate_hz: float, where: str) -> tuple[float, int, 
     per_sample = math.gcd(per_update, max(1, round(SAMPLE_DT_TARGET / dt)))
     sample_dt = per_sample * dt
     n_samples = max(1, math.ceil(scenario.duration / sample_dt - 1e-9))
-    return sample_dt, per_update // per_sample, per_sample, n_samples
+    return Timing(sample_dt, per_update // per_sample, per_sample, n_samples)
 
 
 ControllerSpec = Any
@@ -110,8 +126,10 @@ class Choice:
 
 
 def choose(scenario: Scenario, controller: ControllerSpec, rate_hz: float | None, options,
-            sources: Sources) -> Choice:
-    where = str(scenario.source or "<scenario>")
+           sources: Sources) -> Choice:
+    """The controller (an entry of the registry, or an object already built) and its rate: ``rate_hz``, else the
+    scenario's ``controller.rate``, else the controller's own default."""
+    where = scenario.where
     built, entry = None, None
     if controller is None or isinstance(controller, str):
         try:
@@ -141,6 +159,7 @@ def choose(scenario: Scenario, controller: ControllerSpec, rate_hz: float | None
 
 
 def overridden(scenario: Scenario, plant: str | None, seed: int | None, sources: Sources = Sources()) -> Scenario:
+    """The scenario with ``plant`` (a kind) and ``seed`` in place of its own, each checked and named by its source."""
     overrides: dict[str, Any] = {}
     if plant is not None:
         if plant not in PLANT_KINDS:
@@ -152,3 +171,95 @@ def overridden(scenario: Scenario, plant: str | None, seed: int | None, sources:
             raise UserError(f"{sources.seed}: a seed is a whole number >= 0, got {seed!r}")
         overrides["seed"] = seed
     return scenario.with_overrides(**overrides) if overrides else scenario
+
+
+@dataclass(frozen=True, eq=False)
+class FlightPlan:
+    """A flight resolved from its input; nothing built yet.
+
+    Attributes:
+        scenario: the validated scenario with the overrides (plant, seed) applied.
+        controller_name: the controller's name ("" for an open loop, ``plan_open_loop``).
+        entry: the registry's entry that designs the controller; None for an object already built or an open loop.
+        built: the controller object given already built, else None (it flies as it is).
+        options: the entry's parsed options (its options type, or None).
+        rate_hz: the control rate, Hz; rate_from: where it came from (a flag, a key, the controller's default).
+        timing: the flight's clock at that rate.
+        vehicle_path: the vehicle's MJCF file.
+    """
+
+    scenario: Scenario
+    controller_name: str
+    entry: registry.ControllerEntry | None
+    built: Any
+    options: Any
+    rate_hz: float
+    rate_from: str
+    timing: Timing
+    vehicle_path: Path
+
+    @property
+    def continuous(self) -> bool:
+        """The controller is a continuous-time design (its rate is checked against its closed loop)."""
+        if self.entry is not None:
+            return self.entry.continuous
+        return bool(getattr(self.built, "continuous", False))
+
+    @property
+    def controller_source(self) -> str:
+        """``built-in``, ``plugin <distribution>``, ``import path`` or ``object`` (a factory or a built object)."""
+        return self.entry.source if self.entry is not None else "object" if self.built is not None else "built-in"
+
+
+def plan_flight(
+    scenario: Scenario,
+    controller: ControllerSpec = None,
+    plant: str | None = None,
+    rate_hz: float | None = None,
+    seed: int | None = None,
+    options: Mapping[str, Any] | None = None,
+    sources: Sources = Sources(),
+) -> FlightPlan:
+    """A flight's plan, refusing (``UserError``) what is wrong with the input: the plant, the seed, the controller's
+    name and options, the sensors it reads (when known before its design), the rate, the vehicle file.
+
+    Args:
+        scenario: the validated scenario.
+        controller: what flies (``ControllerSpec``); default the scenario's ``controller.name``.
+        plant: "mujoco", "nonlinear" or "linear"; default the scenario's ``plant.kind``.
+        rate_hz: control rate, Hz; default the scenario's ``controller.rate``, else the controller's own default.
+        seed: random seed; default the scenario's.
+        options: controller options, ``key`` or ``controller.key`` -> value (over the scenario's tables).
+        sources: where the overrides came from, for the errors.
+    """
+    scenario = overridden(scenario, plant, seed, sources)
+    choice = choose(scenario, controller, rate_hz, options, sources)
+    parsed = None
+    if choice.entry is not None:
+        parsed = controller_options(scenario, choice.entry, options or {}, sources)
+        if choice.entry.measures is not None:
+            check_sensors(scenario, choice.name, choice.entry.measures)
+    return FlightPlan(scenario, choice.name, choice.entry, choice.built, parsed, choice.rate, choice.rate_from,
+                      timing(scenario, choice.rate, choice.rate_from), _vehicle_path(scenario))
+
+
+def plan_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float | None = None,
+                   seed: int | None = None, sources: Sources = Sources()) -> FlightPlan:
+    """The plan of a flight with no controller, for a loop the caller writes (``quadsim.Simulator``): the control
+    rate is ``rate_hz``, else the scenario's, else 100 Hz."""
+    scenario = overridden(scenario, plant, seed, sources)
+    if rate_hz:
+        rate, rate_from = float(rate_hz), sources.rate
+    elif scenario.controller.rate:
+        rate, rate_from = float(scenario.controller.rate), f"{scenario.where}: controller.rate"
+    else:
+        rate, rate_from = 100.0, "the default rate of a Simulator"
+    return FlightPlan(scenario, "", None, None, None, rate, rate_from, timing(scenario, rate, rate_from),
+                      _vehicle_path(scenario))
+
+
+def _vehicle_path(scenario: Scenario) -> Path:
+    try:
+        return resolve_model(scenario.vehicle.model, scenario.base_dir)
+    except FileNotFoundError as exc:
+        raise UserError(f"{scenario.where}: vehicle.model: {exc}") from None

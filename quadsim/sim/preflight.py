@@ -25,7 +25,7 @@ def check_sensors(scenario: Scenario, name: str, reads: Sequence[str]) -> None:
     scenario does not provide."""
     missing = [c for c in reads if c not in scenario.sensors.channels]
     if missing:
-        where = str(scenario.source or "<scenario>")
+        where = scenario.where
         estimators = " and ".join(e.name for e in registry.BUILT_IN if e.measures is None)
         raise UserError(f"{where}: sensors.channels: {name} reads {', '.join(missing)}, which the sensors do not "
                         f"provide (they provide {', '.join(scenario.sensors.channels)}); {estimators} estimate "
@@ -62,15 +62,15 @@ def feasibility_warnings(scenario: Scenario, params: VehicleParams, rate_hz: flo
     elif available < 1.3 * needed:
         out.append(f"thrust margin is only {available / needed:.2f}x the hover thrust: expect saturation")
     if p.integrator != "euler" and p.kind != "mujoco":
-        where = str(scenario.source or "<scenario>")
+        where = scenario.where
         how = "integrates with RK4 at plant.physics_dt" if p.kind == "nonlinear" else "is stepped exactly (ZOH)"
         out.append(f"{where}: plant.integrator = {p.integrator!r} is MuJoCo's integrator and applies to the mujoco "
                    f"plant only; the {p.kind} plant {how}")
     if scenario.aero is not None and p.kind == "linear":
-        where = str(scenario.source or "<scenario>")
+        where = scenario.where
         out.append(f"{where}: aero: the linear plant has no aerodynamics (and the air's velocity does not act on "
                    f"it); fly the mujoco or nonlinear plant to feel them")
     elif scenario.aero is not None and scenario.aero.ground_effect and p.kind != "mujoco":
-        where = str(scenario.source or "<scenario>")
+        where = scenario.where
         out.append(f"{where}: aero.ground_effect: the {p.kind} plant has no ground, so no ground effect")
     return out
