@@ -22,9 +22,13 @@ import numpy as np
 from quadsim.resources import scenarios_dir
 
 try:
-    from quadsim.batch.sweep import Sweep, load_sweep, run_sweep
-except ImportError:  # quadsim 0.1's layout, for benchmarks/revisions.py
-    from quadsim.sweep import Sweep, load_sweep, run_sweep
+    from quadsim.batch.sweep.run import run_sweep
+    from quadsim.batch.sweep.spec import Sweep, load_sweep
+except ImportError:  # earlier layouts, for benchmarks/revisions.py
+    try:
+        from quadsim.batch.sweep import Sweep, load_sweep, run_sweep
+    except ImportError:  # quadsim 0.1's
+        from quadsim.sweep import Sweep, load_sweep, run_sweep
 
 
 def limited(sweep: Sweep, samples: int) -> Sweep:

@@ -300,7 +300,7 @@ def _toml(value) -> str:
 # ------------------------------------------------------------------------------------------------- scenarios
 def shipped_scenarios() -> str:
     """The shipped scenarios and sweeps, with their own description (each file's leading comment)."""
-    from quadsim.batch.sweep import available_sweeps
+    from quadsim.batch.sweep.spec import available_sweeps
     from quadsim.cli import _first_comment
     from quadsim.scenario import available_scenarios
 
@@ -311,7 +311,7 @@ def shipped_scenarios() -> str:
 
 def sweep_parameters() -> str:
     """What a sweep may vary, from the sweep module."""
-    from quadsim.batch.sweep import UNITS, VARIABLE
+    from quadsim.batch.sweep.spec import UNITS, VARIABLE
 
     rows = [[f"`{k}`", "3 (x, y, z)" if n == 3 else "1", UNITS[k]] for k, n in VARIABLE.items()]
     return markdown_table(["parameter", "numbers", "unit"], rows, "lrl")

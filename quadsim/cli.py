@@ -334,15 +334,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from quadsim.batch.parallel import default_workers
-    from quadsim.batch.sweep import (
-        MAX_FLIGHTS,
-        check_size,
-        describe_size,
-        estimate_seconds,
-        load_sweep,
-        run_sweep,
-        summary_table,
-    )
+    from quadsim.batch.sweep.output import summary_table
+    from quadsim.batch.sweep.plan import MAX_FLIGHTS, check_size, describe_size
+    from quadsim.batch.sweep.run import estimate_seconds, run_sweep
+    from quadsim.batch.sweep.spec import load_sweep
 
     sweep = load_sweep(args.sweep)
     out = _out_dir(args, f"sweep-{sweep.title}")
@@ -384,7 +379,7 @@ def _duration(seconds: float) -> str:
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
-    from quadsim.batch.sweep import available_sweeps
+    from quadsim.batch.sweep.spec import available_sweeps
     from quadsim.scenario import available_scenarios
 
     scenarios, sweeps = available_scenarios(), available_sweeps()

@@ -325,7 +325,8 @@ def test_the_linear_plant_says_it_has_no_aerodynamics():
 def test_a_sweep_varies_the_aerodynamics_and_the_wind(tmp_path):
     """``aero.*`` and ``wind.velocity`` are sweep parameters: each sample's scenario holds its draw, and the drag
     it draws shows in the flight (more rotor drag, more error, for model 3 in a steady wind)."""
-    from quadsim.batch.sweep import load_sweep, run_sweep
+    from quadsim.batch.sweep.run import run_sweep
+    from quadsim.batch.sweep.spec import load_sweep
 
     (tmp_path / "base.toml").write_text('duration = 3.0\naero = "hummingbird"\n[reference]\n'
                                         'waypoints = [ { t = 0.0, x = 0.0, y = 0.0, z = 1.0, psi = 0.0 } ]\n')

@@ -105,7 +105,8 @@ def test_values_beyond_what_a_flight_can_hold_are_refused(doc, message):
 
 
 # ------------------------------------------------------------------------------------------- sweep files
-from quadsim.batch.sweep import VARIABLE, available_sweeps, check_size, sweep_of, tasks  # noqa: E402
+from quadsim.batch.sweep.plan import check_size, tasks  # noqa: E402
+from quadsim.batch.sweep.spec import VARIABLE, available_sweeps, sweep_of  # noqa: E402
 
 SWEEPS = {name: tomllib.loads(path.read_text()) for name, path in available_sweeps().items()}
 SWEEP_KEYS = ["name", "scenario", "controllers", "plant", "samples", "seed", "vary", "distribution", "low", "high",

@@ -107,7 +107,7 @@ def test_a_sweeps_scenario_typo_names_the_sweep_file_and_key(tmp_path):
 
 
 def test_shipped_sweeps_resolve_by_name_and_are_listed():
-    from quadsim.batch.sweep import load_sweep
+    from quadsim.batch.sweep.spec import load_sweep
 
     assert load_sweep("mass").source.name == "mass.toml"
     text = refusal(quadsim("sweep", "mas"), "unknown sweep 'mas' (did you mean 'mass'?)")

@@ -11,7 +11,7 @@ import pytest
 from helpers import flown, scenario_file
 from matplotlib.colors import to_rgba
 
-from quadsim.batch.sweep import SweptParameter
+from quadsim.batch.sweep.plan import SweptParameter
 from quadsim.outputs.plots import LIMIT, ROTOR_COLORS, compare_figure, tracking_figure
 from quadsim.outputs.sweep_plots import sweep_figures
 from quadsim.scenario import load_scenario

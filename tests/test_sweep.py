@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 from helpers import quadsim, quadsim_background, wait_for
 
-from quadsim.batch.sweep import load_sweep, run_sweep, sample_points, summarize
+from quadsim.batch.sweep.output import summarize
+from quadsim.batch.sweep.plan import sample_points
+from quadsim.batch.sweep.run import run_sweep
+from quadsim.batch.sweep.spec import load_sweep
 from quadsim.errors import UserError
 
 SCENARIO = """

@@ -46,7 +46,7 @@ def _completed(row) -> bool:
 
 def sweep_figures(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
                   parameters: Sequence) -> dict[str, Figure]:
-    """The sweep's figures by file stem; ``parameters`` are ``quadsim.batch.sweep.SweptParameter``s."""
+    """The sweep's figures by file stem; ``parameters`` are ``quadsim.batch.sweep.plan.SweptParameter``s."""
     if not rows or not parameters:
         return {}
     varying = [p for p in parameters if np.ptp(_values(rows, p)) > CONSTANT]
