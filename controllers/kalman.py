@@ -210,7 +210,7 @@ class KalmanLQR(Controller):
         self.rate_hz = ctx.rate_hz
 
     @property
-    def estimate(self) -> np.ndarray:
+    def estimate(self) -> np.ndarray:  # type: ignore[override]  # read-only here; a plain attribute in the base
         return self.kf.estimate
 
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:

@@ -185,7 +185,7 @@ class ConstrainedMPC(Controller):
         self.rate_hz = ctx.rate_hz
         self.preview = opts.horizon
         self._free = ctx.free
-        self._plan = None  # the last plan, normalised as UnconstrainedStep's rows ((f - mid) / half)
+        self._plan: np.ndarray | None = None  # the last plan, normalised as UnconstrainedStep's rows ((f - mid) / half)
         self._plan_age = 0
         self.fallbacks = 0
         self.lqr_fallbacks = 0
@@ -196,20 +196,24 @@ class ConstrainedMPC(Controller):
         # (controllers.mpc_fold) they cost one small product per update at the measured heading. The reference's
         # heading would need the state's tilt turned too: that choice, and a failed solve's fallbacks, take the
         # direct path (_heading_form).
-        self._fold = self._fold_qp = self._explicit = None
+        self._fold: ReferenceFold | None = None
+        self._fold_qp: ReferenceFold | None = None
+        self._explicit: UnconstrainedStep | None = None
+        self._checked = 0  # the explicit step's rows that are thrusts, checked against their limits
         if not self.frame.enabled or self.frame.measured:
             self._fold_qp = ReferenceFold(affine_map(self.qp.vectors, opts.horizon), opts.horizon, self._free,
                                           self.frame.enabled, self._pair)
             if opts.explicit_unconstrained:
                 condensed = self.qp if isinstance(self.qp, CondensedQP) else CondensedQP(self.problem)
                 self._explicit = UnconstrainedStep(condensed, self.problem)
+                self._checked = self._explicit.checked
                 self._fold = ReferenceFold(self._explicit.Y, opts.horizon, self._free, self.frame.enabled,
                                            self._pair)
             self._cs = np.ones(self._fold_qp.terms)
             self._xe = np.zeros(S.NX + 6)
 
     @property
-    def estimate(self) -> np.ndarray:
+    def estimate(self) -> np.ndarray:  # type: ignore[override]  # read-only here; a plain attribute in the base
         return self.kf.estimate[:S.NX]
 
     @property
@@ -254,17 +258,17 @@ class ConstrainedMPC(Controller):
                 normalised = self._fold.value(j, xe, cs)
                 if marks is not None:
                     marks.append(clock())
-                checked = normalised[:self._explicit.checked]
+                checked = normalised[:self._checked]
                 on_time = self._unbudgeted or time.perf_counter() - start <= self.time_budget
                 if on_time and checked.max() <= 1.0 and checked.min() >= -1.0:  # no constraint binds: the optimum
                     self._plan, self._plan_age = checked, 0
-                    wrench = normalised[self._explicit.checked:]
+                    wrench = normalised[self._checked:]
                     if marks is not None:
                         marks += [clock(), clock()]
         if wrench is None:
             wrench = self._solve_and_map(j, est, marks, start)
         self.kf.predict(wrench)
-        if marks is not None:
+        if marks is not None and timings is not None:
             marks.append(clock())
             timings.append(np.diff(marks))
         return wrench

@@ -54,15 +54,16 @@ class ReferenceFold:
         self._free_maps = [P[:nx, :nx] for P in maps18]
         self._window_maps = heading_maps(STATE_PAIRS) if heading else (np.eye(nx),)
         self._wrench_maps = pair.maps() if heading else (np.eye(4),)
-        self._X = self._U = None
-        self._start, self._end, self._block = 0, 0, None
+        self._X = self._U = np.empty((0, 0))  # the flight's reference, from ``bind``
+        self._start, self._end = 0, 0
+        self._block = np.empty((0, self.terms, self.rows))  # rows [_start, _end) of the reference's part
 
     def bind(self, X: np.ndarray, U: np.ndarray, eager: bool = True) -> None:
         """The flight's reference: states (M + N, 12) and wrenches (M + N, 4), in world form under a heading.
 
         ``eager`` computes the first block now (before take-off) rather than at the first update."""
         self._X, self._U = X, U
-        self._start, self._end, self._block = 0, 0, None
+        self._start, self._end = 0, 0
         if eager and len(X) > self.N:
             self._fill(0)
 

@@ -25,6 +25,7 @@ Both formulations give the same minimiser. They are written as ``min 1/2 z' H z 
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,8 +104,28 @@ def prediction_matrices(A: np.ndarray, BM: np.ndarray, N: int) -> tuple[np.ndarr
     return Phi, Gamma, Lam
 
 
-class _Formulation:
-    """What both formulations share: the buffers ``vectors`` fills, and writing an affine map's output into them."""
+class _Formulation(ABC):
+    """What both formulations share: the buffers ``vectors`` fills, and writing an affine map's output into them.
+
+    Attributes:
+        name: the formulation's name; n: the number of decision variables.
+        lower, upper: the constraint rows' bounds; _q: the cost's linear term (the buffers the backends read).
+    """
+
+    name: str
+    n: int
+    lower: np.ndarray
+    upper: np.ndarray
+    _q: np.ndarray
+
+    @abstractmethod
+    def vectors(self, x0: np.ndarray, d: np.ndarray, Xr: np.ndarray, Ur: np.ndarray):
+        """(q, lower, upper) of the QP from state x0, disturbance d and the references Xr (x_1..x_N), Ur
+        (u_0..u_{N-1})."""
+
+    @abstractmethod
+    def thrusts(self, z: np.ndarray) -> np.ndarray:
+        """(N, 4) rotor thrusts, N, of a solution z."""
 
     def load(self, values: np.ndarray):
         """(q, lower, upper) set from concat(q, lower, upper) (as ``controllers.mpc_fold.affine_map`` orders them),

@@ -23,7 +23,7 @@ import functools
 import importlib
 import math
 import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
@@ -201,8 +201,7 @@ def option_names(entry: ControllerEntry) -> list[str]:
     """The option keys a controller takes (none when it has no options type)."""
     if entry.options is None:
         return []
-    schema = entry.options if issubclass(entry.options, BaseModel) else _dataclass_schema(entry.options)
-    return list(schema.model_fields)
+    return list(_schema(entry.options).model_fields)
 
 
 def parse_options(entry: ControllerEntry, options: Mapping[str, Any], where: str, prefix: str) -> Any:
@@ -214,7 +213,7 @@ def parse_options(entry: ControllerEntry, options: Mapping[str, Any], where: str
             key = next(iter(options))
             raise UserError(f"{where}: {prefix}{key}: unknown key ({entry.name} takes no options)")
         return None
-    schema = model if issubclass(model, BaseModel) else _dataclass_schema(model)
+    schema = _schema(model)
     try:
         value = schema.model_validate(options)
     except ValidationError as exc:
@@ -222,12 +221,19 @@ def parse_options(entry: ControllerEntry, options: Mapping[str, Any], where: str
     return value if schema is model else model(**dict(value))
 
 
+def _schema(options: type) -> type[BaseModel]:
+    """The pydantic model that validates an options type: the type itself, or its dataclass's schema."""
+    if issubclass(options, BaseModel):
+        return options
+    return _dataclass_schema(typing.cast(Hashable, options))
+
+
 @functools.cache
-def _dataclass_schema(dc: type) -> type[BaseModel]:
+def _dataclass_schema(dc: Any) -> type[BaseModel]:
     """A pydantic model of a dataclass's fields, validated as strictly as the built-ins' options (types exact,
     numbers finite, unknown keys refused)."""
     hints = typing.get_type_hints(dc)
-    fields = {}
+    fields: dict[str, Any] = {}
     for f in dataclasses.fields(dc):
         if f.default is not dataclasses.MISSING:
             default = f.default
@@ -237,7 +243,8 @@ def _dataclass_schema(dc: type) -> type[BaseModel]:
             default = ...
         fields[f.name] = (hints.get(f.name, Any), default)
     config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
-    return create_model(f"{dc.__name__}Schema", __config__=config, **fields)
+    schema: type[BaseModel] = create_model(f"{dc.__name__}Schema", __config__=config, **fields)
+    return schema
 
 
 DESIGN_FAILURES = (DesignError, ArithmeticError, ValueError, np.linalg.LinAlgError)

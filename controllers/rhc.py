@@ -21,7 +21,7 @@ docs/model6.md explains why it only worked for x and what this implementation ch
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -54,8 +54,9 @@ def riccati_recursion(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray
 
     Returns (K, M, P): K[j] (nu x nx) the gain of step j, M[j] = (R + B' P_{j+1} B)^-1, and P[j] for j = 0..N.
     """
-    P = [None] * (N + 1)
-    K, M = [None] * N, [None] * N
+    P: list[Any] = [None] * (N + 1)
+    K: list[Any] = [None] * N
+    M: list[Any] = [None] * N
     P[N] = P_N
     for j in range(N - 1, -1, -1):
         Pn = P[j + 1]

@@ -8,7 +8,7 @@ and pulls in neither MuJoCo nor rerun, matplotlib or Dask.
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.2.0"
 
@@ -46,7 +46,7 @@ if TYPE_CHECKING:  # what the lazy attributes below hand out, for type checkers 
     from quadsim.vehicle import state
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     if name in _EXPORTS:
         value = getattr(importlib.import_module(_EXPORTS[name]), name)
     elif name in _MODULES:

@@ -157,6 +157,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from quadsim.sim.flight import prepare_flight
     from quadsim.sim.loop import fly
     from quadsim.sim.plan import COMMAND_LINE
+    from quadsim.sim.plant import MujocoPlant
 
     scenario = load_scenario(args.scenario)
     flight = prepare_flight(scenario, controller=args.controller, plant=args.plant, rate_hz=args.rate,
@@ -173,7 +174,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     outputs = RunOutputs.for_flight(out, flight, record=not args.no_recording)
     viewer = bar = None
     try:  # from here on, whatever ends the command (SIGTERM included) leaves no temporary file behind
-        viewer = LiveViewer(flight.plant.model, flight.plant.data, flight.sample_dt) if args.viewer else None
+        if args.viewer:
+            assert isinstance(flight.plant, MujocoPlant)  # refused above for any other plant
+            viewer = LiveViewer(flight.plant.model, flight.plant.data, flight.sample_dt)
         label = f"{flight.controller_name} on {flight.plant.kind}"
         bar = _progress_bar(flight.n_samples, label)
         last = [0]
@@ -200,7 +203,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         document, written = outputs.finish(run)
     except OutputError as exc:
-        print(run_summary(exc.document))
+        if exc.document is not None:
+            print(run_summary(exc.document))
         if exc.written:
             print(f"  wrote {', '.join(str(p) for p in exc.written)}")
         raise
@@ -441,7 +445,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"quadsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
 
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     common.add_argument("--rate", type=_positive_float, help="control rate in Hz (default: scenario, else controller)")
     common.add_argument("--seed", type=_non_negative_int, help="random seed (default: the scenario's)")
     common.add_argument("--no-recording", action="store_true", help="do not write the rerun recording")

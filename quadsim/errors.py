@@ -7,9 +7,12 @@ flight's status (a plant fault) where they are caught.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from pathlib import Path
+
     from quadsim.sim.status import Status
 
 
@@ -44,7 +47,8 @@ class OutputError(Exception):
             rerun's exit handler, so the command line ends it with ``os._exit`` once it has reported.
     """
 
-    def __init__(self, failures, written=(), document=None, unreleased_writer: bool = False):
+    def __init__(self, failures: Sequence[tuple[Path, BaseException]], written: Sequence[Path] = (),
+                 document: dict[str, Any] | None = None, unreleased_writer: bool = False):
         path, error = failures[0]
         more = f" (and {len(failures) - 1} more file{'s' if len(failures) > 2 else ''})" if len(failures) > 1 else ""
         super().__init__(f"could not write {path}: {describe_os_error(error)}{more}")

@@ -29,11 +29,15 @@ The physics is deterministic.
 from __future__ import annotations
 
 import math
+from pathlib import Path
+from typing import Any
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import ArrayLike
 
+from quadsim.scenario import Scenario
 from quadsim.sim.simulator import Simulator
 from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import yaw_difference
@@ -58,8 +62,8 @@ class QuadsimEnv(gymnasium.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, scenario="hover", plant: str | None = None, rate_hz: float | None = None,
-                 action: str = "thrusts"):
+    def __init__(self, scenario: str | Path | Scenario = "hover", plant: str | None = None,
+                 rate_hz: float | None = None, action: str = "thrusts"):
         if action not in ("thrusts", "wrench"):
             raise ValueError(f"action must be 'thrusts' or 'wrench', got {action!r}")
         self.sim = Simulator(scenario, plant=plant, rate_hz=rate_hz, name=f"gym-{action}")
@@ -99,14 +103,14 @@ class QuadsimEnv(gymnasium.Env):
         e[self._free] = 0.0
         return np.nan_to_num(np.concatenate([y, e]), nan=0.0)  # channels the sensors do not provide read 0
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         if seed is None:  # Gymnasium's convention: an unseeded episode gets fresh randomness from np_random
             seed = int(self.np_random.integers(2**31))
         y = self.sim.reset(seed=seed)
         return self._observe(y), {"t": 0.0, "status": "flying"}
 
-    def step(self, action):
+    def step(self, action: ArrayLike) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
         command = self._command(a)
         dt = self.sim.dt

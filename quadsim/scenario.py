@@ -10,13 +10,16 @@ from __future__ import annotations
 import math
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from quadsim.errors import UserError
 from quadsim.resources import scenarios_dir
 from quadsim.validation import MAX_NAME_LENGTH, describe_error, read_toml, resolve_named_file
+
+if TYPE_CHECKING:
+    from quadsim.vehicle.aero import AeroCoefficients
 
 _STRICT = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False, use_attribute_docstrings=True)
 
@@ -227,18 +230,21 @@ class AeroSpec(BaseModel):
     def _filled(self) -> AeroSpec:
         from quadsim.vehicle.aero import PRESETS
 
-        base = PRESETS.get(self.preset or "", {})
+        base: dict[str, Any] = PRESETS.get(self.preset or "", {})
         for key in ("c_D", "k_d", "k_z", "k_h", "k_flap"):
             if getattr(self, key) is None:
                 value = base.get(key, (0.0, 0.0, 0.0) if key == "c_D" else 0.0)
-                object.__setattr__(self, key, list(value) if key == "c_D" else float(value))
+                object.__setattr__(self, key, [float(v) for v in value] if key == "c_D" else float(value))
         return self
 
-    def coefficients(self):
+    def coefficients(self) -> AeroCoefficients:
         """The ``quadsim.vehicle.aero.AeroCoefficients`` of this table."""
         from quadsim.vehicle.aero import AeroCoefficients
 
-        return AeroCoefficients(tuple(self.c_D), self.k_d, self.k_z, self.k_h, self.k_flap, self.ground_effect)
+        assert self.c_D is not None and self.k_d is not None and self.k_z is not None and self.k_h is not None \
+            and self.k_flap is not None, "filled from the preset when the table was read"
+        c_D = (self.c_D[0], self.c_D[1], self.c_D[2])
+        return AeroCoefficients(c_D, self.k_d, self.k_z, self.k_h, self.k_flap, self.ground_effect)
 
 
 class NoiseSpec(BaseModel):
@@ -334,8 +340,9 @@ class Scenario(BaseModel):
     def base_dir(self) -> Path:
         return self.source.parent if self.source else Path.cwd()
 
-    def with_overrides(self, **sections: dict[str, Any]) -> Scenario:
-        """A copy with keys of some sections replaced, validated like the file (e.g. ``plant={"kind": "linear"}``)."""
+    def with_overrides(self, **sections: Any) -> Scenario:
+        """A copy with keys of some sections replaced (a table's keys, ``plant={"kind": "linear"}``) or top-level
+        keys set (``duration=5.0``, ``seed=3``), validated like the file."""
         data = self.model_dump()
         for section, values in sections.items():
             if isinstance(data.get(section), dict) and isinstance(values, dict):

@@ -9,6 +9,7 @@ from __future__ import annotations
 import difflib
 import re
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -124,7 +125,9 @@ def describe_error(exc: ValidationError, root: type[BaseModel] | None, where: st
 
 def describe_problems(exc: ValidationError, root: type[BaseModel] | None) -> list[str]:
     """Every problem of a pydantic validation, one ``key: what was expected`` each, unknown keys first."""
-    seen, unknown, other = set(), [], []
+    seen: set[str] = set()
+    unknown: list[str] = []
+    other: list[str] = []
     for err in exc.errors(include_url=False):
         loc = [p for p in err["loc"] if p not in ("function-after",)]
         key = _key_path(loc)
@@ -136,7 +139,7 @@ def describe_problems(exc: ValidationError, root: type[BaseModel] | None) -> lis
     return unknown + other
 
 
-def _problem(err: dict, loc: list[Any], root: type[BaseModel] | None) -> str:
+def _problem(err: Mapping[str, Any], loc: list[Any], root: type[BaseModel] | None) -> str:
     kind, given = err["type"], err.get("input")
     if kind == "extra_forbidden":
         known = _fields_at(root, loc[:-1])
@@ -153,7 +156,7 @@ def _problem(err: dict, loc: list[Any], root: type[BaseModel] | None) -> str:
     if kind == "string_pattern_mismatch" and "x00-" in str(err.get("ctx", {}).get("pattern", "")):
         return f"must be one line, without control characters (newlines, tabs), got {_short(given)}"
     if kind == "string_too_long":
-        return f"must be at most {err.get('ctx', {}).get('max_length')} characters, got {len(given):,}"
+        return f"must be at most {err.get('ctx', {}).get('max_length')} characters, got {len(str(given)):,}"
     if kind in ("model_type", "dict_type"):
         return f"must be a table ([section] or {{ key = value }}), got {_short(given)}"
     if kind in ("too_short", "too_long"):
@@ -173,7 +176,7 @@ def _short(value: Any, limit: int = 60) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-def _declared_length(root: type[BaseModel], loc: list[Any]) -> int | None:
+def _declared_length(root: type[BaseModel] | None, loc: list[Any]) -> int | None:
     """The exact length a list field requires, if its min and max agree."""
     model: Any = root
     field = None
@@ -212,7 +215,7 @@ def _printable_key(key: str) -> str:
     return _short(key, 60)
 
 
-def _fields_at(root: type[BaseModel], loc: list[Any]) -> list[str]:
+def _fields_at(root: type[BaseModel] | None, loc: list[Any]) -> list[str]:
     """Field names of the model found by walking ``loc`` from ``root`` (for "did you mean")."""
     model: Any = root
     for part in loc:

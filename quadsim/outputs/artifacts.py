@@ -64,7 +64,7 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
+def atomic_write(path: Path, write: Callable[[Path], object]) -> Path:
     """Call ``write(tmp)`` to produce the file at a temporary path beside ``path``, then rename it into place."""
     path = Path(path)
     tmp = temporary_beside(path)

@@ -40,7 +40,8 @@ class _StreamedRecording:
         from quadsim.outputs.record import Recording  # rerun is imported only when recording
 
         self.path, self._tmp = path, temporary_beside(path)
-        self._lock = lock(self._tmp)  # held while the recording is written (remove_leftovers leaves it alone)
+        # held while the recording is written (remove_leftovers leaves it alone)
+        self._lock: int | None = lock(self._tmp)
         self.failure: BaseException | None = None
         self.unreleased = False
         self.rec = Recording(self._tmp, name, blueprint, details)

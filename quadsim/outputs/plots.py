@@ -128,7 +128,8 @@ def tracking_figure(run: Run) -> Figure:
     t = run.t[rows]
     failed = _failed(run)
     errors = {axis: tracking_error(run, rows, S.AXIS_INDEX[axis]) for axis in axes_names}
-    largest = {}  # per unit, so that every position error is drawn in the same unit (and every angle's)
+    # per unit, so that every position error is drawn in the same unit (and every angle's)
+    largest: dict[str, float] = {}
     for axis, e in errors.items():
         largest[UNITS[axis]] = max(largest.get(UNITS[axis], 0.0), float(np.nanmax(np.abs(e))) if e.size else 0.0)
     for r, axis in enumerate(axes_names):

@@ -243,7 +243,7 @@ class Recording:
         t = run.t[start:]
         if run.rotor_speed is not None:
             self._series(f"{prefix}/rotor/speed", t, None, run.rotor_speed[start:])
-        if run.airspeed is not None:
+        if run.airspeed is not None and run.rotor_aero is not None:  # the two come together
             self._series(f"{prefix}/aero/airspeed", t, None, run.airspeed[start:])
             for i in range(4):
                 self._series(f"{prefix}/aero/rotor/{i + 1}", t, None, run.rotor_aero[start:, i])

@@ -13,9 +13,9 @@ import time
 
 def has_display() -> bool:
     """Whether a graphical display is reachable (X11 or Wayland on Linux; assumed on macOS and Windows)."""
-    if sys.platform.startswith("linux"):
-        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    return True
+    if sys.platform == "darwin" or sys.platform == "win32":
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 class LiveViewer:

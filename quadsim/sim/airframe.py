@@ -60,7 +60,7 @@ class Airframe:
 
     def set_air(self, velocity_W) -> None:
         """The air's velocity from now on, world frame, m/s."""
-        self._air = tuple(float(v) for v in velocity_W)
+        self._air = (float(velocity_W[0]), float(velocity_W[1]), float(velocity_W[2]))
 
     def begin_step(self) -> None:
         """The motors' values over the coming step (call before ``ode_wrench`` or ``mujoco_forces``)."""
@@ -80,14 +80,14 @@ class Airframe:
         airspeed = (R[0][0] * ax + R[1][0] * ay + R[2][0] * az,  # R^T (v - v_air)
                     R[0][1] * ax + R[1][1] * ay + R[2][1] * az,
                     R[0][2] * ax + R[1][2] * ay + R[2][2] * az)
-        extra = (0.0, 0.0, 0.0, 0.0)
+        extra: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
         if heights is not None:
             thrusts = self.motors.thrusts(values)
             extra = tuple((ground_effect_gain(z, self._radius) - 1.0) * self._scale * t
                           for z, t in zip(heights, thrusts))
-        forces = [] if record else None
+        forces: list[tuple[float, float, float]] | None = [] if record else None
         wrench = self.aero.wrench(airspeed, rates, speeds, extra, forces)
-        if record:
+        if forces is not None:  # recording
             self.airspeed, self.speeds, self.rotor_forces = airspeed, speeds, forces
         return wrench
 

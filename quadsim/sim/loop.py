@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Generator
+from typing import Any
 
 import numpy as np
 
@@ -34,9 +35,11 @@ from quadsim.sim.endings import (
     tipped_over,
 )
 from quadsim.sim.flight import Flight
+from quadsim.sim.plant import Plant
 from quadsim.sim.run import Run
 from quadsim.sim.status import Status
 from quadsim.vehicle import state as S
+from quadsim.vehicle.mixer import byte_view
 
 Progress = Callable[[int, int], None]
 BlockSink = Callable[[Run, int], None]
@@ -62,18 +65,19 @@ class _Buffers:
         self.airspeed = np.zeros((n, 3)) if aero else None
         self.rotor_aero = np.zeros((n, 4, 3)) if aero else None
 
-    def record_estimates(self, controller) -> np.ndarray | None:
+    def record_estimates(self, controller: object) -> np.ndarray | None:
         """The estimate's rows, if the controller has one: an array as its ``estimate`` once it is reset (the
         contract, ``quadsim.controllers.base``)."""
         if isinstance(getattr(controller, "estimate", None), np.ndarray):
             self.estimate = np.empty((len(self.x), S.NX))
         return self.estimate
 
-    def observe(self, k: int, plant) -> None:
+    def observe(self, k: int, plant: Plant) -> None:
         """Row k of what the plant's airframe saw over the sample just flown."""
         airspeed, speeds, forces = plant.observe_air()
+        assert self.rotor_speed is not None  # observed only by a plant that steps its rotors
         self.rotor_speed[k] = speeds
-        if self.airspeed is not None:
+        if self.airspeed is not None and self.rotor_aero is not None:  # the two come together
             self.airspeed[k] = airspeed
             self.rotor_aero[k] = forces
 
@@ -99,7 +103,7 @@ class _Buffers:
         )
 
 
-def _counts_fallbacks(controller) -> bool:
+def _counts_fallbacks(controller: object) -> bool:
     """Whether a controller keeps a ``fallbacks`` count of its own, on the instance or on a class of its own (not
     only the base class's 0): only then is it read at every update."""
     if controller is None:
@@ -109,12 +113,19 @@ def _counts_fallbacks(controller) -> bool:
     return any("fallbacks" in vars(k) for k in type(controller).__mro__ if k not in (Controller, object))
 
 
-def _stats(controller) -> dict[str, float]:
+def _stats(controller: object) -> dict[str, float]:
     stats = getattr(controller, "stats", None)
     return dict(stats()) if stats is not None else {}
 
 
-def fly(*args, **kwargs) -> Run:
+def fly(
+    flight: Flight,
+    progress: Progress | None = None,
+    progress_every: int = 0,
+    on_block: BlockSink | None = None,
+    block_samples: int = 1000,
+    on_sample: Callable[[int], None] | None = None,
+) -> Run:
     """Fly a prepared flight (``fly_unlimited``'s arguments) with linear algebra on one thread.
 
     The loop's matrices are small: threads cost more than they save, and the order in which several threads sum
@@ -123,7 +134,7 @@ def fly(*args, **kwargs) -> Run:
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):
-        return fly_unlimited(*args, **kwargs)
+        return fly_unlimited(flight, progress, progress_every, on_block, block_samples, on_sample)
 
 
 def fly_unlimited(
@@ -189,20 +200,22 @@ def flight_loop(
     X, Y, U = b.x, b.y, b.u
     seen = Y.view()  # what the controller is handed: the recorded measurement, read-only (the state, if noiseless)
     seen.flags.writeable = False
-    X_bytes = memoryview(X).cast("B")  # the plant packs each sample's state straight into X
+    X_bytes = byte_view(X)  # the plant packs each sample's state straight into X
     row_bytes = X.itemsize * S.NX
-    wind, air, noise, dt = flight.wind, flight.air, flight.noise, flight.sample_dt
+    wind, noise, dt = flight.wind, flight.noise, flight.sample_dt
+    air = flight.air if flight.air is not None else np.empty((0, 3))  # no rows: no air to tell the plant of
     wind_changes = _changes(wind)  # rows at which the wind (and the air) change: the plant is told only then
-    air_changes = _changes(air) if air is not None else set()
+    air_changes = _changes(air)
 
     hover = np.full(4, flight.params.hover_rotor_thrust)
     plant.reset(flight.x0, hover)
     if controller is not None:
         controller.reset(flight.x0.copy(), flight.reference_samples())
     E = b.record_estimates(controller)
+    reader: Any = controller  # what the loop reads back: ``estimate`` (when E is not None) and ``fallbacks``
     if n:
         plant.set_wind(wind[0])
-        if air is not None:
+        if len(air):
             plant.set_air(air[0])
     observe = b.observe if b.rotor_speed is not None else None
     act = _Actuators(flight, b, hover)
@@ -221,14 +234,16 @@ def flight_loop(
             up = read_into(X_bytes, k * row_bytes)
             x = X[k]
             if not up > 0.0 or (k % RUNAWAY_CHECK_EVERY == 0 and not x.dot(x) < limit2):  # the cheap gate
-                ending = diverged(up, x, k * dt) or tipped_over(up, k * dt)
+                ended = diverged(up, x, k * dt) or tipped_over(up, k * dt)
+                assert ended is not None  # the gate trips for one of the two
+                ending = ended
                 if ending.status is Status.CRASHED:  # keep this last sample, as it was held
                     U[k] = act.u
                     act.hold(k)
                     if has_noise:
                         Y[k] = y
                     if E is not None:
-                        E[k] = controller.estimate
+                        E[k] = reader.estimate
                     rows = k + 1
                 break
             if k in wind_changes:
@@ -250,7 +265,7 @@ def flight_loop(
                 if j == 0:
                     command = _checked(command, j, name, as_thrusts)
                 if counts_fallbacks:
-                    b.fallbacks[j] = controller.fallbacks
+                    b.fallbacks[j] = reader.fallbacks
                 if not act.apply(command, as_thrusts, k, j, name):
                     ending = non_finite_command(k * dt)
                     break
@@ -260,7 +275,7 @@ def flight_loop(
                     Y[k] = y
             U[k] = act.u
             if E is not None:
-                E[k] = controller.estimate
+                E[k] = reader.estimate
             rows = k + 1
             advance(act.thrusts, steps)
             if observe is not None:
@@ -278,7 +293,8 @@ def flight_loop(
     return events.finish(rows, ending)
 
 
-def _asker(controller, name: str, builtin: bool) -> Callable[[int, float, np.ndarray], object] | None:
+def _asker(controller: Controller | None, name: str,
+           builtin: bool) -> Callable[[int, float, np.ndarray], object] | None:
     """The controller's ``update`` (None without a controller); a user's controller that raises is reported as a
     ``ControllerError`` naming it, the update and the time (a built-in one's exception is a bug of ours and keeps
     its traceback)."""
@@ -288,7 +304,7 @@ def _asker(controller, name: str, builtin: bool) -> Callable[[int, float, np.nda
     if builtin:
         return update
 
-    def ask(j: int, t: float, y: np.ndarray):
+    def ask(j: int, t: float, y: np.ndarray) -> object:
         try:
             return update(j, t, y)
         except KeyboardInterrupt:
@@ -311,12 +327,12 @@ class _Actuators:
         mixer = flight.mixer
         self.mixer, self.allocate, self.lo, self.hi = mixer, mixer.allocate_into, mixer.thrust_min, mixer.thrust_max
         self.TH, self.saturated = b.thrust, b.saturated
-        self.TH_bytes = memoryview(b.thrust).cast("B")  # the mixer writes each update's thrusts straight into TH
+        self.TH_bytes = byte_view(b.thrust)  # the mixer writes each update's thrusts straight into TH
         self.thrust_bytes = b.thrust.itemsize * 4
         self.thrusts = hover.copy()
-        self.u = np.array([flight.params.hover_thrust, 0.0, 0.0, 0.0])
+        self.u: Any = np.array([flight.params.hover_thrust, 0.0, 0.0, 0.0])  # or the controller's own 4 numbers
 
-    def apply(self, command, as_thrusts: bool, k: int, j: int, name: str) -> bool:
+    def apply(self, command: object, as_thrusts: bool, k: int, j: int, name: str) -> bool:
         """Actuate update j's command at sample k: rotor thrusts clipped to their limits, or a wrench through the
         mixer; records whether it saturated. False if the command is not finite (the flight ends)."""
         if as_thrusts:
@@ -398,7 +414,7 @@ class StopFlight(Exception):
     """Thrown into ``flight_loop`` to end a flight early as interrupted; its message is the reason."""
 
 
-def _checked(command, j: int, name: str, as_thrusts: bool) -> np.ndarray:
+def _checked(command: object, j: int, name: str, as_thrusts: bool) -> np.ndarray:
     """A command as a float array of 4, or a ``ControllerError`` naming the controller (checked at the first update,
     at every update of rotor thrusts, and whenever a wrench cannot be allocated)."""
     what = "rotor thrusts [T1, T2, T3, T4] in N" if as_thrusts else "a wrench [T, tau_x, tau_y, tau_z] in N and N m"

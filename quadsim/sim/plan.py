@@ -52,17 +52,18 @@ def controller_options(scenario: Scenario, entry: registry.ControllerEntry,
                        cli_options: Mapping[str, Any], sources: Sources = Sources()) -> Any:
     """The controller's options: its table in the scenario (``[controller.NAME]``, any alias), then --option."""
     where = scenario.where
-    from_file, table_key = {}, entry.name
+    from_file: dict[str, Any] = {}
+    table_key = entry.name
     for key, table in scenario.controller.option_tables.items():
         try:
-            owner = registry.lookup(key)
+            table_owner = registry.lookup(key)
         except UserError:
             extra = did_you_mean(key, registry.names()) or f"; controllers: {', '.join(registry.names())}"
             raise UserError(f"{where}: controller.{key}: not a controller's option table{extra}") from None
-        if owner.name == entry.name:
+        if table_owner.name == entry.name:
             from_file, table_key = {**from_file, **table}, key
     registry.parse_options(entry, from_file, where, f"controller.{table_key}.")
-    mine = {}
+    mine: dict[str, Any] = {}
     for key, value in cli_options.items():
         owner, _, name = key.rpartition(".") if ":" not in key.rpartition(".")[2] else ("", "", key)
         try:
@@ -125,7 +126,7 @@ class Choice:
     rate_from: str
 
 
-def choose(scenario: Scenario, controller: ControllerSpec, rate_hz: float | None, options,
+def choose(scenario: Scenario, controller: ControllerSpec, rate_hz: float | None, options: Mapping[str, Any] | None,
            sources: Sources) -> Choice:
     """The controller (an entry of the registry, or an object already built) and its rate: ``rate_hz``, else the
     scenario's ``controller.rate``, else the controller's own default."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Protocol, get_args
 
@@ -28,7 +29,7 @@ from quadsim.sim.world import Mismatch, build_world, floor_height, geom_bottom
 from quadsim.vehicle import state as S
 from quadsim.vehicle.dynamics import RigidBodyODE, rigid_state, thesis_state
 from quadsim.vehicle.linear import hover_model, zoh_matrices
-from quadsim.vehicle.mixer import Mixer, wrench_of
+from quadsim.vehicle.mixer import Mixer, byte_view, wrench_of
 from quadsim.vehicle.params import VehicleParams, rotor_actuator_ids, vehicle_body_id
 
 PLANT_KINDS: tuple[str, ...] = get_args(PlantKind)
@@ -81,7 +82,7 @@ def read_state(plant, out: np.ndarray) -> float:
     """``read_state`` of a plant that implements ``read_into``: into a contiguous float64 array of 12."""
     if out.dtype != np.float64 or not out.flags.c_contiguous or out.shape != (S.NX,):
         raise ValueError("read_state writes into a contiguous float64 array of 12")
-    return plant.read_into(memoryview(out).cast("B"), 0)
+    return plant.read_into(byte_view(out), 0)
 
 
 class MujocoPlant:
@@ -126,7 +127,7 @@ class MujocoPlant:
             self._airframe = Airframe(self.params, mismatch, self.physics_dt, ground=self._floor)
             self._wrench = d.xfrc_applied[self._body]
             self._wind = [0.0, 0.0, 0.0]
-            self.advance = self._advance_airframe
+            self.advance = self._advance_airframe  # type: ignore[method-assign]  # chosen once, not per sample
 
     def _landing_geoms(self) -> set[int]:
         """Collision geoms whose bottom touches the floor when the vehicle stands level (its landing gear)."""
@@ -182,6 +183,7 @@ class MujocoPlant:
         motors' thrusts and the body is given the aerodynamic force and moment (and the wind force) at its centre
         of mass, from the state and the air at that instant."""
         airframe, wrench, wind = self._airframe, self._wrench, self._wind
+        assert airframe is not None  # this method is ``advance`` only with an airframe
         airframe.command(thrusts)
         qpos, qvel, ctrl = self._qpos, self._qvel, self._ctrl
         m, d = self.model, self.data
@@ -245,13 +247,13 @@ class NonlinearPlant:
         tau = mismatch.motor_tau
         self._lag_half = math.exp(-0.5 * physics_dt / tau) if tau > 0 else 0.0
         self._lag_full = math.exp(-physics_dt / tau) if tau > 0 else 0.0
-        self._s: list[float] = [0.0] * 12
-        self._f: list[float] = [0.0] * 4
+        self._s: Sequence[float] = [0.0] * 12
+        self._f: Sequence[float] = [0.0] * 4
         self._wind = [0.0, 0.0, 0.0]
         self._airframe = None
         if mismatch.needs_airframe:
             self._airframe = Airframe(self.params, mismatch, self.physics_dt)
-            self.advance = self._advance_airframe
+            self.advance = self._advance_airframe  # type: ignore[method-assign]  # chosen once, not per sample
 
     def reset(self, x0: np.ndarray, thrusts: np.ndarray) -> None:
         self._s = rigid_state(x0)
@@ -272,6 +274,7 @@ class NonlinearPlant:
 
     def _advance_airframe(self, thrusts: np.ndarray, nsteps: int) -> None:
         airframe, force, h = self._airframe, self._wind, self.physics_dt
+        assert airframe is not None  # this method is ``advance`` only with an airframe
         airframe.command(thrusts)
         step, stage_wrench = self._ode.rk4_step_body, airframe.ode_wrench
 

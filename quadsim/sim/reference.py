@@ -31,6 +31,10 @@ if TYPE_CHECKING:
     from quadsim.scenario import ReferenceSpec
 
 
+Signal = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""(value, first derivative, second derivative) of an axis at sample times."""
+
+
 def cumulative_trapezoid(y: np.ndarray, dx: float) -> np.ndarray:
     """The running trapezoidal integral of samples y spaced dx apart, starting at 0 (as scipy's with initial=0,
     the same operations in the same order, without importing scipy.integrate)."""
@@ -131,7 +135,7 @@ class FigureEight:
         s[t >= self.end] = total
         return s, ds, dds
 
-    def sample(self, t: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    def sample(self, t: np.ndarray) -> tuple[Signal, Signal]:
         """((x, xdot, xddot), (y, ydot, yddot)) offsets at times t."""
         s, ds, dds = self._phase(t)
         ax, ay = self.size[0] / 2.0, self.size[1] / 2.0
@@ -141,7 +145,8 @@ class FigureEight:
         if self.rotation == 0.0:
             return x, y
         c, r = math.cos(self.rotation), math.sin(self.rotation)
-        return tuple(c * a - r * b for a, b in zip(x, y)), tuple(r * a + c * b for a, b in zip(x, y))
+        return ((c * x[0] - r * y[0], c * x[1] - r * y[1], c * x[2] - r * y[2]),
+                (r * x[0] + c * y[0], r * x[1] + c * y[1], r * x[2] + c * y[2]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,11 +186,11 @@ class Reference:
         ref = self.referenced
         return np.array([S.AXIS_INDEX[a] for a in ("x", "y", "z", "psi") if a not in ref], dtype=int)
 
-    def _axis(self, name: str, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    def _axis(self, name: str, t: np.ndarray) -> Signal | None:
         signal = self.axes[name].sample(t) if name in self.axes else None
         if self.figure_eight is not None and name in ("x", "y"):
             extra = self.figure_eight.sample(t)[0 if name == "x" else 1]
-            signal = extra if signal is None else tuple(a + b for a, b in zip(signal, extra))
+            signal = extra if signal is None else (signal[0] + extra[0], signal[1] + extra[1], signal[2] + extra[2])
         return signal
 
     def sample(self, dt: float, n: int) -> Trajectory:
@@ -220,8 +225,9 @@ class Reference:
         implied = {"theta": (c * ax + s * ay) / g, "phi": (s * ax - c * ay) / g}
         for angle, J, col in (("theta", Jy, 2), ("phi", Jx, 1)):
             i = S.AXIS_INDEX[angle]
-            if signals[angle] is not None:
-                x[:, i], x[:, i + 1], angle_acc = signals[angle]
+            signal = signals[angle]
+            if signal is not None:
+                x[:, i], x[:, i + 1], angle_acc = signal
             else:
                 x[:, i] = implied[angle]
                 x[:, i + 1] = grad(x[:, i])

@@ -15,14 +15,16 @@ advances, and the next measurement is returned.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Generator
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from quadsim.controllers.base import ReferenceSamples
 from quadsim.scenario import Scenario, load_scenario
 from quadsim.sim.flight import Flight, prepare_open_loop
-from quadsim.sim.loop import StopFlight, flight_loop
+from quadsim.sim.loop import Command, Request, StopFlight, flight_loop
 from quadsim.sim.run import Run
 from quadsim.vehicle.params import VehicleParams
 
@@ -44,7 +46,7 @@ class Simulator:
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         self._plant, self._rate, self._name = plant, rate_hz, name
         self._flight = self._prepare(seed)
-        self._loop = None
+        self._loop: Generator[Request, Command, Run] | None = None
         self._request: tuple[int, float, np.ndarray] | None = None
         self._run: Run | None = None
 
@@ -101,15 +103,16 @@ class Simulator:
         if seed is not None:
             self._flight = self._prepare(seed)
         self._run = None
-        self._loop = flight_loop(self._flight)
+        self._loop = loop = flight_loop(self._flight)
         try:
-            self._request = next(self._loop)
+            self._request = next(loop)
         except StopIteration as ended:  # it ends before the first update (a crash at t = 0)
-            self._finish(ended.value)
-            return self._run.x[-1].copy() if self._run.samples else self._flight.x0.copy()
+            run: Run = ended.value
+            self._finish(run)
+            return run.x[-1].copy() if run.samples else self._flight.x0.copy()
         return self._request[2].copy()
 
-    def step(self, thrusts=None, *, wrench=None) -> tuple[np.ndarray, bool]:
+    def step(self, thrusts: ArrayLike | None = None, *, wrench: ArrayLike | None = None) -> tuple[np.ndarray, bool]:
         """Hold a command for one control period; returns (the next measured 12-state, done).
 
         Give either ``thrusts``, the four rotor thrusts in N (clipped to the rotors' limits, which counts as
@@ -126,8 +129,9 @@ class Simulator:
         try:
             self._request = self._loop.send((np.asarray(command, dtype=float), as_thrusts, None))
         except StopIteration as ended:
-            self._finish(ended.value)
-            return self._run.x[-1].copy(), True
+            run: Run = ended.value
+            self._finish(run)
+            return run.x[-1].copy(), True
         return self._request[2].copy(), False
 
     def stop(self, reason: str = "stopped by the caller") -> Run:

@@ -21,9 +21,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from quadsim.vehicle.params import VehicleParams
 from quadsim.vehicle.state import body_rates_to_euler_rates, euler_rates_to_body_rates
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 class RigidBodyODE:
@@ -151,7 +155,7 @@ def thesis_state(s: Sequence[float]) -> tuple[float, ...]:
     return x, vx, y, vy, z, vz, phi, phidot, theta, thetadot, psi, psidot
 
 
-def rigid_state(x: Sequence[float]) -> list[float]:
+def rigid_state(x: Sequence[float] | np.ndarray) -> list[float]:
     """Rigid-body state of a thesis 12-state (inverse of ``thesis_state``)."""
     px, vx, py, vy, pz, vz, phi, phidot, theta, thetadot, psi, psidot = (float(v) for v in x)
     p, q, r = euler_rates_to_body_rates(phi, theta, phidot, thetadot, psidot)

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -27,6 +28,12 @@ THRUSTS = struct.Struct("4d")
 """Four rotor thrusts as packed into a float64 buffer."""
 SATURATION_TOLERANCE = 1e-9
 """N: a request beyond the limits by less than this (round-off) is met at the limit without counting as clipped."""
+
+
+def byte_view(array: np.ndarray) -> memoryview:
+    """The bytes of a C-contiguous float64 array, for ``struct`` to pack rows straight into (the loop's arrays)."""
+    buffer: Any = array  # numpy's stubs declare the buffer protocol only from Python 3.12 on
+    return memoryview(buffer).cast("B")
 
 
 @dataclass(frozen=True)
@@ -43,6 +50,9 @@ class Mixer:
     yaw_coeff: float
     thrust_min: float
     thrust_max: float
+    _inverse: np.ndarray = field(init=False, repr=False, compare=False)
+    _per_pair: float = field(init=False, repr=False, compare=False)  # 1 / (2 d), 1/m
+    _per_yaw: float = field(init=False, repr=False, compare=False)  # 1 / (4 Cd), 1/m
 
     @classmethod
     def from_params(cls, params: VehicleParams) -> Mixer:
@@ -89,7 +99,7 @@ class Mixer:
         """
         if out is None:
             out = np.empty(4)
-        saturated = self.allocate_into(wrench, memoryview(out).cast("B"), 0)
+        saturated = self.allocate_into(wrench, byte_view(out), 0)
         return out, saturated
 
     def allocate_into(self, wrench, buffer: memoryview, offset: int) -> bool:
@@ -155,7 +165,8 @@ class Mixer:
 
         h13, h24 = quarter - delta, quarter + delta
         # the limits hold exactly (the sums above leave rounding of order 1e-16 N either side)
-        thrusts = tuple(min(max(t, lo), hi) for t in (h13 + a, h24 + b, h13 - a, h24 - b))
+        thrusts = (min(max(h13 + a, lo), hi), min(max(h24 + b, lo), hi), min(max(h13 - a, lo), hi),
+                   min(max(h24 - b, lo), hi))
         return thrusts, saturated
 
 

@@ -89,7 +89,8 @@ class VehicleParams:
         return dataclasses.replace(
             self,
             mass=self.mass * mass_scale,
-            inertia=tuple(j * inertia_scale for j in self.inertia),
+            inertia=(self.inertia[0] * inertia_scale, self.inertia[1] * inertia_scale,
+                     self.inertia[2] * inertia_scale),
         )
 
     @classmethod
@@ -124,7 +125,7 @@ class VehicleParams:
             if not model.actuator_ctrllimited[act]:
                 raise VehicleModelError(f"actuator {name} needs a ctrlrange (its thrust limits in N)")
             positions.append(model.site_pos[site][:2])
-            sites.append(tuple(float(v) for v in model.site_pos[site]))
+            sites.append(_triple(model.site_pos[site]))
             cds.append(abs(gear[5]))
             limits.append(tuple(model.actuator_ctrlrange[act]))
 
@@ -150,7 +151,7 @@ class VehicleParams:
 
         return cls(
             mass=float(model.body_subtreemass[body]),
-            inertia=tuple(float(j) for j in model.body_inertia[body]),
+            inertia=_triple(model.body_inertia[body]),
             arm=arm,
             yaw_coeff=float(cds[0]),
             thrust_min=float(thrust_min),
@@ -182,6 +183,11 @@ def rotor_actuator_ids(model: mujoco.MjModel) -> list[int]:
     if model.nu != 4:
         raise VehicleModelError(f"the model must have exactly the four rotor actuators, found {model.nu}")
     return ids
+
+
+def _triple(values) -> tuple[float, float, float]:
+    """Three numbers of a model's array as floats."""
+    return float(values[0]), float(values[1]), float(values[2])
 
 
 def _rotor_radius(model: mujoco.MjModel) -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,7 +43,7 @@ def _grid_values(dist: Distribution, size: int) -> list[np.ndarray]:
     if dist.values is not None:
         return [vector(v, size) for v in dist.values]
     lo, hi = vector(dist.low, size), vector(dist.high, size)
-    return [lo + (hi - lo) * f for f in np.linspace(0.0, 1.0, dist.count)]
+    return [lo + (hi - lo) * f for f in np.linspace(0.0, 1.0, dist.count or 0)]
 
 
 def sample_points(spec: SweepSpec) -> list[dict[str, np.ndarray]]:
@@ -55,7 +56,7 @@ def sample_points(spec: SweepSpec) -> list[dict[str, np.ndarray]]:
     random_keys = [k for k in keys if spec.vary[k].distribution != "grid"]
     grid = list(itertools.product(*[_grid_values(spec.vary[k], VARIABLE[k]) for k in grid_keys])) or [()]
     draws = spec.samples if random_keys else 1
-    points = []
+    points: list[dict[str, np.ndarray]] = []
     for g, _ in itertools.product(range(len(grid)), range(draws)):
         index = len(points)
         rng = np.random.default_rng([spec.seed, index])
@@ -117,7 +118,7 @@ def sample_scenario(sweep: Sweep, point: dict[str, np.ndarray], index: int) -> S
     if sweep.spec.plant is not None:
         sections.setdefault("plant", {})["kind"] = sweep.spec.plant
     scenario = sweep.scenario.with_overrides(**sections)
-    return scenario.with_overrides(seed=flight_seed(sweep.spec, index))  # type: ignore[arg-type]
+    return scenario.with_overrides(seed=flight_seed(sweep.spec, index))
 
 
 def parameter_values(spec: SweepSpec, point: dict[str, np.ndarray]) -> dict[str, float]:
@@ -144,7 +145,7 @@ class SampleTask:
     """Set when the sample's scenario itself is invalid: the row is an error without a flight."""
 
 
-def tasks(sweep: Sweep, done: set[tuple[int, str]] = frozenset()) -> list[SampleTask]:
+def tasks(sweep: Sweep, done: AbstractSet[tuple[int, str]] = frozenset()) -> list[SampleTask]:
     """Every (sample, controller) flight not in ``done``, samples first."""
     out = []
     for index, point in enumerate(sample_points(sweep.spec)):

@@ -44,7 +44,7 @@ def run_task(task: SampleTask) -> dict[str, Any]:
 
     one_blas_thread()  # on a Dask worker too, which has no initializer of ours
     row: dict[str, Any] = {"sample": task.index, "controller": task.controller, **task.parameters, "row_end": 1}
-    if task.error:
+    if task.error or task.scenario is None:  # the sample's scenario is invalid: there is no flight
         return {**row, "status": "error", "reason": task.error}
     try:
         run = fly(prepare_flight(task.scenario, controller=task.controller), progress=stop_if_requested)

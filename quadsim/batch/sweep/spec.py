@@ -72,7 +72,7 @@ class Distribution(BaseModel):
         """How many values a grid has (1 for a random distribution: it is drawn per sample)."""
         if self.distribution != "grid":
             return 1
-        return len(self.values) if self.values is not None else int(self.count)
+        return len(self.values) if self.values is not None else int(self.count or 0)
 
     def extremes(self, size: int) -> list[tuple[str, np.ndarray]]:
         """(key, value) of the values the distribution reaches furthest (its bounds, its mean, a grid's smallest
@@ -184,6 +184,8 @@ def _sweep_scenario(path: Path, name: str) -> Path:
         raise UserError(f"{path}: scenario: {exc}") from None
 
 
-def vector(value: Bound, size: int) -> np.ndarray:
+def vector(value: Bound | None, size: int) -> np.ndarray:
+    """A bound as ``size`` numbers (one number stands for every component); the bound exists (``_complete``)."""
+    assert value is not None, "a distribution's bounds are checked when the file is read"
     v = np.asarray(value, dtype=float)
     return np.full(size, float(v)) if v.ndim == 0 else v
