@@ -300,4 +300,4 @@ class SparseQP(_Formulation):
         return z[:self._nf].reshape(self.N, 4)
 
 
-FORMULATIONS = {"condensed": CondensedQP, "sparse": SparseQP}
+FORMULATIONS: dict[str, type[CondensedQP] | type[SparseQP]] = {"condensed": CondensedQP, "sparse": SparseQP}

@@ -26,19 +26,20 @@ _EXPORTS = {
     "ReferenceSamples": "quadsim.controllers.base",
     "UserError": "quadsim.errors",
     "ControllerError": "quadsim.errors",
+    "FlightWarning": "quadsim.errors",
 }
 _MODULES = {"state": "quadsim.vehicle.state"}
 """Public modules under a short name: ``quadsim.state`` holds the state's indices (``quadsim.state.Z``, ...)."""
 
 __all__ = [
-    "Comparison", "Controller", "ControllerError", "DesignContext", "ReferenceSamples", "Run", "Scenario", "Simulator",
-    "Status", "UserError", "__version__", "compare", "fly", "load_scenario", "state",
+    "Comparison", "Controller", "ControllerError", "DesignContext", "FlightWarning", "ReferenceSamples", "Run",
+    "Scenario", "Simulator", "Status", "UserError", "__version__", "compare", "fly", "load_scenario", "state",
 ]
 
 if TYPE_CHECKING:  # what the lazy attributes below hand out, for type checkers and IDEs
     from quadsim.api import Comparison, compare, fly
     from quadsim.controllers.base import Controller, DesignContext, ReferenceSamples
-    from quadsim.errors import ControllerError, UserError
+    from quadsim.errors import ControllerError, FlightWarning, UserError
     from quadsim.scenario import Scenario, load_scenario
     from quadsim.sim.run import Run
     from quadsim.sim.simulator import Simulator

@@ -20,16 +20,20 @@ Everything under ``quadsim.*`` modules other than what ``quadsim`` itself export
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import dataclasses
+import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from quadsim.errors import FlightWarning, UserError
 from quadsim.scenario import Scenario, load_scenario
-from quadsim.sim.flight import prepare_flight
+from quadsim.sim.flight import Flight, prepare_flight
+from quadsim.sim.loop import Progress
 from quadsim.sim.loop import fly as _fly
-from quadsim.sim.plan import ControllerSpec
-from quadsim.sim.plant import COMPARED_PLANTS
+from quadsim.sim.plan import ControllerSpec, Sources
+from quadsim.sim.plant import COMPARED_PLANTS, MujocoPlant
 from quadsim.sim.run import Run
 
 PLANTS = COMPARED_PLANTS
@@ -42,7 +46,8 @@ def _scenario(scenario: str | Path | Scenario) -> Scenario:
 
 def fly(scenario: str | Path | Scenario, controller: ControllerSpec = None, plant: str | None = None, *,
         rate_hz: float | None = None, seed: int | None = None, options: dict[str, Any] | None = None,
-        out: str | Path | None = None, record: bool = True) -> Run:
+        out: str | Path | None = None, record: bool = True, progress: Progress | None = None,
+        viewer: bool = False, sources: Sources = Sources()) -> Run:
     """Fly one scenario with one controller on one plant and return its Run.
 
     Args:
@@ -53,24 +58,58 @@ def fly(scenario: str | Path | Scenario, controller: ControllerSpec = None, plan
         seed: sensor-noise seed; default the scenario's.
         options: controller options (``key`` or ``controller.key`` -> value), validated like a scenario's.
         out: a folder to write metrics.json, tracking.png and (with ``record``) recording.rrd into; the recording
-            is streamed while the vehicle flies.
+            is streamed while the vehicle flies, and the Run's ``files`` are the files written.
+        progress: called as ``progress(samples_done, samples_total)`` about every 1% of the flight.
+        viewer: watch the flight live in MuJoCo's viewer, paced to real time (the mujoco plant; needs a display).
+        sources: what errors call each argument (a front end names its own flags: ``quadsim run`` its options).
+    Warns:
+        FlightWarning: a setting that is legal but physically doubtful (said before take-off; the flight flies).
     Raises:
         UserError: bad input (one line naming its source), or a controller that broke its contract.
+        OutputError: a file of ``out`` could not be written (the others were; the error holds what was).
     """
     flight = prepare_flight(_scenario(scenario), controller=controller, plant=plant, rate_hz=rate_hz, seed=seed,
-                            options=options)
-    if out is None:
-        return _fly(flight)
+                            options=options, sources=sources)
+    if viewer:
+        _check_viewer(flight, sources)
+    for warning in flight.warnings:
+        warnings.warn(warning, FlightWarning, stacklevel=2)
+    if out is None and not viewer:
+        return _fly(flight, progress)
     from quadsim.outputs.files import RunOutputs
 
-    outputs = RunOutputs.for_flight(Path(out), flight, record=record)
-    try:
-        run = _fly(flight, on_block=outputs.on_block)
+    outputs = RunOutputs.for_flight(Path(out), flight, record=record) if out is not None else None
+    live = None
+    try:  # from here on, whatever ends the flight (SIGTERM included) leaves no temporary file behind
+        if viewer:
+            from quadsim.outputs.viewer import LiveViewer
+
+            assert isinstance(flight.plant, MujocoPlant)  # _check_viewer
+            live = LiveViewer(flight.plant.model, flight.plant.data, flight.sample_dt)
+        run = _fly(flight, progress, on_block=outputs.on_block if outputs is not None else None,
+                   on_sample=live.sample if live is not None else None)
     except BaseException:
-        outputs.abandon()
+        if outputs is not None:
+            outputs.abandon()
         raise
-    outputs.finish(run)
-    return run
+    finally:
+        if live is not None:
+            live.close()
+    if outputs is None:
+        return run
+    return run.with_files(outputs.finish(run)[1])
+
+
+def _check_viewer(flight: Flight, sources: Sources) -> None:
+    """Refuse (UserError, naming the viewer's source) a live viewer it cannot show: MuJoCo's viewer shows the
+    mujoco plant, on a display."""
+    from quadsim.outputs.viewer import has_display
+
+    if flight.plant.kind != "mujoco":
+        raise UserError(f"{sources.viewer} shows MuJoCo's own viewer: it needs {sources.plant} mujoco")
+    if not has_display():
+        raise UserError(f"{sources.viewer} needs a display and this machine has none (DISPLAY and WAYLAND_DISPLAY "
+                        "are unset); watch the recording instead: quadsim replay DIR/recording.rrd")
 
 
 @dataclass(frozen=True)
@@ -79,12 +118,14 @@ class Comparison:
 
     Attributes:
         scenario: its title; controllers, plants: what was asked for; runs: what was flown (shorter after Ctrl-C).
+        files: what ``compare(out=...)`` wrote (none without ``out``).
     """
 
     scenario: str
     controllers: tuple[str, ...]
     plants: tuple[str, ...]
     runs: tuple[Run, ...]
+    files: tuple[Path, ...] = ()
 
     @property
     def metrics(self) -> list[dict[str, Any]]:
@@ -106,11 +147,19 @@ class Comparison:
 def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpec] | None = None,
             plants: Sequence[str] | None = None, *, rate_hz: float | None = None, seed: int | None = None,
             options: dict[str, Any] | None = None, workers: int = 1, out: str | Path | None = None,
-            record: bool = True) -> Comparison:
+            record: bool = True, on_run: Callable[[Run], None] | None = None,
+            sources: Sources = Sources()) -> Comparison:
     """Fly every controller on every plant (``fly``'s arguments); ``workers`` > 1 flies them on a process pool.
 
-    ``out`` writes compare.json, compare.png and (with ``record``) compare.rrd there. Controllers given as objects
-    or factories fly on a pool only if they can be pickled (module-level factories can).
+    ``out`` writes compare.json, compare.png and (with ``record``) compare.rrd there (the Comparison's ``files``).
+    ``on_run`` is called with each Run as it lands (in the order they finish). Controllers given as objects or
+    factories fly on a pool only if they can be pickled (module-level factories can). Every flight's input is
+    checked before any flies or any file is written.
+
+    Raises:
+        UserError: bad input (one line naming its source, ``sources``).
+        OutputError: a file of ``out`` could not be written (the others were; the error holds compare.json's
+            document and what was written).
     """
     from quadsim.batch.compare import compare as _compare
     from quadsim.batch.compare import comparison
@@ -119,16 +168,22 @@ def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpe
     sc = _scenario(scenario)
     chosen = list(controllers) if controllers is not None else registry.names()
     kinds = list(plants) if plants is not None else list(PLANTS)
-    specs = comparison(sc, chosen, kinds, rate_hz=rate_hz, seed=seed, options=options)
+    specs = comparison(sc, chosen, kinds, rate_hz=rate_hz, seed=seed, options=options, sources=sources)
     outputs = None
     if out is not None:
         from quadsim.outputs.files import CompareOutputs
         from quadsim.outputs.scene import scene
 
         outputs = CompareOutputs(Path(out), sc.title, scene(sc), record=record)
+
+    def landed(run: Run) -> None:
+        if outputs is not None:
+            outputs.run_done(run)
+        if on_run is not None:
+            on_run(run)
+
     try:
-        runs = _compare(specs, on_run=outputs.run_done if outputs else None, sink=outputs.sink if outputs else None,
-                        workers=workers)
+        runs = _compare(specs, on_run=landed, sink=outputs.sink if outputs else None, workers=workers)
     except BaseException:
         if outputs is not None:
             outputs.abandon()
@@ -136,5 +191,5 @@ def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpe
     names = tuple(c if isinstance(c, str) else getattr(c, "__name__", type(c).__name__) for c in chosen)
     result = Comparison(sc.title, names, tuple(kinds), tuple(runs))
     if outputs is not None:
-        outputs.finish(list(runs), result.document())
+        result = dataclasses.replace(result, files=tuple(outputs.finish(list(runs), result.document())))
     return result

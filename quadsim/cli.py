@@ -150,67 +150,57 @@ def _progress_bar(total: int, desc: str):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from quadsim.outputs.files import RunOutputs
+    """``quadsim run``: ``quadsim.fly`` with the flags' names in its errors, a progress bar, and a summary."""
+    import warnings
+
+    from quadsim.api import fly
+    from quadsim.errors import FlightWarning
     from quadsim.outputs.report import run_summary
-    from quadsim.outputs.viewer import LiveViewer, has_display
     from quadsim.scenario import load_scenario
-    from quadsim.sim.flight import prepare_flight
-    from quadsim.sim.loop import fly
-    from quadsim.sim.plan import COMMAND_LINE
-    from quadsim.sim.plant import MujocoPlant
+    from quadsim.sim.plan import COMMAND_LINE, plan_flight
 
     scenario = load_scenario(args.scenario)
-    flight = prepare_flight(scenario, controller=args.controller, plant=args.plant, rate_hz=args.rate,
-                            seed=args.seed, options=_options(args.option), sources=COMMAND_LINE)
-    if args.viewer:
-        if flight.plant.kind != "mujoco":
-            raise UserError("--viewer shows MuJoCo's own viewer: it needs --plant mujoco")
-        if not has_display():
-            raise UserError("--viewer needs a display and this machine has none (DISPLAY and WAYLAND_DISPLAY are "
-                            "unset); watch the recording instead: quadsim replay DIR/recording.rrd")
-    for warning in flight.warnings:
-        print(f"quadsim: warning: {warning}", file=sys.stderr)
-    out = _out_dir(args, f"{scenario.title}-{flight.controller_name}-{flight.plant.kind}")
-    outputs = RunOutputs.for_flight(out, flight, record=not args.no_recording)
-    viewer = bar = None
-    try:  # from here on, whatever ends the command (SIGTERM included) leaves no temporary file behind
-        if args.viewer:
-            assert isinstance(flight.plant, MujocoPlant)  # refused above for any other plant
-            viewer = LiveViewer(flight.plant.model, flight.plant.data, flight.sample_dt)
-        label = f"{flight.controller_name} on {flight.plant.kind}"
-        bar = _progress_bar(flight.n_samples, label)
-        last = [0]
-        tenth = [0]
-        logged = bar.disable and flight.n_samples >= LOGGED_PROGRESS_SAMPLES
+    given = dict(controller=args.controller, plant=args.plant, rate_hz=args.rate, seed=args.seed,
+                 options=_options(args.option), sources=COMMAND_LINE)
+    plan = plan_flight(scenario, **given)  # the names the default folder is made of (bad input refused here)
+    out = _out_dir(args, f"{scenario.title}-{plan.controller_name}-{plan.scenario.plant.kind}")
+    n, sample_dt = plan.timing.n_samples, plan.timing.sample_dt
+    label = f"{plan.controller_name} on {plan.scenario.plant.kind}"
+    bar = _progress_bar(n, label)
+    last, tenth = [0], [0]
+    logged = bar.disable and n >= LOGGED_PROGRESS_SAMPLES
 
-        def progress(done: int, total: int) -> None:
-            bar.update(done - last[0])
-            last[0] = done
-            if logged and done * 10 // total > tenth[0]:  # no terminal (a log, a scheduler): a line per tenth
-                tenth[0] = done * 10 // total
-                print(f"quadsim: {label}: {done * flight.sample_dt:.0f} of {flight.scenario.duration:g} s flown",
-                      file=sys.stderr, flush=True)
+    def progress(done: int, total: int) -> None:
+        bar.update(done - last[0])
+        last[0] = done
+        if logged and done * 10 // total > tenth[0]:  # no terminal (a log, a scheduler): a line per tenth
+            tenth[0] = done * 10 // total
+            print(f"quadsim: {label}: {done * sample_dt:.0f} of {plan.scenario.duration:g} s flown",
+                  file=sys.stderr, flush=True)
 
-        run = fly(flight, progress, on_block=outputs.on_block, on_sample=viewer.sample if viewer else None)
-    except BaseException:
-        outputs.abandon()
-        raise
-    finally:
-        if bar is not None:
-            bar.close()
-        if viewer is not None:
-            viewer.close()
     try:
-        document, written = outputs.finish(run)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", FlightWarning)
+            warnings.showwarning = _say_warning
+            run = fly(scenario, **given, out=out, record=not args.no_recording, progress=progress,
+                      viewer=args.viewer)
     except OutputError as exc:
         if exc.document is not None:
             print(run_summary(exc.document))
         if exc.written:
             print(f"  wrote {', '.join(str(p) for p in exc.written)}")
         raise
-    print(run_summary(document))
-    print(f"  wrote {', '.join(str(p) for p in written)}")
+    finally:
+        bar.close()
+    print(run_summary(run.metrics))
+    print(f"  wrote {', '.join(str(p) for p in run.files)}")
     return _exit_code([run])
+
+
+def _say_warning(message: Warning | str, *where: Any, **how: Any) -> None:
+    """A warning as the command line says it: ``quadsim: warning: ...`` on stderr (``warnings.showwarning``'s
+    other arguments, where in the code it was raised, are not for the user)."""
+    print(f"quadsim: warning: {message}", file=sys.stderr)
 
 
 LOGGED_PROGRESS_SAMPLES = 10_000
@@ -238,39 +228,30 @@ def _names(text: str | None, what: str) -> list[str] | None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    """``quadsim compare``: ``quadsim.compare`` with the flags' names in its errors, a bar, and the table."""
     from quadsim.batch.parallel import default_workers, start_early
 
     workers = args.workers or default_workers()
     start_early(workers)  # the workers' imports run while this process does its own
-    from quadsim.batch.compare import compare, comparison
+    from quadsim.api import compare
     from quadsim.controllers import registry
-    from quadsim.outputs.files import CompareOutputs
-    from quadsim.outputs.metrics import metrics
     from quadsim.outputs.report import compare_table
-    from quadsim.outputs.scene import scene
     from quadsim.scenario import load_scenario
     from quadsim.sim.plan import COMPARE_COMMAND_LINE
-    from quadsim.sim.plant import COMPARED_PLANTS, PLANT_KINDS
+    from quadsim.sim.plant import COMPARED_PLANTS
     from quadsim.sim.status import Status
 
     scenario = load_scenario(args.scenario)
     controllers = _names(args.controllers, "controllers") or registry.names()
     plants = _names(args.plants, "plants") or list(COMPARED_PLANTS)
-    for p in plants:
-        if p not in PLANT_KINDS:
-            raise UserError(f"--plants: unknown plant {p!r} (expected {', '.join(PLANT_KINDS)})")
-    specs = comparison(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed, options=_options(args.option),
-                       sources=COMPARE_COMMAND_LINE)
+    total = len(controllers) * len(plants)
     from tqdm import tqdm
 
-    bar = tqdm(total=len(specs), desc=f"compare {scenario.title}", unit="run", leave=False, disable=None,
+    bar = tqdm(total=total, desc=f"compare {scenario.title}", unit="run", leave=False, disable=None,
                file=sys.stderr)
-    outputs = CompareOutputs(_out_dir(args, f"compare-{scenario.title}"), scenario.title, scene(scenario),
-                             record=not args.no_recording)
     done = [0]
 
     def on_run(run) -> None:
-        outputs.run_done(run)
         done[0] += 1
         bar.set_postfix_str(f"{run.controller} on {run.plant}: {run.status}")
         bar.update(1)
@@ -279,38 +260,41 @@ def cmd_compare(args: argparse.Namespace) -> int:
                   flush=True)
 
     try:
-        runs = compare(specs, on_run=on_run, sink=outputs.sink, workers=workers)
-    except BaseException:
-        outputs.abandon()
-        raise
-    finally:
-        bar.close()
-    rows = [metrics(r) for r in runs]
-    document = {"scenario": scenario.title, "controllers": controllers, "plants": plants, "runs": rows}
-    try:
-        written = outputs.finish(runs, document)
+        result = compare(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed,
+                         options=_options(args.option), workers=workers,
+                         out=_out_dir(args, f"compare-{scenario.title}"), record=not args.no_recording,
+                         on_run=on_run, sources=COMPARE_COMMAND_LINE)
     except OutputError as exc:
-        axes = list(runs[0].referenced) if runs else []
-        print(compare_table(rows, axes))
+        if exc.document is not None:
+            rows = exc.document["runs"]
+            print(compare_table(rows, _axes(rows)))
         if exc.written:
             print(f"\nwrote {', '.join(str(p) for p in exc.written)}")
         raise
+    finally:
+        bar.close()
+    runs = result.runs
     if args.json:
         import json
 
         from quadsim.outputs.artifacts import json_safe
 
-        print(json.dumps(json_safe(document)))
+        print(json.dumps(json_safe(result.document())))
     else:
-        axes = list(runs[0].referenced) if runs else []
-        print(compare_table(rows, axes))
-        print(f"\nwrote {', '.join(str(p) for p in written)}")
-    code = EXIT["interrupted"] if len(runs) < len(specs) else _exit_code(runs)  # only a stop leaves flights unflown
+        print(result.table())
+        print(f"\nwrote {', '.join(str(p) for p in result.files)}")
+    code = EXIT["interrupted"] if len(runs) < total else _exit_code(runs)  # only a stop leaves flights unflown
     if code == EXIT["interrupted"]:
         complete = sum(1 for r in runs if r.status is not Status.INTERRUPTED)
-        print(f"quadsim: interrupted: {complete} of {len(specs)} flights complete, {len(runs) - complete} cut short "
+        print(f"quadsim: interrupted: {complete} of {total} flights complete, {len(runs) - complete} cut short "
               f"(in compare.json as interrupted)", file=sys.stderr)
     return code
+
+
+def _axes(rows: list[dict[str, Any]]) -> list[str]:
+    """The referenced axes of a comparison's metrics documents: the first one's RMSE keys, in the scenario's order
+    (``position`` aside, the 3-D error over them)."""
+    return [a for a in rows[0]["rmse"] if a != "position"] if rows else []
 
 
 def cmd_replay(args: argparse.Namespace) -> int:

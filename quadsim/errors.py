@@ -63,6 +63,11 @@ def describe_os_error(error: BaseException) -> str:
     return str(error)
 
 
+class FlightWarning(UserWarning):
+    """A setting that is legal but physically doubtful (too little thrust, a continuous design sampled too slowly,
+    an option the chosen plant ignores), said before take-off by ``quadsim.fly``; the flight still flies."""
+
+
 class PlantFault(Exception):
     """Raised by a plant when the flight cannot go on; carries the status and a one-line reason."""
 

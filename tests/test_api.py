@@ -309,3 +309,54 @@ def test_a_controller_cannot_write_into_the_recorded_measurement(scenario):
     it is the controller breaking its contract, reported as such, not a silently changed recording."""
     with pytest.raises(UserError, match="WritesIntoItsMeasurement.*read-only"):
         api.fly(scenario, WritesIntoItsMeasurement, plant="linear")
+
+
+class UpdateOnly:
+    """A controller that is not a quadsim.Controller and has only ``update``: the contract's other parts are
+    optional (docs/controllers.md)."""
+
+    def __init__(self, ctx):
+        self.m_g = ctx.params.hover_thrust
+
+    def update(self, j, t, y):
+        return [self.m_g, 0.0, 0.0, 0.0]
+
+
+def test_an_object_with_update_alone_flies():
+    run = api.fly("hover", UpdateOnly, plant="linear")
+    assert run.status is Status.COMPLETED and run.estimate is None
+    assert np.allclose(run.u[:, 0], run.vehicle.hover_thrust)
+
+
+def test_fly_says_doubtful_settings_as_flight_warnings():
+    scenario = api.load_scenario("hover").with_overrides(duration=0.5, plant={"thrust_scale": 0.2})
+    with pytest.warns(api.FlightWarning, match="the vehicle cannot fly"):
+        api.fly(scenario, "model3", plant="linear")
+
+
+def test_fly_reports_its_progress_and_the_files_it_wrote(tmp_path):
+    calls = []
+    run = api.fly("hover", "model3", plant="linear", out=tmp_path / "a", progress=lambda d, n: calls.append((d, n)))
+    assert calls[-1] == (run.samples, run.samples) and len(calls) >= 100  # about every 1%, and the end
+    assert [d for d, _ in calls] == sorted(d for d, _ in calls)
+    assert [p.name for p in run.files] == ["metrics.json", "tracking.png", "recording.rrd"]
+    assert all(p.is_file() and p.parent == tmp_path / "a" for p in run.files)
+    assert json.loads(run.files[0].read_text())["rmse"]["z"] == pytest.approx(run.metrics["rmse"]["z"])
+    unrecorded = api.fly("hover", "model3", plant="linear", out=tmp_path / "b", record=False)
+    assert [p.name for p in unrecorded.files] == ["metrics.json", "tracking.png"]
+    assert api.fly("hover", "model3", plant="linear").files == ()
+
+
+def test_fly_refuses_a_viewer_it_cannot_show_before_writing_anything(tmp_path):
+    with pytest.raises(UserError, match="^viewer shows MuJoCo's own viewer: it needs plant mujoco$"):
+        api.fly("hover", "model3", plant="linear", viewer=True, out=tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_compare_calls_back_with_each_run_and_lists_its_files(tmp_path):
+    landed = []
+    result = api.compare(api.load_scenario("hover").with_overrides(duration=1.0), ["model3", "model4"], ["linear"],
+                         out=tmp_path, record=False, on_run=landed.append)
+    assert [r.controller for r in landed] == ["model3", "model4"] and list(result.runs) == landed
+    assert [p.name for p in result.files] == ["compare.json", "compare.png"]
+    assert json.loads((tmp_path / "compare.json").read_text()) == json.loads(json.dumps(result.document()))

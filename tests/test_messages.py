@@ -53,6 +53,7 @@ def test_one_problem_is_one_line(tmp_path):
     (["--controller", "modle4"], "--controller: ", "(did you mean 'model4'?)"),
     (["--option", "max_positon=1"], "--option: ", "max_positon: unknown key for model3 (did you mean 'max_position'?)"),
     (["--option", "model9.max_position=1"], "--option: ", "unknown controller 'model9'"),
+    (["--plant", "linear", "--viewer"], "--viewer ", "shows MuJoCo's own viewer: it needs --plant mujoco"),
 ])
 def test_run_flags_are_named_as_the_source(tmp_path, args, source, detail):
     path = scenario_file(tmp_path, SHORT)

@@ -52,6 +52,10 @@ GROUPS = [
     Group("mpc", ("controllers/mpc.py",),
           ("tests/test_mpc.py", "tests/test_mpc_constraints.py", "tests/test_pinned.py")),
     Group("interrupts", ("quadsim/interrupts.py",), ("tests/test_interrupts.py",)),
+    Group("endings", ("quadsim/sim/endings.py",), ("tests/test_endings.py", "tests/test_sim.py", "tests/test_api.py")),
+    Group("assembly", ("quadsim/sim/plan.py", "quadsim/sim/preflight.py"),
+          ("tests/test_plan.py", "tests/test_messages.py", "tests/test_sensors.py", "tests/test_pinned.py",
+           "tests/test_aero.py")),
 ]
 """What is mutated, and by which tests."""
 

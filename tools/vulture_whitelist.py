@@ -19,9 +19,11 @@ _._named
 _._times_increase
 _._unique
 
-# Python and its frameworks call these: the lazy module attributes (PEP 562), Gymnasium's spaces, pytest's hooks
+# Python and its frameworks call these: the lazy module attributes (PEP 562), Gymnasium's spaces, pytest's hooks,
+# the warnings module's showwarning (the command line's replacement for it)
 __getattr__
 __dir__
+_.showwarning
 _.action_space
 _.observation_space
 pytest_collection_modifyitems

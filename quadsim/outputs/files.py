@@ -20,7 +20,6 @@ from typing import Any
 
 from quadsim.errors import OutputError
 from quadsim.outputs.artifacts import lock, remove_leftovers, temporary_beside, write_json
-from quadsim.outputs.metrics import metrics
 from quadsim.outputs.scene import Scene
 from quadsim.sim.flight import Flight
 from quadsim.sim.run import Run
@@ -189,7 +188,7 @@ class RunOutputs:
         written: list[Path] = []
         failed: list = []
         try:
-            document = metrics(run)
+            document = run.metrics
             recording = _drop_if_failed(self._recording, failed)  # its space, for the small files
             _attempt(self.out_dir / "metrics.json", lambda: write_json(self.out_dir / "metrics.json", document),
                      written, failed)

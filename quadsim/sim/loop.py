@@ -209,8 +209,9 @@ def flight_loop(
 
     hover = np.full(4, flight.params.hover_rotor_thrust)
     plant.reset(flight.x0, hover)
-    if controller is not None:
-        controller.reset(flight.x0.copy(), flight.reference_samples())
+    reset = getattr(controller, "reset", None)  # optional for an object that is not a quadsim.Controller
+    if reset is not None:
+        reset(flight.x0.copy(), flight.reference_samples())
     E = b.record_estimates(controller)
     reader: Any = controller  # what the loop reads back: ``estimate`` (when E is not None) and ``fallbacks``
     if n:

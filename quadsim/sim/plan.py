@@ -38,9 +38,11 @@ class Sources:
     options: str = "options"
     plant: str = "plant"
     seed: str = "seed"
+    viewer: str = "viewer"
 
 
-COMMAND_LINE = Sources(controller="--controller", rate="--rate", options="--option", plant="--plant", seed="--seed")
+COMMAND_LINE = Sources(controller="--controller", rate="--rate", options="--option", plant="--plant", seed="--seed",
+                       viewer="--viewer")
 """The flags of ``quadsim run``."""
 
 COMPARE_COMMAND_LINE = Sources(controller="--controllers", rate="--rate", options="--option", plant="--plants",

@@ -6,7 +6,9 @@ Metrics, recordings and plots are all functions of a ``Run``. Arrays are samples
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -48,6 +50,7 @@ class Run:
             force, body frame, N. Each is None for a flight without them (``air`` and ``airspeed`` need
             ``[aero]``, ``rotor_speed`` a plant that steps its rotors: aerodynamics or rotor-speed motors);
             plant values are those at the start of the sample's last physics step.
+        files: the files this Run was written to by ``quadsim.fly(out=...)`` (none otherwise).
     """
 
     scenario: str
@@ -82,6 +85,15 @@ class Run:
     airspeed: np.ndarray | None = None
     rotor_speed: np.ndarray | None = None
     rotor_aero: np.ndarray | None = None
+    files: tuple[Path, ...] = ()
+
+    def with_files(self, files: Sequence[Path]) -> Run:
+        """This Run with the files it was written to (``quadsim.fly(out=...)``); its metrics, once computed, are
+        carried over (the same flight)."""
+        run = dataclasses.replace(self, files=tuple(files))
+        if "metrics" in vars(self):
+            vars(run)["metrics"] = vars(self)["metrics"]  # functools.cached_property's own slot
+        return run
 
     @property
     def samples(self) -> int:
