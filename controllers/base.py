@@ -1,22 +1,37 @@
-"""The controller contract: what a controller is given, what it returns, and when.
+"""The controller contract: what a controller is given, what it returns, and when. It is stated here and only here
+(docs/controllers.md shows this text); ``quadsim.sim.loop`` holds every controller to it.
 
-A controller is a ``Controller`` (subclass it and implement ``update``; everything else has a default), built
-once before take-off by a *factory*: a callable taking a ``DesignContext`` (the nominal vehicle's parameters, the
-control rate, the free state entries, the scenario's sensor noise and the controller's validated options) and
-returning the controller. A class whose ``__init__`` takes the context is such a factory. Built-in factories live
-in ``quadsim.controllers.registry``; a plugin registers its own (entry points, or an import path such as
-``mypkg.ctrl:make_pd``). Controllers never see MuJoCo, only the derived models of ``quadsim.vehicle``.
+What a controller is: an object with ``update(j, t, y)``. Subclass ``Controller`` and implement ``update``; every
+other part below has a default there, and an object that is not a ``Controller`` may leave them out too. It is
+built once before take-off by a factory: a callable taking a ``DesignContext`` (the nominal vehicle's parameters,
+the control rate, the free state entries, the scenario's sensor noise and channels, and the controller's
+validated options) and returning the controller. A class whose ``__init__`` takes the context is such a factory.
+A factory may carry ``options`` (a pydantic model or a dataclass, validated like the built-ins' options, strictly:
+unknown keys and wrong types refused), ``default_rate_hz``, ``summary``, ``aliases`` and ``continuous``. The
+built-in factories are ``quadsim.controllers.registry``'s; a plugin declares its own (the entry-point group
+``quadsim.controllers``), and any factory flies by import path (``mypkg.ctrl:PD``). Controllers never see MuJoCo,
+only the derived models of ``quadsim.vehicle``.
 
-Timing: ``reset(x0, reference)`` is called once, before the first update, with the believed initial state and the
+When it is called: ``reset(x0, reference)`` once, before the first update, with the believed initial state and the
 whole reference sampled at the control period (``ReferenceSamples``; row j is update j, plus ``preview`` rows
-beyond the end). Then at every control update j (time t = j / rate_hz) the loop calls ``update(j, t, y)`` with the
-measured 12-state y (noise included; read only) and holds what it returns until the next update: a body wrench
-``[T, tau_x, tau_y, tau_z]`` (N, N m, thrust along body z, torques about the body axes), which the mixer turns
-into rotor thrusts, or with ``command = "thrusts"`` the four rotor thrusts (N) directly. The first command is
-checked: a shape other than (4,) or a non-finite value is an error that names the controller.
+beyond the end). Then at every control update j (time t = j / rate_hz, s) ``update(j, t, y)`` with the measured
+12-state y (noise included; the entries of channels the scenario's sensors do not provide are NaN). y is
+read-only: in a noiseless flight it is the recorded state itself, and writing into it is the controller raising.
+
+What it returns: a body wrench ``[T, tau_x, tau_y, tau_z]`` (N, N m: thrust along body z, torques about the body
+axes), which the mixer turns into rotor thrusts, or with ``command = "thrusts"`` the four rotor thrusts (N),
+clipped to the rotors' limits. It is held until the next update. The first command is checked: a shape other
+than (4,) or a non-finite value is a ``ControllerError`` naming the controller; a later non-finite command ends
+the flight as diverged. A controller that raises is named in the error with the update and the time (a
+built-in one's exception keeps its traceback: it is a bug of quadsim's).
+
+What the loop reads back: ``estimate``, when it is an array once ``reset`` has run, at every sample (the Run's
+``estimate``); ``fallbacks``, when the controller sets it on the instance or on a class of its own, after every
+update (the Run's ``fallbacks``); ``stats()`` once, at the end (metrics.json's counters). ``measures`` is checked
+before take-off: a scenario whose sensors do not provide a channel it names refuses the controller.
 
 Frames and units: the thesis state ``[x, xdot, y, ydot, z, zdot, phi, phidot, theta, thetadot, psi, psidot]``
-(m, m/s, rad, rad/s; world frame z up, ZYX Euler angles; ``quadsim.vehicle.state``).
+(m, m/s, rad, rad/s; world frame z up, ZYX Euler angles), indexed by name in ``quadsim.state`` (``S.Z``).
 """
 
 from __future__ import annotations

@@ -255,6 +255,37 @@ def controllers_table() -> str:
     return markdown_table(["name (aliases)", "design", "default rate", "sensors it reads"], rows, "llll")
 
 
+def controller_contract() -> str:
+    """The controller contract as ``quadsim/controllers/base.py`` states it (its one home): the module's account,
+    then ``Controller``'s parts with their defaults."""
+    import inspect
+
+    from quadsim.controllers import base
+
+    def markdown(text: str) -> str:
+        return text.replace("``", "`")
+
+    paragraphs = [" ".join(p.split()) for p in inspect.cleandoc(base.__doc__ or "").split("\n\n")]
+    out = [markdown(paragraphs[0])]
+    for paragraph in paragraphs[1:]:  # "What a controller is: ..." -> a bold lead
+        lead, _, text = paragraph.partition(": ")
+        out.append(f"**{lead}:** {markdown(text)}")
+    doc = inspect.cleandoc(base.Controller.__doc__ or "")
+    items: list[str] = []
+    for line in doc.split("Attributes", 1)[1].splitlines()[1:]:
+        if line.startswith("    ") and not line.startswith("        "):
+            items.append(line.strip())
+        elif line.strip():
+            items[-1] += " " + line.strip()
+    parts = []
+    for item in items:
+        name, _, text = item.partition(": ")
+        default = getattr(base.Controller, name)
+        parts.append(f"* `{name}` (default `{default!r}`): {markdown(text)}")
+    return "\n\n".join(out) + "\n\nA `quadsim.Controller`'s parts and their defaults (set them on the instance or " \
+        "the class):\n\n" + "\n".join(parts)
+
+
 def controller_options() -> str:
     """The built-in controllers' options, from their schemas: those every design takes, then each one's own."""
     from quadsim.controllers import registry

@@ -50,6 +50,7 @@ BLOCKS = [
     Block("sweep-wind", "docs/results.md", "about 1 min", B.sweep_wind),
     Block("controllers-table", "docs/controllers.md", "instant", B.controllers_table),
     Block("controller-options", "docs/controllers.md", "instant", B.controller_options),
+    Block("controller-contract", "docs/controllers.md", "instant", B.controller_contract),
     Block("heading-source", "docs/controllers.md", "about 15 s", B.heading_source),
     Block("heading-crash", "docs/controllers.md", "about 1 min", B.heading_crash_table),
     Block("shipped-scenarios", "docs/scenarios.md", "instant", B.shipped_scenarios),

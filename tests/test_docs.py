@@ -55,6 +55,22 @@ def test_every_generated_block_has_its_markers_and_has_been_generated():
         assert m.group(1).strip(), f"{block.file}: block {block.name} is empty: run python docs/generate.py {block.name}"
 
 
+def test_the_blocks_read_from_the_code_say_what_the_code_says_now():
+    """The reference blocks (cost "instant": the controller contract, the tables of controllers, options,
+    scenarios, sweep parameters, recording entities) regenerated from the code are what the pages hold."""
+    sys.path.insert(0, str(ROOT / "docs"))
+    try:
+        import generate
+    finally:
+        sys.path.remove(str(ROOT / "docs"))
+    for block in (b for b in generate.BLOCKS if b.cost == "instant"):
+        text = (ROOT / block.file).read_text()
+        m = re.search(rf"<!-- generated: {re.escape(block.name)} [^\n]*-->\n(.*?)<!-- end generated: "
+                      rf"{re.escape(block.name)} -->", text, re.S)
+        assert m and m.group(1).strip() == block.make().strip(), \
+            f"{block.file}: block {block.name} is stale: run python docs/generate.py {block.name}"
+
+
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
 def test_relative_links_lead_to_files(page):
     for target in re.findall(r"\]\(([^)#:]+)(?:#[^)]*)?\)", page.read_text()):
