@@ -1,7 +1,7 @@
 """The ``quadsim`` command line.
 
 Every subcommand reports bad input as one line on stderr with exit code 2 (``UserError``), never a traceback.
-Exit codes (``EXIT``): 0 done, 1 replay without a display, 2 bad input, 3 a flight crashed or diverged, 4 an
+Exit codes (``EXIT``): 0 done, 1 replay without a display, 2 bad input, 3 a flight crashed, diverged or was lost, 4 an
 output file could not be written, 130 interrupted by Ctrl-C (SIGINT), 143 stopped by SIGTERM, 129 by SIGHUP.
 SIGTERM (what schedulers, ``timeout`` and systemd send) and SIGHUP (a closing terminal) end a command exactly as
 Ctrl-C does (``quadsim.interrupts``): flights end as interrupted, what was flown is written, a sweep keeps its
@@ -421,9 +421,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="quadsim",
         description="Fly linear quadrotor controllers on the hover model, its nonlinear ODE and MuJoCo physics.",
         epilog="exit codes: 0 done; 2 bad input (one line naming the flag or the file and key); 3 a flight of run or "
-               "compare crashed or diverged (a sweep counts them instead); 4 an output file could not be written "
-               "(one line naming it and the OS error; the others are written); 130 interrupted (Ctrl-C; what was "
-               "flown is written); 143 stopped by SIGTERM, 129 by SIGHUP (as Ctrl-C); 1 replay found no display "
+               "compare crashed, diverged or was lost (a sweep counts them instead); 4 an output file could not be "
+               "written (one line naming it and the OS error; the others are written); 130 interrupted (Ctrl-C; what "
+               "was flown is written); 143 stopped by SIGTERM, 129 by SIGHUP (as Ctrl-C); 1 replay found no display "
                "(use --web)",
     )
     parser.add_argument("--version", action="version", version=f"quadsim {__version__}")

@@ -282,6 +282,18 @@ class SensorsSpec(BaseModel):
         return self
 
 
+class LimitsSpec(BaseModel):
+    """``[limits]``: the flight envelope. A flight that leaves it ends ``lost`` (a failure, like a crash), checked
+    every ``quadsim.sim.endings.RUNAWAY_CHECK_EVERY`` samples: a vehicle hundreds of metres from its reference is
+    not a completed flight."""
+
+    model_config = _STRICT
+    max_position_error: Annotated[float, Field(gt=0.0, le=1.0e4)] = 5.0
+    """m: the largest distance from the reference, over its referenced position axes (x, y, z)"""
+    max_speed: Annotated[float, Field(gt=0.0, le=1.0e3)] = 20.0
+    """m/s: the largest speed (the norm of the velocity, world frame)"""
+
+
 class InitialSpec(BaseModel):
     """``[initial]``: where the vehicle starts relative to the reference at t = 0."""
 
@@ -311,6 +323,7 @@ class Scenario(BaseModel):
     noise: NoiseSpec = NoiseSpec()
     sensors: SensorsSpec = SensorsSpec()
     initial: InitialSpec = InitialSpec()
+    limits: LimitsSpec = LimitsSpec()
     aero: AeroSpec | None = None
     """rotor and frame aerodynamics; none by default"""
     source: Annotated[Path | None, Field(exclude=True)] = None

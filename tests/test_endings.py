@@ -77,7 +77,8 @@ def test_the_loop_ends_a_runaway_at_the_first_check_past_the_limit():
 
 
 def test_the_loop_ends_a_later_runaway_at_a_check_sample():
-    sc = load_scenario("hover").with_overrides(duration=30.0, initial={"velocity": [600.0, 0.0, 0.0]})
+    sc = load_scenario("hover").with_overrides(duration=30.0, initial={"velocity": [600.0, 0.0, 0.0]},
+                                               limits={"max_position_error": 1e4, "max_speed": 1e3})
     run = fly(prepare_flight(sc, _Runaway, "linear"))
     assert run.status is Status.DIVERGED
     # checked every RUNAWAY_CHECK_EVERY samples: the run ends at the first check whose state is past the limit
@@ -87,3 +88,62 @@ def test_the_loop_ends_a_later_runaway_at_a_check_sample():
     unkept[S.X] += run.x[-1, S.XDOT] * run.sample_dt
     assert np.linalg.norm(unkept) >= E.RUNAWAY
     assert run.reason == f"state left the finite range at t = {run.samples * run.sample_dt:.3f} s"
+
+
+def test_the_envelope_is_the_distance_over_referenced_axes_and_the_speed():
+    x_ref = np.zeros((3, S.NX))
+    envelope = E.Envelope(x_ref, np.array([S.Y]), max_position_error=5.0, max_speed=20.0)  # y free
+    x = np.zeros(S.NX)
+    x[S.X], x[S.Z] = 3.0, 4.0  # 5 m exactly: inside
+    assert not envelope.left(1, x) and envelope.lost(1, x, 0.5) is None
+    x[S.Y] = 1e3  # a free axis is not regulated: no error
+    assert not envelope.left(1, x)
+    x[S.Z] = 4.0 + 1e-9
+    assert envelope.left(1, x)
+    assert envelope.lost(1, x, 0.5) == (Status.LOST, "5 m from the reference (limits.max_position_error = 5 m) "
+                                                     "at t = 0.500 s")
+    fast = np.zeros(S.NX)
+    fast[S.XDOT], fast[S.ZDOT] = 12.0, -16.0 - 1e-9  # just over 20 m/s, downwards counts too
+    assert envelope.left(2, fast)
+    assert envelope.lost(2, fast, 1.0).reason.startswith("flying at 20 m/s (limits.max_speed = 20 m/s)")
+    fast[S.ZDOT] = -16.0
+    assert not envelope.left(2, fast)
+
+
+class _Climber(_Runaway):
+    """Hover thrust plus 20 %: the vehicle climbs away from a hover reference, as a saturated law does."""
+
+    def update(self, j, t, y):
+        return [1.2 * self.m_g, 0.0, 0.0, 0.0]
+
+
+def test_a_flight_that_flies_away_is_lost_within_a_second_of_crossing_the_bound():
+    sc = load_scenario("hover").with_overrides(duration=60.0, limits={"max_position_error": 5.0})
+    run = fly(prepare_flight(sc, _Climber, "nonlinear"))
+    assert run.status is Status.LOST and run.status.failed
+    error = np.abs(run.x[:, S.Z] - run.x_ref[:, S.Z])
+    crossed = int(np.argmax(error > 5.0))
+    assert error[crossed] > 5.0 and error[:crossed].max() <= 5.0
+    assert 0 <= run.t[-1] - run.t[crossed] < 1.0
+    assert run.reason.endswith(f"at t = {run.t[-1]:.3f} s") and "limits.max_position_error = 5 m" in run.reason
+    assert error[-1] > 5.0  # the last sample is the one that was found outside, kept
+
+
+def test_a_lost_flight_fails_the_command_with_its_files_written(tmp_path):
+    from helpers import quadsim, scenario_file
+
+    path = scenario_file(tmp_path, """
+        duration = 20.0
+        [reference]
+        waypoints = [ { t = 0.0, x = 0.0, y = 0.0, z = 1.0, psi = 0.0 } ]
+        [plant]
+        kind = "linear"
+        [initial]
+        velocity = [30.0, 0.0, 0.0]
+    """)
+    proc = quadsim("run", path, "--out", tmp_path / "out", "--no-recording")
+    assert proc.returncode == 3, proc.stderr
+    document = __import__("json").loads((tmp_path / "out" / "metrics.json").read_text())
+    assert document["status"] == "lost" and document["reason"] == \
+        "flying at 30 m/s (limits.max_speed = 20 m/s) at t = 0.000 s"
+    assert "lost" in proc.stdout

@@ -173,3 +173,17 @@ def test_shipped_sweeps_load():
     for path in sorted((scenarios_dir() / "sweeps").glob("*.toml")):
         sweep = load_sweep(path)
         assert "mpc" in sweep.spec.controllers and len(sample_points(sweep.spec)) >= 10
+
+
+def test_a_lost_flight_counts_as_a_failure_of_its_controller():
+    """summarize counts each failed status (quadsim.sim.status.Status.failed) and errors; success is completion."""
+    rows = [{"controller": "a", "status": s, "rmse_position": 0.01}
+            for s in ("completed", "lost", "lost", "crashed", "diverged", "error", "completed")]
+    (summary,) = summarize(rows, ["a"])
+    assert (summary["lost"], summary["crashed"], summary["diverged"], summary["error"]) == (2, 1, 1, 1)
+    assert summary["success_rate"] == pytest.approx(2 / 7)
+    from quadsim.batch.sweep.output import FAILURES, summary_table
+    from quadsim.sim.status import Status
+
+    assert set(FAILURES) == {s.value for s in Status if s.failed} | {"error"}
+    assert "lost" in summary_table([summary]).splitlines()[0]

@@ -88,7 +88,7 @@ def _rmse_figure(rows, controllers, varying) -> Figure:
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper right", bbox_to_anchor=(1.0, 1.0 - 0.5 / height), title="controller",
                frameon=False, fontsize=9)
-    fig.suptitle("position RMSE against each varied parameter (x at the top: crashed, diverged or error)")
+    fig.suptitle("position RMSE against each varied parameter (x at the top: crashed, diverged, lost or error)")
     return fig
 
 

@@ -28,6 +28,7 @@ from quadsim.sim.endings import (
     RUNAWAY,
     RUNAWAY_CHECK_EVERY,
     Ending,
+    Envelope,
     diverged,
     interrupted,
     non_finite_command,
@@ -227,6 +228,9 @@ def flight_loop(
     as_thrusts = getattr(controller, "command", "wrench") == "thrusts"
     y = flight.x0.copy()
     limit2 = RUNAWAY**2
+    limits = flight.scenario.limits
+    envelope = Envelope(flight.trajectory.x, flight.trajectory.free, limits.max_position_error, limits.max_speed)
+    left = envelope.left
     ending, rows = COMPLETED, 0
     clock = time.perf_counter_ns
     events.start = time.perf_counter()
@@ -234,11 +238,11 @@ def flight_loop(
         for k in range(n):
             up = read_into(X_bytes, k * row_bytes)
             x = X[k]
-            if not up > 0.0 or (k % RUNAWAY_CHECK_EVERY == 0 and not x.dot(x) < limit2):  # the cheap gate
-                ended = diverged(up, x, k * dt) or tipped_over(up, k * dt)
-                assert ended is not None  # the gate trips for one of the two
+            if not up > 0.0 or (k % RUNAWAY_CHECK_EVERY == 0 and (not x.dot(x) < limit2 or left(k, x))):  # the gate
+                ended = diverged(up, x, k * dt) or tipped_over(up, k * dt) or envelope.lost(k, x, k * dt)
+                assert ended is not None  # the gate trips for one of the three
                 ending = ended
-                if ending.status is Status.CRASHED:  # keep this last sample, as it was held
+                if ending.status is not Status.DIVERGED:  # a state to keep: this last sample, as it was held
                     U[k] = act.u
                     act.hold(k)
                     if has_noise:

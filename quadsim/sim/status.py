@@ -11,6 +11,7 @@ class Status(str, Enum):
     COMPLETED = "completed"
     CRASHED = "crashed"        # hit the ground hard, or tilted past 90 degrees
     DIVERGED = "diverged"      # non-finite or runaway state or command, or a physics-engine instability
+    LOST = "lost"              # left its flight envelope: too far from its reference, or too fast ([limits])
     INTERRUPTED = "interrupted"  # stopped by the user (Ctrl-C)
 
     def __str__(self) -> str:
@@ -18,6 +19,7 @@ class Status(str, Enum):
 
     @property
     def failed(self) -> bool:
-        """A crash or a divergence: the flight did not do what it was asked (an interruption is not a failure)."""
-        return self in (Status.CRASHED, Status.DIVERGED)
+        """A crash, a divergence or a lost vehicle: the flight did not do what it was asked (an interruption is not
+        a failure)."""
+        return self in (Status.CRASHED, Status.DIVERGED, Status.LOST)
 

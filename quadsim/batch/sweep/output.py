@@ -55,6 +55,10 @@ def _cell(value: Any) -> Any:
     return value
 
 
+FAILURES = ("crashed", "diverged", "lost", "error")
+"""How a sweep's row fails: a flight's failed statuses (``Status.failed``), or an error without a flight."""
+
+
 def summarize(rows: list[dict[str, Any]], controllers: list[str]) -> list[dict[str, Any]]:
     """Per controller: runs, success rate (completed), RMSE median and 95th percentile, worst case."""
     out = []
@@ -62,7 +66,7 @@ def summarize(rows: list[dict[str, Any]], controllers: list[str]) -> list[dict[s
         mine = [r for r in rows if r["controller"] == name]
         completed = [r for r in mine if r["status"] == "completed"]
         rmse = np.array([float(r["rmse_position"]) for r in completed if r.get("rmse_position") not in (None, "")])
-        failures = {s: sum(r["status"] == s for r in mine) for s in ("crashed", "diverged", "error")}
+        failures = {s: sum(r["status"] == s for r in mine) for s in FAILURES}
         out.append({
             "controller": name, "runs": len(mine),
             "success_rate": len(completed) / len(mine) if mine else float("nan"),
@@ -77,15 +81,13 @@ def summarize(rows: list[dict[str, Any]], controllers: list[str]) -> list[dict[s
 def summary_table(summary: list[dict[str, Any]]) -> str:
     from quadsim.outputs.report import text_table
 
-    head = ["controller", "runs", "success", "RMSE median [m]", "RMSE p95 [m]", "worst [m]", "crashed", "diverged",
-            "error"]
+    head = ["controller", "runs", "success", "RMSE median [m]", "RMSE p95 [m]", "worst [m]", *FAILURES]
 
     def fmt(v: float) -> str:
         return "-" if v != v else f"{v:.3g}"
 
     body = [[s["controller"], str(s["runs"]), f"{100 * s['success_rate']:.0f}%", fmt(s["rmse_median_m"]),
-             fmt(s["rmse_p95_m"]), fmt(s["rmse_worst_m"]), str(s["crashed"]), str(s["diverged"]), str(s["error"])]
-            for s in summary]
+             fmt(s["rmse_p95_m"]), fmt(s["rmse_worst_m"]), *(str(s[f]) for f in FAILURES)] for s in summary]
     return text_table(head, body)
 
 
