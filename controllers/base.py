@@ -15,12 +15,15 @@ only the derived models of ``quadsim.vehicle``.
 When it is called: ``reset(x0, reference)`` once, before the first update, with the believed initial state and the
 whole reference sampled at the control period (``ReferenceSamples``; row j is update j, plus ``preview`` rows
 beyond the end). Then at every control update j (time t = j / rate_hz, s) ``update(j, t, y)`` with the measured
-12-state y (noise included; the entries of channels the scenario's sensors do not provide are NaN). y is
-read-only: in a noiseless flight it is the recorded state itself, and writing into it is the controller raising.
+12-state y: what the sensors have delivered by t (noise included; with ``[sensors] latency`` or a channel's own
+rate, an older reading, ``quadsim.sim.sensing``; the entries of channels the scenario's sensors do not provide are
+NaN). y is read-only: in a noiseless flight it is the recorded state itself, and writing into it is the controller
+raising.
 
 What it returns: a body wrench ``[T, tau_x, tau_y, tau_z]`` (N, N m: thrust along body z, torques about the body
 axes), which the mixer turns into rotor thrusts, or with ``command = "thrusts"`` the four rotor thrusts (N),
-clipped to the rotors' limits. It is held until the next update. The first command is checked: a shape other
+clipped to the rotors' limits. It takes effect ``controller.delay`` after t (at once by default; the rotors hold
+hover until the first one does) and is held until the next one does. The first command is checked: a shape other
 than (4,) or a non-finite value is a ``ControllerError`` naming the controller; a later non-finite command ends
 the flight as diverged. A controller that raises is named in the error with the update and the time (a
 built-in one's exception keeps its traceback: it is a bug of quadsim's).

@@ -83,6 +83,9 @@ class ControllerSpec(BaseModel):
     name: str = "model3"
     rate: Annotated[float, Field(ge=0.1, le=10000.0)] | None = None
     """Hz; None means each controller's own default (the thesis's 10 Hz for the discrete models)."""
+    delay: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
+    """s: a command takes effect this long after the measurement it was computed from (the computation and the
+    link to the motors); a whole number of physics steps"""
 
     @model_validator(mode="after")
     def _extras_are_tables(self) -> ControllerSpec:
@@ -264,16 +267,44 @@ class NoiseSpec(BaseModel):
 Channel = Literal["position", "velocity", "attitude", "rate"]
 
 
+class ChannelTiming(BaseModel):
+    """``[sensors.position]``, ``[sensors.velocity]``, ``[sensors.attitude]``, ``[sensors.rate]``: when one
+    channel is read and how late its reading arrives."""
+
+    model_config = _STRICT
+    latency: Annotated[float, Field(ge=0.0, le=10.0)] | None = None
+    """s from reading to delivery; default ``sensors.latency``"""
+    rate: Annotated[float, Field(gt=0.0, le=100000.0)] | None = None
+    """Hz: readings per second (the controller sees the latest one delivered); default one per control update"""
+
+
 class SensorsSpec(BaseModel):
-    """``[sensors]``: which parts of the state the sensors measure (their noise is ``[noise]``).
+    """``[sensors]``: which parts of the state the sensors measure (their noise is ``[noise]``), and when.
 
     A controller sees the channels listed; the entries of the others are NaN in its measurement. Every built-in
     design uses the channels provided (model 5 and the MPC estimate the rest); a full-state law is refused before
-    the flight when a channel is missing.
+    the flight when a channel is missing. A reading delivered at time t is of the vehicle at t - latency (before
+    the first reading is delivered, the controller sees the one taken at t = 0: the initial state).
     """
 
     model_config = _STRICT
     channels: Annotated[list[Channel], Field(min_length=1)] = ["position", "velocity", "attitude", "rate"]
+    latency: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
+    """s: how late every channel's reading reaches the controller (a channel's own table may say otherwise)"""
+    position: ChannelTiming = ChannelTiming()
+    velocity: ChannelTiming = ChannelTiming()
+    attitude: ChannelTiming = ChannelTiming()
+    rate: ChannelTiming = ChannelTiming()
+
+    def timing(self, channel: str) -> tuple[float, float | None]:
+        """(latency in s, rate in Hz or None for one reading per control update) of a channel."""
+        own: ChannelTiming = getattr(self, channel)
+        return (own.latency if own.latency is not None else self.latency), own.rate
+
+    @property
+    def timed(self) -> bool:
+        """Whether any channel is read late or at a rate of its own (else: the truth at every update)."""
+        return any(self.timing(c) != (0.0, None) for c in self.channels)
 
     @model_validator(mode="after")
     def _unique(self) -> SensorsSpec:

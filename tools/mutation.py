@@ -53,6 +53,7 @@ GROUPS = [
           ("tests/test_mpc.py", "tests/test_mpc_constraints.py", "tests/test_pinned.py")),
     Group("interrupts", ("quadsim/interrupts.py",), ("tests/test_interrupts.py",)),
     Group("endings", ("quadsim/sim/endings.py",), ("tests/test_endings.py", "tests/test_sim.py", "tests/test_api.py")),
+    Group("sensing", ("quadsim/sim/sensing.py",), ("tests/test_timing.py",)),
     Group("assembly", ("quadsim/sim/plan.py", "quadsim/sim/preflight.py"),
           ("tests/test_plan.py", "tests/test_messages.py", "tests/test_sensors.py", "tests/test_pinned.py",
            "tests/test_aero.py")),

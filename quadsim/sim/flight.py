@@ -22,6 +22,7 @@ from quadsim.sim.plan import ControllerSpec, FlightPlan, Sources, plan_flight, p
 from quadsim.sim.plant import Plant, make_plant
 from quadsim.sim.preflight import check_sensors, feasibility_warnings, rate_warnings
 from quadsim.sim.reference import Trajectory, build_reference
+from quadsim.sim.sensing import Sensing, schedules
 from quadsim.sim.wind import air_samples, force_samples
 from quadsim.sim.world import Mismatch, build_world, ground_height
 from quadsim.vehicle import state as S
@@ -46,6 +47,9 @@ class Flight:
         air: (n_samples, 3) velocity of the air, world frame, m/s, or None when the scenario has no aerodynamics.
         floor_height: world z of the ground, m.
         warnings: physically doubtful settings, to be said before the flight.
+        sensing: when each sensor channel is read and delivered (None: every one at each update, at once; the
+            measurement is then the state plus ``noise``); delay: samples from a measurement to its command's
+            effect (``controller.delay``).
     """
 
     scenario: Scenario
@@ -67,6 +71,8 @@ class Flight:
     warnings: tuple[str, ...] = field(default=())
     controller_source: str = "built-in"
     air: np.ndarray | None = None
+    sensing: Sensing | None = None
+    delay: int = 0
 
     def reference_samples(self) -> ReferenceSamples:
         """The reference at the control period, as a controller's ``reset`` gets it (row j: update j)."""
@@ -129,6 +135,10 @@ def build_flight(plan: FlightPlan) -> Flight:
     noise = rng.standard_normal((n_updates, S.NX)) * noise_levels.per_state()
     unmeasured = np.setdiff1d(np.arange(S.NX), S.measured_states(sensors))
     noise[:, unmeasured] = np.nan  # what the sensors do not provide, the controller does not see
+    sensing = None
+    if clock.channels:
+        sensing = Sensing(schedules(clock.channels, updates_every, n_samples, noise, noise_levels.per_state(),
+                                    scenario.seed))
     wind = force_samples(scenario.wind, trajectory.t[:n_samples])
     air = None if aero is None else air_samples(scenario.wind, n_samples, clock.sample_dt, scenario.seed)
 
@@ -140,7 +150,8 @@ def build_flight(plan: FlightPlan) -> Flight:
         mixer=Mixer.from_params(params), params=params, rate_hz=plan.rate_hz, sample_dt=clock.sample_dt,
         updates_every=updates_every, physics_steps=clock.physics_steps, n_samples=n_samples,
         trajectory=trajectory, x0=x0, noise=noise, wind=wind, floor_height=ground_height(nominal_world),
-        warnings=tuple(warnings), controller_source=plan.controller_source, air=air,
+        warnings=tuple(warnings), controller_source=plan.controller_source, air=air, sensing=sensing,
+        delay=clock.delay,
     )
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Callable, Generator
 from typing import Any
 
@@ -53,7 +54,8 @@ class _Buffers:
     def __init__(self, flight: Flight, measurement_is_state: bool):
         n, n_updates = flight.n_samples, flight.noise.shape[0]
         self.x = np.empty((n, S.NX))
-        self.y = self.x if measurement_is_state else np.empty((n, S.NX))  # no noise: the measurement is the state
+        # no noise and no sensor timing: the measurement is the state; else the unmeasured entries read NaN
+        self.y = self.x if measurement_is_state else np.full((n, S.NX), np.nan)
         self.u = np.empty((n, S.NU))
         self.thrust = np.empty((n, 4))
         self.estimate: np.ndarray | None = None  # allocated by ``record_estimates`` once the controller is reset
@@ -196,8 +198,10 @@ def flight_loop(
     n, every, steps = flight.n_samples, flight.updates_every, flight.physics_steps
     plant, controller = flight.plant, flight.controller
     read_into, advance = plant.read_into, plant.advance
-    has_noise = bool(np.any(flight.noise))
-    b = _Buffers(flight, measurement_is_state=not has_noise)
+    sensing = flight.sensing  # None: every channel read at each update and delivered at once
+    has_noise = bool(np.any(flight.noise)) and sensing is None
+    apart = has_noise or sensing is not None  # the measurement is recorded apart from the state
+    b = _Buffers(flight, measurement_is_state=not apart)
     X, Y, U = b.x, b.y, b.u
     seen = Y.view()  # what the controller is handed: the recorded measurement, read-only (the state, if noiseless)
     seen.flags.writeable = False
@@ -220,7 +224,7 @@ def flight_loop(
         if len(air):
             plant.set_air(air[0])
     observe = b.observe if b.rotor_speed is not None else None
-    act = _Actuators(flight, b, hover)
+    act = _Actuators(flight, b, hover) if not flight.delay else _DelayedActuators(flight, b, hover, flight.delay)
     events = _Events(flight, b, progress, progress_every, on_block, block_samples)
     name = flight.controller_name or "the caller"
     ask = _asker(controller, name, flight.controller_source == "built-in")
@@ -245,7 +249,7 @@ def flight_loop(
                 if ending.status is not Status.DIVERGED:  # a state to keep: this last sample, as it was held
                     U[k] = act.u
                     act.hold(k)
-                    if has_noise:
+                    if apart:
                         Y[k] = y
                     if E is not None:
                         E[k] = reader.estimate
@@ -257,7 +261,9 @@ def flight_loop(
                 plant.set_air(air[k])
             if k % every == 0:  # a control update: measure, ask, actuate
                 j = k // every
-                if has_noise:
+                if sensing is not None:
+                    sensing.measure(X, k, Y[k])
+                elif has_noise:
                     np.add(x, noise[j], out=Y[k])
                 y = seen[k]
                 asked = clock()
@@ -276,7 +282,7 @@ def flight_loop(
                     break
             else:
                 act.hold(k)
-                if has_noise:
+                if apart:
                     Y[k] = y
             U[k] = act.u
             if E is not None:
@@ -340,26 +346,57 @@ class _Actuators:
     def apply(self, command: object, as_thrusts: bool, k: int, j: int, name: str) -> bool:
         """Actuate update j's command at sample k: rotor thrusts clipped to their limits, or a wrench through the
         mixer; records whether it saturated. False if the command is not finite (the flight ends)."""
+        if not self._mix(command, as_thrusts, j, name, self.TH[k], self.TH_bytes, k * self.thrust_bytes):
+            return False
+        self.thrusts = self.TH[k]
+        return True
+
+    def _mix(self, command: object, as_thrusts: bool, j: int, name: str, row: np.ndarray, buffer: memoryview,
+             offset: int) -> bool:
+        """The thrusts of a command into ``row`` (the same memory as ``buffer`` at byte ``offset``), the wrench
+        asked for into ``u``; False if the command is not finite."""
         if as_thrusts:
             command = _checked(command, j, name, True)
             if not math.isfinite(command.sum()):
                 return False
-            np.clip(command, self.lo, self.hi, out=self.TH[k])
-            self.thrusts = self.TH[k]
-            self.saturated[j] = bool(np.any(self.thrusts != command))
+            np.clip(command, self.lo, self.hi, out=row)
+            self.saturated[j] = bool(np.any(row != command))
             self.u = self.mixer.wrench(command)
             return True
         try:
-            self.saturated[j] = self.allocate(command, self.TH_bytes, k * self.thrust_bytes)
+            self.saturated[j] = self.allocate(command, buffer, offset)
         except (ValueError, TypeError):  # a non-finite wrench, or not a wrench at all
             _checked(command, j, name, False)  # raises ControllerError for the wrong shape
             return False
-        self.thrusts = self.TH[k]
         self.u = command
         return True
 
     def hold(self, k: int) -> None:
         """Between updates, sample k records the thrusts held since the last one."""
+        self.TH[k] = self.thrusts
+
+
+class _DelayedActuators(_Actuators):
+    """Actuators whose commands take effect ``delay`` samples after the update that computed them
+    (``controller.delay``): until the first arrives, the rotors hold the hover thrusts they started with. The
+    recorded thrusts are those in effect; the recorded wrench is the one asked for, from its update on."""
+
+    def __init__(self, flight: Flight, b: _Buffers, hover: np.ndarray, delay: int):
+        super().__init__(flight, b, hover)
+        self.delay = delay
+        self.pending: deque[tuple[int, np.ndarray]] = deque()  # (sample it takes effect at, thrusts), in order
+
+    def apply(self, command: object, as_thrusts: bool, k: int, j: int, name: str) -> bool:
+        row = np.empty(4)
+        if not self._mix(command, as_thrusts, j, name, row, byte_view(row), 0):
+            return False
+        self.pending.append((k + self.delay, row))
+        self.hold(k)
+        return True
+
+    def hold(self, k: int) -> None:
+        if self.pending and self.pending[0][0] == k:
+            self.thrusts = self.pending.popleft()[1]
         self.TH[k] = self.thrusts
 
 

@@ -20,8 +20,10 @@ from quadsim.errors import UserError
 from quadsim.scenario import Scenario
 from quadsim.sim.plant import PLANT_KINDS
 from quadsim.sim.preflight import check_sensors
+from quadsim.sim.sensing import ChannelClock
 from quadsim.sim.world import resolve_model
 from quadsim.validation import did_you_mean
+from quadsim.vehicle import state as S
 
 SAMPLE_DT_TARGET = 0.01
 """s: rows of a Run are at most this far apart, whatever the controller's rate (a divisor of its period)."""
@@ -86,12 +88,16 @@ def controller_options(scenario: Scenario, entry: registry.ControllerEntry,
 @dataclass(frozen=True)
 class Timing:
     """A flight's clock: ``sample_dt`` s between recorded samples, ``updates_every`` samples per control update,
-    ``physics_steps`` physics steps per sample, ``n_samples`` samples in the whole flight."""
+    ``physics_steps`` physics steps per sample, ``n_samples`` samples in the whole flight; ``channels`` when each
+    sensor channel provided is read and delivered (empty: each one continuously, at once), ``delay`` the samples
+    between a measurement and the command computed from it taking effect."""
 
     sample_dt: float
     updates_every: int
     physics_steps: int
     n_samples: int
+    channels: tuple[ChannelClock, ...] = ()
+    delay: int = 0
 
 
 def timing(scenario: Scenario, rate_hz: float, where: str) -> Timing:
@@ -105,10 +111,33 @@ def timing(scenario: Scenario, rate_hz: float, where: str) -> Timing:
             f"{where}: controller rate {rate_hz:g} Hz is not a whole number of physics steps of {dt:g} s "
             f"(plant.physics_dt; 1 / (rate * physics_dt) = {steps:.4g}); try {1.0 / (max(per_update, 1) * dt):g} Hz"
         )
-    per_sample = math.gcd(per_update, max(1, round(SAMPLE_DT_TARGET / dt)))
+    sensors, here = scenario.sensors, scenario.where
+    delay = _steps(scenario.controller.delay, dt, f"{here}: controller.delay")
+    clocks = []  # (name, latency, period) in physics steps
+    for channel in (c for c in S.ALL_CHANNELS if c in sensors.channels) if sensors.timed else ():
+        latency, rate = sensors.timing(channel)
+        key = "latency" if getattr(sensors, channel).latency is not None else None
+        latency_steps = _steps(latency, dt, f"{here}: sensors.{channel}.latency" if key else f"{here}: sensors.latency")
+        period = None if rate is None else _steps(1.0 / rate, dt, f"{here}: sensors.{channel}.rate", rate)
+        clocks.append((channel, latency_steps, period))
+    per_sample = math.gcd(per_update, max(1, round(SAMPLE_DT_TARGET / dt)), delay,
+                          *(n for _, latency_steps, period in clocks for n in (latency_steps, period or 0)))
     sample_dt = per_sample * dt
     n_samples = max(1, math.ceil(scenario.duration / sample_dt - 1e-9))
-    return Timing(sample_dt, per_update // per_sample, per_sample, n_samples)
+    return Timing(sample_dt, per_update // per_sample, per_sample, n_samples,
+                  tuple(ChannelClock(c, lat // per_sample, None if per is None else per // per_sample)
+                        for c, lat, per in clocks), delay // per_sample)
+
+
+def _steps(seconds: float, dt: float, where: str, rate: float | None = None) -> int:
+    """A duration (s) as a whole number of physics steps of ``dt`` s, or a UserError naming ``where``; ``rate``
+    (Hz), when the duration is its period, is what the error names instead."""
+    steps = seconds / dt
+    whole = round(steps)
+    if abs(steps - whole) > 1e-6 * max(1.0, steps) or (rate is not None and whole < 1):
+        what = f"{rate:g} Hz (a period of {seconds:.6g} s)" if rate is not None else f"{seconds:g} s"
+        raise UserError(f"{where}: {what} is not a whole number of physics steps of {dt:g} s (plant.physics_dt)")
+    return whole
 
 
 ControllerSpec = Any
