@@ -90,6 +90,9 @@ class DesignContext:
         sensors: the channels the scenario's sensors provide (of ``quadsim.vehicle.state.CHANNELS``); the
             measurement's other entries are NaN.
         options: the controller's own options (already validated by its Options model).
+        latency: s, how late the measurement arrives when every channel is continuous and equally late
+            (``[sensors] latency``), else None; delay: s, how long after an update its command takes effect
+            (``controller.delay``). A design may compensate them (``compensate_latency``).
     """
 
     params: VehicleParams
@@ -98,6 +101,8 @@ class DesignContext:
     noise: NoiseLevels = NoiseLevels()
     sensors: tuple[str, ...] = S.ALL_CHANNELS
     options: Any = None
+    latency: float | None = 0.0
+    delay: float = 0.0
 
     @property
     def dt(self) -> float:

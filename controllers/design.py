@@ -94,6 +94,9 @@ class DesignOptions(BrysonWeights):
     heading: Literal["measured", "reference"] = "measured"
     """whose yaw sets that frame: the measured (or estimated) one, exact at the current instant, or the
     reference's"""
+    compensate_latency: bool = False
+    """fly the law on the state predicted over the sensors' latency and the controller's delay with the hover
+    model and the commands already sent (quadsim.controllers.latency); needs every channel, equally late"""
 
 
 def _check_weights(Q: np.ndarray, R: np.ndarray) -> None:

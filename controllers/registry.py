@@ -267,6 +267,13 @@ def build(entry: ControllerEntry, ctx: DesignContext, where: str = "controller")
     if not callable(getattr(controller, "update", None)):
         raise UserError(f"{where}: controller {entry.name}: its factory returned {controller!r}, which has no "
                         "update(j, t, y)")
+    if entry.source == "built-in":  # the built-in designs' shared option (a plugin's options are its own)
+        from quadsim.controllers.latency import compensated
+
+        try:
+            return compensated(controller, ctx)
+        except DesignError as exc:
+            raise UserError(f"{where}: controller {entry.name}: {exc}") from exc
     return controller
 
 

@@ -54,6 +54,7 @@ GROUPS = [
     Group("interrupts", ("quadsim/interrupts.py",), ("tests/test_interrupts.py",)),
     Group("endings", ("quadsim/sim/endings.py",), ("tests/test_endings.py", "tests/test_sim.py", "tests/test_api.py")),
     Group("sensing", ("quadsim/sim/sensing.py",), ("tests/test_timing.py",)),
+    Group("latency", ("controllers/latency.py",), ("tests/test_latency.py",)),
     Group("assembly", ("quadsim/sim/plan.py", "quadsim/sim/preflight.py"),
           ("tests/test_plan.py", "tests/test_messages.py", "tests/test_sensors.py", "tests/test_pinned.py",
            "tests/test_aero.py")),

@@ -101,7 +101,8 @@ def build_flight(plan: FlightPlan) -> Flight:
     noise_levels = NoiseLevels(**scenario.noise.model_dump())
     sensors = tuple(scenario.sensors.channels)
     ctrl = _design(plan, DesignContext(params=params, rate_hz=plan.rate_hz, free=reference.free, noise=noise_levels,
-                                       sensors=sensors, options=plan.options))
+                                       sensors=sensors, options=plan.options, latency=_latency(scenario),
+                                       delay=scenario.controller.delay))
     if ctrl is not None:
         check_sensors(scenario, name, tuple(getattr(ctrl, "measures", S.ALL_CHANNELS)))
     preview = int(getattr(ctrl, "preview", 0) or 0)
@@ -153,6 +154,15 @@ def build_flight(plan: FlightPlan) -> Flight:
         warnings=tuple(warnings), controller_source=plan.controller_source, air=air, sensing=sensing,
         delay=clock.delay,
     )
+
+
+def _latency(scenario: Scenario) -> float | None:
+    """s: the one latency of every sensor channel provided, when each is continuous and equally late; else None."""
+    timings = {scenario.sensors.timing(c) for c in scenario.sensors.channels}
+    if len(timings) != 1:
+        return None
+    ((latency, rate),) = timings
+    return latency if rate is None else None
 
 
 def _design(plan: FlightPlan, ctx: DesignContext) -> Controller | None:
