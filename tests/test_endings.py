@@ -147,3 +147,13 @@ def test_a_lost_flight_fails_the_command_with_its_files_written(tmp_path):
     assert document["status"] == "lost" and document["reason"] == \
         "flying at 30 m/s (limits.max_speed = 20 m/s) at t = 0.000 s"
     assert "lost" in proc.stdout
+
+
+def test_with_30_ms_of_latency_a_flyaway_on_figure8_fast_is_lost_within_a_second():
+    """The issue's measurement: model 3 on MuJoCo saturates and climbs away; it used to be called completed."""
+    sc = load_scenario("figure8_fast").with_overrides(sensors={"latency": 0.03})
+    run = fly(prepare_flight(sc, "model3", "mujoco"))
+    assert run.status is Status.LOST
+    error = np.linalg.norm(run.x[:, S.POSITION] - run.x_ref[:, S.POSITION], axis=1)
+    crossed = int(np.argmax(error > sc.limits.max_position_error))
+    assert error[crossed] > 5.0 and 0 <= run.t[-1] - run.t[crossed] < 1.0

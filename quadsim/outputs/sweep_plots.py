@@ -17,6 +17,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
+from quadsim.sim.status import Status
+
 WIDTH_IN, ROW_IN, DPI = 13.0, 2.8, 100
 FAILURE = "tab:red"
 MARKERS = ("o", "s", "^", "D", "v", "P", "*", "h")
@@ -41,7 +43,7 @@ def _column_label(parameter, column: str) -> str:
 
 
 def _completed(row) -> bool:
-    return row["status"] == "completed" and row["rmse_position"] == row["rmse_position"]
+    return row["status"] == Status.COMPLETED and row["rmse_position"] == row["rmse_position"]
 
 
 def sweep_figures(rows: Sequence[dict[str, Any]], controllers: Sequence[str],

@@ -11,6 +11,7 @@ import numpy as np
 
 from quadsim.batch.sweep.plan import parameter_columns
 from quadsim.batch.sweep.spec import SweepSpec
+from quadsim.sim.status import Status
 
 METRIC_COLUMNS = ["status", "reason", "rmse_position", "max_position_error", "final_position_error", "max_tilt_deg",
                   "saturation_fraction", "energy_J", "mpc_fallbacks", "flight_wall_s", "row_end"]
@@ -55,7 +56,7 @@ def _cell(value: Any) -> Any:
     return value
 
 
-FAILURES = ("crashed", "diverged", "lost", "error")
+FAILURES = (*(s.value for s in Status if s.failed), "error")
 """How a sweep's row fails: a flight's failed statuses (``Status.failed``), or an error without a flight."""
 
 
@@ -64,7 +65,7 @@ def summarize(rows: list[dict[str, Any]], controllers: list[str]) -> list[dict[s
     out = []
     for name in controllers:
         mine = [r for r in rows if r["controller"] == name]
-        completed = [r for r in mine if r["status"] == "completed"]
+        completed = [r for r in mine if r["status"] == Status.COMPLETED]
         rmse = np.array([float(r["rmse_position"]) for r in completed if r.get("rmse_position") not in (None, "")])
         failures = {s: sum(r["status"] == s for r in mine) for s in FAILURES}
         out.append({
