@@ -92,6 +92,7 @@ def test_the_loop_ends_a_later_runaway_at_a_check_sample():
 
 def test_the_envelope_is_the_distance_over_referenced_axes_and_the_speed():
     x_ref = np.zeros((3, S.NX))
+    x_ref[2, S.X] = 100.0  # the reference of sample 2 is far away: the distance is to it
     envelope = E.Envelope(x_ref, np.array([S.Y]), max_position_error=5.0, max_speed=20.0)  # y free
     x = np.zeros(S.NX)
     x[S.X], x[S.Z] = 3.0, 4.0  # 5 m exactly: inside
@@ -103,11 +104,15 @@ def test_the_envelope_is_the_distance_over_referenced_axes_and_the_speed():
     assert envelope.lost(1, x, 0.5) == (Status.LOST, "5 m from the reference (limits.max_position_error = 5 m) "
                                                      "at t = 0.500 s")
     fast = np.zeros(S.NX)
+    fast[S.X] = 100.0  # on sample 2's reference
     fast[S.XDOT], fast[S.ZDOT] = 12.0, -16.0 - 1e-9  # just over 20 m/s, downwards counts too
     assert envelope.left(2, fast)
-    assert envelope.lost(2, fast, 1.0).reason.startswith("flying at 20 m/s (limits.max_speed = 20 m/s)")
-    fast[S.ZDOT] = -16.0
-    assert not envelope.left(2, fast)
+    ending = envelope.lost(2, fast, 1.0)
+    assert ending.status is Status.LOST
+    assert ending.reason == "flying at 20 m/s (limits.max_speed = 20 m/s) at t = 1.000 s"
+    fast[S.ZDOT] = -16.0  # 20 m/s exactly: inside
+    assert not envelope.left(2, fast) and envelope.lost(2, fast, 1.0) is None
+    assert envelope.lost(1, fast, 1.0).status is Status.LOST  # sample 1's reference is 100 m away
 
 
 class _Climber(_Runaway):

@@ -136,3 +136,17 @@ def test_a_latency_between_updates_refines_the_sample_grid():
     run = fly(flight)
     k = np.arange(0, run.samples, 5)  # the updates: each sees the state 7 samples (14 ms) earlier, or the first
     np.testing.assert_array_equal(run.y[k], run.x[np.maximum(k - 7, 0)])
+
+
+def test_a_channel_with_its_own_rate_draws_its_readings_noise_from_its_own_stream():
+    """Reproducible from the seed (sensing.schedules: default_rng([seed, 1, channel number])), one draw per reading,
+    to the flight's last sample (5.01 s at 10 ms: the last update reads the reading taken at it)."""
+    sc = load_scenario("hover").with_overrides(duration=5.01, seed=4, noise={"position": 0.01},
+                                               sensors={"position": {"rate": 25.0}})
+    run = fly(prepare_flight(sc, "model3", "linear"))
+    assert run.samples == 501
+    taken = np.arange(0, run.samples, 4)  # the readings: every 4 samples, each seen at once
+    draws = np.random.default_rng([4, 1, 0]).standard_normal((len(taken), 3)) * 0.01  # position is channel 0
+    np.testing.assert_allclose(run.y[taken][:, S.POSITION] - run.x[taken][:, S.POSITION], draws, rtol=0, atol=1e-12)
+    again = fly(prepare_flight(sc, "model3", "linear"))
+    assert np.array_equal(run.y, again.y)
