@@ -16,7 +16,6 @@ It needs the whole state at one age: every sensor channel, each continuous and e
 from __future__ import annotations
 
 from collections import deque
-from typing import Any
 
 import numpy as np
 from scipy.linalg import expm
@@ -87,52 +86,49 @@ class LatencyPredictor:
 
 
 class Compensated(Controller):
-    """A design flown on the predicted state (``LatencyPredictor``): what it returns, and everything the loop reads
-    back from it (``estimate``, ``fallbacks``, ``stats``), are its own; its ``estimate`` is the prediction when it
-    has none of its own."""
+    """A built-in design (a ``Controller`` that commands a wrench) flown on the predicted state
+    (``LatencyPredictor``): what it returns, and everything the loop reads back from it (``estimate``,
+    ``fallbacks``, ``stats``, and ``preview`` and a gain ``K`` before take-off), are its own; its
+    ``estimate`` is the prediction when it has none of its own. It reads every channel (the prediction needs
+    them)."""
 
-    def __init__(self, inner: Any, ctx: DesignContext):
+    def __init__(self, inner: Controller, ctx: DesignContext):
+        if inner.command != "wrench":
+            raise DesignError("compensate_latency predicts with the wrench a design commands; this one commands "
+                              "rotor thrusts")
         self.inner, self.predictor = inner, LatencyPredictor(ctx)
-        self.preview = int(getattr(inner, "preview", 0) or 0)
-        self.command = getattr(inner, "command", "wrench")
-        self.measures = tuple(getattr(inner, "measures", S.ALL_CHANNELS))
-        self.continuous = bool(getattr(inner, "continuous", False))
-        self.K = getattr(inner, "K", None)  # the loop's rate check reads a gain
+        self.preview = inner.preview
+        self.K = getattr(inner, "K", None)  # the loop's rate check reads a gain, where there is one
         self._predicted = np.zeros(S.NX)
 
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
-        self.reference = reference
         self.predictor.reset()
         self._predicted = x0.copy()
-        reset = getattr(self.inner, "reset", None)
-        if reset is not None:
-            reset(x0, reference)
+        self.inner.reset(x0, reference)
 
     def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
         self._predicted = self.predictor.predict(y, t)
-        command = np.asarray(self.inner.update(j, t, self._predicted), dtype=float)
-        wrench = self.predictor.mixer.wrench(command) if self.command == "thrusts" else command
+        wrench = np.asarray(self.inner.update(j, t, self._predicted), dtype=float)
         self.predictor.sent(t, wrench)
-        return command
+        return wrench
 
     @property
     def estimate(self) -> np.ndarray:  # type: ignore[override]  # read-only here; a plain attribute in the base
-        own = getattr(self.inner, "estimate", None)
+        own = self.inner.estimate
         return own if isinstance(own, np.ndarray) else self._predicted
 
     @property
     def fallbacks(self) -> int:  # type: ignore[override]  # the inner design's count
-        return int(getattr(self.inner, "fallbacks", 0))
+        return self.inner.fallbacks
 
     def stats(self) -> dict[str, float]:
-        stats = getattr(self.inner, "stats", None)
-        return dict(stats()) if stats is not None else {}
+        return self.inner.stats()
 
 
-def compensated(controller: Any, ctx: DesignContext) -> Any:
-    """The controller, flown on the predicted state when its options ask for it (``compensate_latency``) and
-    there is a latency or a delay to compensate."""
-    if not getattr(ctx.options, "compensate_latency", False):
+def compensated(controller: Controller, ctx: DesignContext) -> Controller:
+    """A built-in design, flown on the predicted state when its options ask for it (``compensate_latency``, a
+    ``DesignOptions`` field) and there is a latency or a delay to compensate."""
+    if not ctx.options.compensate_latency:
         return controller
     wrapped = Compensated(controller, ctx)
     return wrapped if wrapped.predictor.active else controller
