@@ -76,3 +76,17 @@ def test_what_the_prediction_cannot_do_is_refused_before_the_flight(overrides, w
     scenario = load_scenario("hover").with_overrides(**overrides)
     with pytest.raises(UserError, match=f"controller mpc: compensate_latency .*{why}"):
         prepare_flight(scenario, "mpc", "linear", options={"compensate_latency": True})
+
+
+def test_a_design_that_commands_rotor_thrusts_is_refused():
+    from quadsim.controllers.base import Controller, DesignContext
+    from quadsim.errors import DesignError
+
+    class Thrusts(Controller):
+        command = "thrusts"
+
+    ctx = DesignContext(params=prepare_flight(load_scenario("hover"), "model3", "linear").params, rate_hz=100.0,
+                        latency=0.02)
+    with pytest.raises(DesignError, match="^compensate_latency predicts with the wrench a design commands; this one "
+                                          "commands rotor thrusts$"):
+        Compensated(Thrusts(), ctx)
