@@ -41,14 +41,18 @@ def test_a_held_signal_lands_when_the_section_ends_not_inside_it():
 
 
 def test_held_defers_ctrl_c_for_a_library_caller_too():
-    """Without the command line's handlers: Python's own SIGINT handler gets it after the section."""
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    noted = []
-    with pytest.raises(KeyboardInterrupt):
-        with held(on_signal=noted.append):
-            signal.raise_signal(signal.SIGINT)
-            assert noted == [signal.SIGINT]  # at once, inside the section
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    """Without the command line's handlers: Python's own SIGINT handler gets it after the section. (Python's own
+    is installed here: a process started in the background by a shell inherits SIGINT ignored, and keeps it.)"""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        noted = []
+        with pytest.raises(KeyboardInterrupt):
+            with held(on_signal=noted.append):
+                signal.raise_signal(signal.SIGINT)
+                assert noted == [signal.SIGINT]  # at once, inside the section
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def test_held_sections_nest_and_an_ignored_signal_stays_ignored():
