@@ -56,8 +56,8 @@ GROUPS = [
     Group("sensing", ("quadsim/sim/sensing.py",), ("tests/test_timing.py",)),
     Group("latency", ("controllers/latency.py",), ("tests/test_latency.py",)),
     Group("assembly", ("quadsim/sim/plan.py", "quadsim/sim/preflight.py"),
-          ("tests/test_plan.py", "tests/test_messages.py", "tests/test_sensors.py", "tests/test_pinned.py",
-           "tests/test_aero.py")),
+          ("tests/test_plan.py", "tests/test_timing.py", "tests/test_api.py", "tests/test_messages.py",
+           "tests/test_sensors.py", "tests/test_pinned.py", "tests/test_aero.py")),
 ]
 """What is mutated, and by which tests."""
 
