@@ -247,8 +247,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     total = len(controllers) * len(plants)
     from tqdm import tqdm
 
+    # drawn after a second: the flights' input is checked first, and a refusal leaves no bar behind on a terminal
     bar = tqdm(total=total, desc=f"compare {scenario.title}", unit="run", leave=False, disable=None,
-               file=sys.stderr)
+               file=sys.stderr, delay=1.0)
     done = [0]
 
     def on_run(run) -> None:
