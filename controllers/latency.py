@@ -46,11 +46,6 @@ class LatencyPredictor:
         span = self.latency + self.delay
         self._sent: deque[tuple[float, np.ndarray]] = deque(maxlen=int(np.ceil(span * ctx.rate_hz + 1e-9)) + 2)
 
-    @property
-    def active(self) -> bool:
-        """Whether there is anything to predict over (a latency or a delay)."""
-        return self.latency + self.delay > 0.0
-
     def reset(self) -> None:
         self._sent.clear()
 
@@ -128,8 +123,7 @@ class Compensated(Controller):
 def compensated(controller: Controller, ctx: DesignContext) -> Controller:
     """A built-in design, flown on the predicted state when its options ask for it (``compensate_latency``, a
     ``DesignOptions`` field) and there is a latency or a delay to compensate."""
-    if not ctx.options.compensate_latency:
-        return controller
-    wrapped = Compensated(controller, ctx)
-    return wrapped if wrapped.predictor.active else controller
+    if not ctx.options.compensate_latency or (ctx.latency == 0.0 and ctx.delay == 0.0):
+        return controller  # nothing is late: the design flies as it is, whatever its sensors
+    return Compensated(controller, ctx)
 

@@ -55,6 +55,9 @@ def test_without_latency_or_delay_the_option_changes_nothing():
                            options={"compensate_latency": True})
     assert not isinstance(asked.controller, Compensated)  # the design itself flies
     assert np.array_equal(fly(plain).x, fly(asked).x)
+    partial = load_scenario("hover").with_overrides(sensors={"channels": ["position", "attitude", "rate"]})
+    assert not isinstance(prepare_flight(partial, "mpc", "linear", options={"compensate_latency": True}).controller,
+                          Compensated)  # nothing to predict: no channel is needed for it
 
 
 def test_the_compensated_design_keeps_what_the_loop_reads_before_take_off():
