@@ -1,9 +1,10 @@
 """The controllers quadsim can fly, by name: the only place a string picks a controller.
 
-Three sources, looked up in this order:
+Four sources, looked up in this order:
 
 * an **import path** ``module:attribute`` (``mypkg.ctrl:make_pd``), imported on use;
 * the **built-ins** (models 1-6 and the MPC) and their aliases;
+* an **export folder**, written by ``quadsim export`` (``quadsim.export.flown``): its C, built and flown;
 * **plugins**: installed distributions that declare an entry point in the group ``quadsim.controllers``
   (``pd = "mypkg.ctrl:make_pd"`` in their pyproject's ``[project.entry-points."quadsim.controllers"]``), found in
   every process that looks them up, pool and Dask workers included.
@@ -169,6 +170,12 @@ def lookup(name: str) -> ControllerEntry:
     for entry in BUILT_IN:
         if entry.matches(name):
             return entry
+    from quadsim.export.folder import is_export
+
+    if is_export(name):  # a folder ``quadsim export`` wrote: its C flies
+        from quadsim.export.flown import export_entry
+
+        return export_entry(name)
     for point in _plugin_points():
         if point.name.casefold() == name.casefold():
             return _load_plugin(point)
