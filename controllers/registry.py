@@ -264,6 +264,8 @@ def build(entry: ControllerEntry, ctx: DesignContext, where: str = "controller")
         controller = entry.factory(ctx)
     except KeyboardInterrupt:
         raise
+    except UserError as exc:  # the factory's own one-line refusal (an export's missing compiler, say)
+        raise UserError(f"{where}: controller {entry.name}: {exc}") from None
     except DESIGN_FAILURES as exc:
         raise UserError(f"{where}: controller {entry.name}: design failed{_options_given(ctx.options)}: "
                         f"{_reason(exc)}") from exc

@@ -394,6 +394,23 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 86400:.1f} days"
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    """``quadsim export``: a design as self-contained C in --out, which ``--controller DIR`` then flies."""
+    from quadsim.export.folder import export
+    from quadsim.scenario import load_scenario
+    from quadsim.sim.plan import EXPORT_COMMAND_LINE
+
+    scenario = _with_vehicle(load_scenario(args.scenario), args.vehicle)
+    done = export(scenario, args.controller, args.out, rate_hz=args.rate, options=_options(args.option),
+                  float32=args.float32, daqp_source=args.daqp_source, sources=EXPORT_COMMAND_LINE)
+    law, m = done.law, done.manifest
+    files = sorted(p.name for p in done.folder.iterdir() if not p.name.startswith("."))
+    print(f"exported {law.design} at {law.rate_hz:g} Hz ({'single' if m['float32'] else 'double'} precision, "
+          f"{m['constant_bytes']} bytes of constant data) to {done.folder}: {', '.join(files)}")
+    print(f"fly it: quadsim run {args.scenario} --controller {done.folder}; build it: see {done.folder}/README.md")
+    return 0
+
+
 def cmd_scenarios(args: argparse.Namespace) -> int:
     from quadsim.batch.sweep.spec import available_sweeps
     from quadsim.scenario import available_scenarios
@@ -533,6 +550,20 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("file", help="a .rrd recording (e.g. runs/<name>/recording.rrd)")
     rp.add_argument("--web", action="store_true", help="serve rerun's web viewer instead (works without a display)")
     rp.set_defaults(func=cmd_replay)
+
+    ex = sub.add_parser("export", help="write a design as self-contained C99 (a header and a source), which "
+                        "--controller DIR flies")
+    ex.add_argument("controller", help="a built-in design: model1-model6 or mpc (see 'quadsim controllers')")
+    ex.add_argument("--scenario", required=True, help="the scenario it is designed for (its rate, sensors, free "
+                    "entries and vehicle), a file or a shipped name")
+    ex.add_argument("--out", required=True, help="the folder to write (new, empty, or a previous export)")
+    ex.add_argument("--rate", type=_positive_float, help="control rate in Hz (default: scenario, else controller)")
+    ex.add_argument("--option", action="append", metavar="KEY=VALUE", help="design option, as for run")
+    ex.add_argument("--vehicle", help="design for this vehicle instead of the scenario's")
+    ex.add_argument("--float32", action="store_true", help="single precision, as a microcontroller's FPU runs it")
+    ex.add_argument("--daqp-source", metavar="PATH", help="the MPC: a DAQP source distribution (.tar.gz) or its "
+                    "folder (default: pip downloads the installed version's)")
+    ex.set_defaults(func=cmd_export)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenarios and sweeps")
     sc.set_defaults(func=cmd_scenarios)

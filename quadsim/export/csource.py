@@ -99,7 +99,7 @@ def _header(law: ExportedLaw, banner: str, flags, float32: bool) -> str:
         f"typedef {real} qs_real;",
     ]
     if mpc:
-        lines += ['#include "api.h"  /* DAQP (daqp/include) */', "",
+        lines += ['#include "api.h"    /* DAQP (daqp/include) */', '#include "utils.h"  /* daqp_update_ldp */', "",
                   "/* DAQP must be built in this precision: -DDAQP_SINGLE_PRECISION with --float32 */",
                   "typedef char qs_daqp_precision_matches[sizeof(c_float) == sizeof(qs_real) ? 1 : -1];"]
     lines += [

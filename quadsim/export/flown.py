@@ -31,17 +31,24 @@ class ExportedController(Controller):
         self.preview = int(manifest["preview"])
         self.measures = tuple(manifest["measures"])
         self._dtype = np.dtype(np.float32 if manifest["float32"] else np.float64)
-        self._lib = ctypes.CDLL(str(host_library(folder, bool(manifest["float32"]), bool(manifest["mpc"]))))
+        library = host_library(folder, bool(manifest["float32"]), bool(manifest["mpc"]))
+        try:
+            self._lib = ctypes.CDLL(str(library))
+        except OSError as exc:
+            raise UserError(f"{library}: cannot load it ({' '.join(str(exc).split())})") from None
         for name in ("qs_init", "qs_update", "qs_state_bytes", "qs_counter"):
             getattr(self._lib, name).restype = ctypes.c_long if name != "qs_init" else ctypes.c_int
         self._lib.qs_init.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
         self._lib.qs_update.argtypes = [ctypes.c_void_p] * 5
         self._lib.qs_counter.argtypes = [ctypes.c_void_p, ctypes.c_int]
+        self._update = self._lib.qs_update
         self._state = np.zeros(int(self._lib.qs_state_bytes()), dtype=np.uint8)
         self._address = self._state.ctypes.data
         self._y = np.zeros(S.NX, dtype=self._dtype)
         self._u = np.zeros(S.NU, dtype=self._dtype)
+        self._y_at, self._u_at = self._y.ctypes.data, self._u.ctypes.data  # addresses, read once: not per update
         self._x_ref = self._u_ref = np.zeros((0, 0), dtype=self._dtype)
+        self._x_at = self._u_ref_at = self._x_row = self._u_row = 0
         self._has_filter, self._mpc = bool(manifest["filter"]), bool(manifest["mpc"])
         self.fallbacks = 0
 
@@ -49,6 +56,8 @@ class ExportedController(Controller):
         self.reference = reference
         self._x_ref = np.ascontiguousarray(reference.x, dtype=self._dtype)
         self._u_ref = np.ascontiguousarray(reference.u, dtype=self._dtype)
+        self._x_at, self._x_row = self._x_ref.ctypes.data, self._x_ref.strides[0]
+        self._u_ref_at, self._u_row = self._u_ref.ctypes.data, self._u_ref.strides[0]
         start = np.ascontiguousarray(x0, dtype=self._dtype)
         flag = self._lib.qs_init(self._address, start.ctypes.data)
         if flag != 0:
@@ -59,9 +68,8 @@ class ExportedController(Controller):
 
     def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
         self._y[:] = y
-        x_row, u_row = self._x_ref.strides[0], self._u_ref.strides[0]
-        self._lib.qs_update(self._address, self._y.ctypes.data, self._x_ref.ctypes.data + j * x_row,
-                            self._u_ref.ctypes.data + j * u_row, self._u.ctypes.data)
+        self._update(self._address, self._y_at, self._x_at + j * self._x_row, self._u_ref_at + j * self._u_row,
+                     self._u_at)
         if self._mpc:
             self.fallbacks = int(self._lib.qs_counter(self._address, 0))
         return self._u.astype(np.float64)

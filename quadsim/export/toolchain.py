@@ -13,8 +13,9 @@ import tempfile
 from pathlib import Path
 
 from quadsim.errors import UserError
+from quadsim.export.csource import SOURCE
 
-STANDARD = ["-std=c99", "-O2", "-Wall"]
+STANDARD = ["-std=c99", "-O2", "-Wall", "-Werror=implicit-function-declaration"]
 DAQP_RENAMES = ["-Dmalloc=qs_daqp_malloc", "-Dcalloc=qs_daqp_calloc", "-Dfree=qs_daqp_free"]
 """DAQP's setup allocates its workspace: built with these, it allocates from the arena in ``qs_state``."""
 CORTEX_M4F = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2"]
@@ -44,8 +45,6 @@ def build_flags(float32: bool, with_daqp: bool) -> list[str]:
 
 def sources(folder: Path, with_daqp: bool) -> list[Path]:
     """The C files of an export folder, its own first, then DAQP's."""
-    from quadsim.export.csource import SOURCE
-
     files = [folder / SOURCE]
     if with_daqp:
         files += sorted((folder / "daqp" / "src").glob("*.c"))
@@ -54,29 +53,27 @@ def sources(folder: Path, with_daqp: bool) -> list[Path]:
 
 def host_library(folder: Path, float32: bool, with_daqp: bool) -> Path:
     """The export built as a shared library for this machine, once: cached in the folder's ``.build`` by a hash
-    of its sources, flags and compiler (a temporary folder when the export's own cannot be written)."""
+    of its sources, flags and compiler (a temporary folder when the export's own cannot be written). DAQP's
+    objects are cached on their own, by their sources' hash, in ``$QUADSIM_BUILD_CACHE`` when it is set (one
+    build of DAQP for many exports) and else in the same ``.build``."""
     cc = compiler()
-    files = sources(folder, with_daqp)
-    headers = sorted(folder.glob("*.h")) + (sorted((folder / "daqp" / "include").glob("*.h")) if with_daqp else [])
     flags = build_flags(float32, with_daqp)
-    digest = hashlib.sha256()
-    for part in [cc, *flags, *STANDARD]:
-        digest.update(part.encode() + b"\0")
-    for path in files + headers:
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
-    cache = folder / CACHE
-    try:
-        cache.mkdir(exist_ok=True)
-    except OSError:
-        cache = Path(tempfile.gettempdir()) / f"quadsim-export-{os.getuid() if hasattr(os, 'getuid') else 0}"
-        cache.mkdir(exist_ok=True)
-    library = cache / f"controller-{digest.hexdigest()[:20]}.so"
+    own = [folder / SOURCE, *sorted(folder.glob("*.h"))]
+    cache = _cache(folder / CACHE)
+    objects: list[Path] = []
+    if with_daqp:
+        daqp = folder / "daqp"
+        daqp_files = sorted((daqp / "src").glob("*.c")) + sorted((daqp / "include").glob("*.h"))
+        shared = os.environ.get("QUADSIM_BUILD_CACHE")
+        objects = _daqp_objects(cc, flags, daqp, _digest([cc, *flags, *STANDARD], daqp_files),
+                                _cache(Path(shared)) if shared else cache)
+        own += daqp_files
+    library = cache / f"controller-{_digest([cc, *flags, *STANDARD], own)}.so"
     if library.exists():
         return library
     fd, partial = tempfile.mkstemp(suffix=".so", dir=cache)
     os.close(fd)
-    command = [cc, *STANDARD, "-fPIC", "-shared", "-o", partial, *flags, *[str(f.relative_to(folder)) for f in files],
-               "-lm"]
+    command = [cc, *STANDARD, "-fPIC", "-shared", "-o", partial, *flags, SOURCE, *map(str, objects), "-lm"]
     try:
         run(command, folder)
         os.replace(partial, library)  # whole or not at all: workers building the same export at once both succeed
@@ -84,6 +81,51 @@ def host_library(folder: Path, float32: bool, with_daqp: bool) -> Path:
         if os.path.exists(partial):
             os.unlink(partial)
     return library
+
+
+def _digest(parts: list[str], files: list[Path]) -> str:
+    digest = hashlib.sha256()
+    for part in parts:
+        digest.update(part.encode() + b"\0")
+    for path in files:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:20]
+
+
+def _cache(folder: Path) -> Path:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        return folder
+    except OSError:
+        fallback = Path(tempfile.gettempdir()) / f"quadsim-export-{os.getuid() if hasattr(os, 'getuid') else 0}"
+        fallback.mkdir(exist_ok=True)
+        return fallback
+
+
+def _daqp_objects(cc: str, flags: list[str], daqp: Path, key: str, cache: Path) -> list[Path]:
+    """DAQP's sources compiled to position-independent objects (both cores at once), kept in ``cache/daqp-KEY``."""
+    done = cache / f"daqp-{key}"
+    if not done.is_dir():
+        partial = Path(tempfile.mkdtemp(prefix="daqp-", dir=cache))
+        try:
+            jobs = []
+            for source in sorted((daqp / "src").glob("*.c")):
+                command = [cc, *STANDARD, "-fPIC", *flags, "-I", str(daqp / "include"), "-c", str(source), "-o",
+                           str(partial / (source.stem + ".o"))]
+                jobs.append((command, subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                                       text=True)))
+            for command, job in jobs:
+                output = job.communicate()[0]
+                if job.returncode != 0:
+                    raise UserError(f"{' '.join(command)} failed: {_first_error(output)}")
+            try:
+                os.replace(partial, done)
+            except OSError:  # another process built them first
+                pass
+        finally:
+            if partial.exists():
+                shutil.rmtree(partial)
+    return sorted(done.glob("*.o"))
 
 
 def cross_objects(folder: Path, out: Path, with_daqp: bool, cc: str = "arm-none-eabi-gcc") -> list[Path]:
@@ -104,7 +146,10 @@ def run(command: list[str], cwd: Path) -> str:
     except OSError as exc:
         raise UserError(f"{command[0]}: cannot run it ({exc.strerror})") from None
     if done.returncode != 0:
-        lines = (done.stderr + done.stdout).splitlines()
-        first = next((line for line in lines if "error" in line.lower()), lines[0] if lines else "no output")
-        raise UserError(f"{' '.join(command)} failed: {first.strip()}")
+        raise UserError(f"{' '.join(command)} failed: {_first_error(done.stderr + done.stdout)}")
     return done.stdout
+
+
+def _first_error(output: str) -> str:
+    lines = output.splitlines()
+    return next((line for line in lines if "error" in line.lower()), lines[0] if lines else "no output").strip()

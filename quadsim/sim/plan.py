@@ -47,6 +47,9 @@ COMMAND_LINE = Sources(controller="--controller", rate="--rate", options="--opti
                        viewer="--viewer")
 """The flags of ``quadsim run``."""
 
+EXPORT_COMMAND_LINE = Sources(controller="the controller argument", rate="--rate", options="--option")
+"""The arguments of ``quadsim export``."""
+
 COMPARE_COMMAND_LINE = Sources(controller="--controllers", rate="--rate", options="--option", plant="--plants",
                                seed="--seed")
 """The flags of ``quadsim compare``."""

@@ -1,0 +1,243 @@
+"""quadsim export: every built-in design as C99, compiled by the system's C compiler and flown in the loop.
+
+The independent sources: the compiler (gcc/cc, which builds the exported text as C99 with -Wall) and the Python
+designs, themselves checked against python-control (tests/test_controllers.py). The exported C, flown through
+ctypes, must give the command its Python design gives at every update of the same flight, on every plant.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import quadsim
+from quadsim.cli import main
+from quadsim.errors import UserError
+from quadsim.export.folder import MANIFEST, export
+from quadsim.export.law import exported_law
+from quadsim.vehicle import state as S
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
+                                reason="no C compiler")
+
+DESIGNS = ["model1", "model2", "model3", "model4", "model5", "model6", "mpc"]
+SCENARIOS = ["figure8_fast", "noisy"]
+PLANTS = ["linear", "nonlinear", "mujoco"]
+TOLERANCE = {"mpc": 1e-6}
+"""Relative agreement of the commands (the thrust's to its largest magnitude in the flight, the torques' to the
+largest torque's): 1e-12 but the MPC's."""
+
+
+@pytest.fixture(scope="session")
+def daqp_source(tmp_path_factory):
+    """DAQP's source distribution, downloaded once by pip (as ``quadsim export mpc`` does without --daqp-source),
+    and DAQP's objects built once for every export of the session (``QUADSIM_BUILD_CACHE``)."""
+    from quadsim.export.daqp_source import daqp_version
+
+    before = os.environ.get("QUADSIM_BUILD_CACHE")
+    os.environ["QUADSIM_BUILD_CACHE"] = str(tmp_path_factory.mktemp("build-cache"))
+    folder = tmp_path_factory.mktemp("daqp-sdist")
+    subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "--no-binary", ":all:",
+                    "--no-build-isolation", f"daqp=={daqp_version()}", "-d", str(folder)], check=True)
+    yield next(folder.glob("daqp-*.tar.gz"))
+    if before is None:
+        del os.environ["QUADSIM_BUILD_CACHE"]
+    else:
+        os.environ["QUADSIM_BUILD_CACHE"] = before
+
+
+@pytest.fixture(scope="module")
+def exports(tmp_path_factory, daqp_source):
+    """(design, scenario, float32) -> its export folder, made on first use."""
+    made = {}
+
+    def get(design, scenario, float32=False):
+        key = (design, scenario, float32)
+        if key not in made:
+            folder = tmp_path_factory.mktemp(f"{design}-{scenario}-{'f32' if float32 else 'f64'}")
+            export(scenario, design, folder, float32=float32, daqp_source=daqp_source)
+            made[key] = folder
+        return made[key]
+
+    return get
+
+
+def _prepared(scenario, design, **kw):
+    from quadsim.scenario import load_scenario
+    from quadsim.sim.flight import prepare_flight
+
+    return prepare_flight(load_scenario(scenario), design, **kw)
+
+
+def _agreement(python, exported) -> float:
+    up, uc = np.asarray(python.u), np.asarray(exported.u)
+    assert up.shape == uc.shape
+    thrust, torque = np.abs(up[:, 0]).max(), np.abs(up[:, 1:]).max()
+    scale = np.array([thrust, torque, torque, torque])  # a yaw torque that stays near zero: rounding is all it has
+    return float((np.abs(uc - up).max(axis=0) / scale).max())
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("design", DESIGNS)
+def test_exported_design_flies_its_python_flight_on_every_plant(exports, design, scenario):
+    folder = exports(design, scenario)
+    for plant in PLANTS:
+        python = quadsim.fly(scenario, design, plant=plant)
+        exported = quadsim.fly(scenario, str(folder), plant=plant)
+        assert exported.status == python.status == "completed", plant
+        assert _agreement(python, exported) <= TOLERANCE.get(design, 1e-12), plant
+        if python.estimate is not None:  # the filter's posterior, read from the C state
+            assert np.allclose(exported.estimate, python.estimate, rtol=0, atol=1e-9), plant
+    if design == "mpc":
+        assert exported.controller_stats == python.controller_stats
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("design", DESIGNS)
+def test_single_precision_tracks_as_the_double(exports, design, scenario):
+    double = quadsim.fly(scenario, str(exports(design, scenario)))
+    single = quadsim.fly(scenario, str(exports(design, scenario, float32=True)))
+    rmse_d, rmse_s = double.metrics["rmse"]["position"], single.metrics["rmse"]["position"]
+    assert abs(rmse_s - rmse_d) <= 0.01 * rmse_d
+    assert 0 < _agreement(double, single) < 1e-3  # it is single precision: close, and not the same
+
+
+def test_a_constraint_binding_is_solved_by_daqp_in_the_c(exports):
+    """figure8_fast's MPC meets its tilt limit: the C then calls DAQP, and its commands still agree."""
+    folder = exports("mpc", "figure8_fast")
+    python = quadsim.fly("figure8_fast", "mpc", options={"tilt_limit": 0.2})
+    with pytest.raises(UserError, match="takes no options"):
+        quadsim.fly("figure8_fast", str(folder), options={"tilt_limit": 0.2})
+    tight = folder.parent / "mpc-tight"
+    export("figure8_fast", "mpc", tight, options={"tilt_limit": 0.2}, daqp_source=folder / "daqp")
+    exported = quadsim.fly("figure8_fast", str(tight))
+    tilt = np.abs(np.asarray(python.x)[:, [S.PHI, S.THETA]]).max()
+    assert tilt > 0.19  # the limit is met, so the QP's constraints were active
+    assert _agreement(python, exported) <= 1e-6
+
+
+def test_the_readme_builds_as_it_says_from_an_empty_folder(tmp_path, exports):
+    """Every design's README: its example program and build command, run as written, give the Python design's
+    command at that input."""
+    for design in ("model5", "mpc"):
+        folder = tmp_path / design
+        folder.mkdir()
+        source = exports(design, "figure8_fast")
+        export("figure8_fast", design, folder, daqp_source=source / "daqp" if design == "mpc" else None)
+        text = (folder / "README.md").read_text()
+        (folder / "example.c").write_text(re.search(r"```c\n(.*?)```", text, re.S).group(1))
+        commands = re.search(r"```sh\n(.*?)```", text, re.S).group(1)
+        printed = subprocess.run(commands, shell=True, cwd=folder, capture_output=True, text=True, check=True).stdout
+        u_c = np.array(printed.split(), dtype=float)
+        flight = _prepared("figure8_fast", design)
+        N = flight.controller.preview
+        hover = float(re.search(r"u_ref\[k\]\[0\] = ([0-9.e+-]+);", text).group(1))
+        x = np.zeros(S.NX)
+        x[S.Z] = 1.0
+        from quadsim.controllers.base import ReferenceSamples
+
+        U = np.zeros((N + 1, S.NU))
+        U[:, 0] = hover
+        ctrl = flight.controller
+        ctrl.reset(x, ReferenceSamples(np.tile(x, (N + 1, 1)), U))
+        u_py = ctrl.update(0, 0.0, x)
+        assert u_c == pytest.approx(u_py, rel=1e-12, abs=1e-12)
+        assert u_c[0] == pytest.approx(hover, rel=1e-9)
+
+
+def test_cli_export_writes_the_folder_and_refuses_to_overwrite(tmp_path, capsys):
+    out = tmp_path / "m3"
+    assert main(["export", "model3", "--scenario", "hover", "--out", str(out), "--float32"]) == 0
+    assert "exported model3 at 100 Hz (single precision" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["README.md", MANIFEST, "quadsim_controller.c",
+                                                     "quadsim_controller.h"]
+    assert "typedef float qs_real;" in (out / "quadsim_controller.h").read_text()
+    assert main(["export", "model3", "--scenario", "hover", "--out", str(out)]) == 0  # a previous export: replaced
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    assert main(["export", "model3", "--scenario", "hover", "--out", str(mine)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds files that are not a quadsim export" in err[0]
+    assert (mine / "notes.txt").read_text() == "mine"
+
+
+def test_what_has_no_c_form_is_refused_in_one_line(tmp_path, capsys):
+    (tmp_path / "mine.py").write_text("import quadsim\n\nclass PD(quadsim.Controller):\n"
+                                      "    def __init__(self, ctx):\n        self.ctx = ctx\n\n"
+                                      "    def update(self, j, t, y):\n        return [0.0] * 4\n")
+    sys.path.insert(0, str(tmp_path))
+    try:
+        assert main(["export", "mine:PD", "--scenario", "hover", "--out", str(tmp_path / "pd")]) == 2
+    finally:
+        sys.path.remove(str(tmp_path))
+    assert main(["export", "mpc", "--scenario", "hover", "--out", str(tmp_path / "b"),
+                 "--option", "time_budget=0.01"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert "has no C form" in lines[0] and "time_budget has no C form" in lines[1]
+    assert not (tmp_path / "pd").exists() and not (tmp_path / "b").exists()
+
+
+def test_an_export_flown_at_another_rate_or_reference_is_refused(exports):
+    folder = exports("model3", "figure8_fast")
+    with pytest.raises(UserError, match="exported for 100 Hz, the flight updates at 50 Hz"):
+        quadsim.fly("figure8_fast", str(folder), rate_hz=50)
+    with pytest.raises(UserError, match="free entries are none; this scenario's are y, psi"):
+        quadsim.fly("thesis", str(folder))  # the thesis's reference leaves y and psi free
+
+
+def test_a_missing_compiler_and_a_failing_build_are_one_line(tmp_path, monkeypatch, exports):
+    folder = tmp_path / "m4"
+    shutil.copytree(exports("model4", "figure8_fast"), folder, ignore=shutil.ignore_patterns(".build"))
+    monkeypatch.setenv("CC", "no-such-compiler")
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    with pytest.raises(UserError, match=r"m4: no C compiler found \(looked for \$CC, cc and gcc\)"):
+        quadsim.fly("figure8_fast", str(folder))
+    monkeypatch.undo()
+    source = folder / "quadsim_controller.c"
+    source.write_text(source.read_text().replace("qs_real r = QS_FMOD", "qs_real r = = QS_FMOD", 1))
+    with pytest.raises(UserError) as err:
+        quadsim.fly("figure8_fast", str(folder))
+    message = str(err.value)
+    assert "\n" not in message and "quadsim_controller.c" in message and "failed:" in message
+    assert "error" in message.split("failed:", 1)[1]
+
+
+def test_the_law_reads_off_every_design_and_refuses_the_rest():
+    for design in DESIGNS:
+        flight = _prepared("figure8_fast", design)
+        law = exported_law(flight.controller, design, flight.rate_hz)
+        assert (law.mpc is not None) == (design == "mpc")
+        assert (law.filter is not None) == (design in ("model5", "mpc"))
+        assert law.frame == "measured" and law.preview == flight.controller.preview
+    world = _prepared("figure8_fast", "model3", options={"heading_frame": False})
+    assert exported_law(world.controller, "model3", 100.0).frame == "world"
+    with pytest.raises(UserError, match="has no C form"):
+        exported_law(object(), "thing", 100.0)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("options", [{"heading_frame": False}, {"heading": "reference"}])
+@pytest.mark.parametrize("design", ["model5", "model6", "mpc"])
+def test_every_frame_exports(tmp_path, exports, design, options):
+    """The world-frame law and the reference's heading: the C turns the same vectors as the Python."""
+    daqp = exports("mpc", "figure8_fast") / "daqp" if design == "mpc" else None
+    export("figure8_fast", design, tmp_path / "e", options=options, daqp_source=daqp)
+    python = quadsim.fly("figure8_fast", design, options=options)
+    exported = quadsim.fly("figure8_fast", str(tmp_path / "e"))
+    assert _agreement(python, exported) <= TOLERANCE.get(design, 1e-12)
+
+
+def test_the_build_is_cached_by_content(exports):
+    folder = exports("model3", "noisy")
+    quadsim.fly("noisy", str(folder))
+    built = sorted((folder / ".build").glob("*.so"))
+    assert len(built) == 1
+    stamp = os.stat(built[0]).st_mtime_ns
+    quadsim.fly("noisy", str(folder))
+    assert sorted((folder / ".build").glob("*.so")) == built and os.stat(built[0]).st_mtime_ns == stamp
