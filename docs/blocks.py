@@ -569,6 +569,15 @@ def speed_long_flight() -> str:
     return benchmark("long_flight.py") + "\n\n" + benchmark("long_flight.py", "--no-recording")
 
 
+# -------------------------------------------------------------------------------------------------- export
+def export_footprint() -> str:
+    """Every design's exported C: data, state, arithmetic, update time beside the Python's, and on a Cortex-M4F
+    (cross-compiled when arm-none-eabi-gcc is installed)."""
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "export_footprint.py")], capture_output=True,
+                          text=True, check=True, cwd=ROOT)
+    return "`python benchmarks/export_footprint.py`, `figure8_fast`, default options:\n\n" + proc.stdout.strip()
+
+
 # ------------------------------------------------------------------------------------------------- testing
 def mutation_counts() -> str:
     """The mutation tool's counts per group (``tools/mutation.py``; it runs for about an hour). With

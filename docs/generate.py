@@ -65,6 +65,7 @@ BLOCKS = [
     Block("speed-mpc", "docs/speed.md", "about 2 min", B.speed_mpc),
     Block("speed-sweep", "docs/speed.md", "about 2 min", B.speed_sweep),
     Block("speed-long-flight", "docs/speed.md", "about 1 min", B.speed_long_flight),
+    Block("export-footprint", "docs/export.md", "about 30 s", B.export_footprint),
     Block("mutation-counts", "docs/testing.md", "about 1 h", B.mutation_counts),
 ]
 

@@ -49,3 +49,6 @@ PDController
 _.max_thrust
 _.max_torque
 _.max_yaw_torque
+
+# pytest reads a test module's marks from this name (tests/test_export.py: skipped without a C compiler)
+pytestmark

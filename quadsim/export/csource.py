@@ -22,12 +22,11 @@ SOURCE = "quadsim_controller.c"
 
 @dataclass(frozen=True)
 class CSources:
-    """The text of an export's header and source, and the bytes of its constant data and of its state."""
+    """The text of an export's header and source, and the bytes of its constant data."""
 
     header: str
     source: str
     constant_bytes: int
-    state_reals: int
 
 
 def render(law: ExportedLaw, float32: bool, arena_bytes: int = 0, banner: str = "") -> CSources:
@@ -85,8 +84,7 @@ def render(law: ExportedLaw, float32: bool, arena_bytes: int = 0, banner: str = 
         _comment(banner), f'#include "{HEADER}"', "#include <math.h>", "#include <string.h>", "",
         *(f"#define {name} {value}" for name, value in defines), "", *data.lines, "", body,
     ])
-    state = 2 * ne + (4 * law.mpc.horizon if law.mpc is not None else 0)
-    return CSources(header=header, source=source, constant_bytes=data.bytes, state_reals=state)
+    return CSources(header=header, source=source, constant_bytes=data.bytes)
 
 
 def _header(law: ExportedLaw, banner: str, flags, float32: bool) -> str:

@@ -140,6 +140,30 @@ class ExportedLaw:
     mpc: MPCLaw | None = None
 
 
+def multiply_adds(law: ExportedLaw) -> tuple[int, int]:
+    """(multiply-adds, sines and cosines) of one update of the exported C: its matrix-vector products and its
+    rotations' trigonometry. For the MPC, an update where no constraint binds (the closed form); an update that
+    calls DAQP adds the solver's iterations."""
+    frame = law.frame != "world"
+    macs, trig = 0, 0
+    if law.filter is not None:
+        f = law.filter
+        n, m = f.A.shape[0], len(f.measured)
+        macs += n * m + n * n + n * 4
+        trig += 4 if f.world_pairs else 0
+    if law.law is not None:
+        p = law.law
+        macs += 4 * 12 + p.GX.size + p.GU.size
+        rows = max(p.rows_x, p.rows_u)
+        trig += (2 + 2 * rows) if frame else 0
+    if law.mpc is not None:
+        m = law.mpc
+        nq, k = m.Z.shape[0], len(m.limits)
+        macs += (nq + k) * m.W.shape[1] + nq * nq + k * nq + 16
+        trig += (2 + 2 * 2 * m.horizon) if frame else 0
+    return macs, trig
+
+
 def exported_law(controller: Controller, design: str, rate_hz: float) -> ExportedLaw:
     """The ``ExportedLaw`` of a designed built-in controller; ``UserError`` (one line) for one with no C form."""
     if isinstance(controller, Compensated):
