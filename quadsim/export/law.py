@@ -157,10 +157,10 @@ def multiply_adds(law: ExportedLaw) -> tuple[int, int]:
         rows = max(p.rows_x, p.rows_u)
         trig += (2 + 2 * rows) if frame else 0
     if law.mpc is not None:
-        m = law.mpc
-        nq, k = m.Z.shape[0], len(m.limits)
-        macs += (nq + k) * m.W.shape[1] + nq * nq + k * nq + 16
-        trig += (2 + 2 * 2 * m.horizon) if frame else 0
+        q = law.mpc
+        nq, k = q.Z.shape[0], len(q.limits)
+        macs += (nq + k) * q.W.shape[1] + nq * nq + k * nq + 16
+        trig += (2 + 2 * 2 * q.horizon) if frame else 0
     return macs, trig
 
 
