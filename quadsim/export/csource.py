@@ -43,8 +43,8 @@ def render(law: ExportedLaw, float32: bool, arena_bytes: int = 0, banner: str = 
         p = law.law
         defines += [("QS_ROWS_X", p.rows_x), ("QS_ROWS_U", p.rows_u)]
         data.reals("QS_K", p.K)
-        data.reals("QS_GX", p.GX)
-        data.reals("QS_GU", p.GU)
+        data.sparse("QS_GX", p.GX)
+        data.sparse("QS_GU", p.GU)
         data.reals("QS_C0", p.c0)
     ne = S.NX
     if law.filter is not None:
@@ -55,10 +55,10 @@ def render(law: ExportedLaw, float32: bool, arena_bytes: int = 0, banner: str = 
         psi = rows.get(S.PSI, -1)
         defines += [("QS_NM", nm), ("QS_NPAIRS", len(kf.world_pairs)), ("QS_NPAIRS_MEASURED", len(measured_pairs)),
                     ("QS_PSI_ROW", psi)]
-        data.reals("QS_FA", kf.A)
-        data.reals("QS_FB", kf.B)
+        data.sparse("QS_FA", kf.A)
+        data.sparse("QS_FB", kf.B)
         data.reals("QS_FC", kf.c)
-        data.reals("QS_FL", kf.L)
+        data.sparse("QS_FL", kf.L)
         data.ints("qs_measured", kf.measured)
         data.ints("qs_pairs", np.array(kf.world_pairs, dtype=int).reshape(-1))
         data.ints("qs_measured_pairs", np.array(measured_pairs, dtype=int).reshape(-1))
@@ -71,9 +71,10 @@ def render(law: ExportedLaw, float32: bool, arena_bytes: int = 0, banner: str = 
         defines += [("QS_NV", m.W.shape[1]), ("QS_TMIN", _real(m.thrust_min)), ("QS_TMAX", _real(m.thrust_max)),
                     ("QS_INF", _real(INF)), ("QS_SLACK_LINEAR", _real(m.slack_linear)),
                     ("QS_EXPLICIT", int(m.explicit))]
-        for name, value in (("QS_W", m.W), ("QS_Z", m.Z), ("QS_GAMMA", m.gamma), ("QS_H", m.H), ("QS_A", m.A),
-                            ("QS_LIMITS", m.limits), ("QS_MIX", m.mixer), ("QS_KLQR", m.K_lqr),
-                            ("QS_SHIFT", m.shift)):
+        data.sparse("QS_W", m.W)
+        data.sparse("QS_GAMMA", m.gamma)
+        for name, value in (("QS_Z", m.Z), ("QS_H", m.H), ("QS_A", m.A), ("QS_LIMITS", m.limits),
+                            ("QS_MIX", m.mixer), ("QS_KLQR", m.K_lqr), ("QS_SHIFT", m.shift)):
             data.reals(name, value)
     flags = [("QS_FLOAT32", int(float32)), ("QS_NX", S.NX), ("QS_NU", S.NU), ("QS_PREVIEW", law.preview),
              ("QS_RATE_HZ", repr(float(law.rate_hz))), ("QS_NE", ne), ("QS_HAS_LAW", int(law.law is not None)),
@@ -156,6 +157,18 @@ class _Data:
             text = [repr(float(v)) for v in flat]
         self._array("static const qs_real", name, text)
         self.bytes += flat.size * (4 if self.float32 else 8)
+
+    def sparse(self, name: str, matrix) -> None:
+        """A matrix by rows, its nonzero entries only: ``NAME_V`` values, ``NAME_C`` columns, ``NAME_R`` row starts
+        (most of the MPC's maps are structurally zero: the prediction is causal and the wrench cost per step)."""
+        M = np.asarray(matrix, dtype=float)
+        if M.shape[1] > 65535:
+            raise ValueError(f"{name}: {M.shape[1]} columns do not fit the 16-bit column index")
+        rows, cols = np.nonzero(M)
+        self.reals(f"{name}_V", M[rows, cols])
+        self._array("static const unsigned short", f"{name}_C", [str(int(c)) for c in cols])
+        self.bytes += 2 * len(cols)
+        self.ints(f"{name}_R", np.searchsorted(rows, np.arange(M.shape[0] + 1)))
 
     def ints(self, name: str, values) -> None:
         flat = [str(int(v)) for v in np.asarray(values).reshape(-1)]

@@ -144,23 +144,21 @@ def multiply_adds(law: ExportedLaw) -> tuple[int, int]:
     """(multiply-adds, sines and cosines) of one update of the exported C: its matrix-vector products and its
     rotations' trigonometry. For the MPC, an update where no constraint binds (the closed form); an update that
     calls DAQP adds the solver's iterations."""
-    frame = law.frame != "world"
+    nnz = np.count_nonzero  # the export stores these maps by their nonzero entries (quadsim.export.csource)
+    frame = {"world": 0, "measured": 2, "reference": 4}[law.frame]  # the law frame's sines and cosines
     macs, trig = 0, 0
     if law.filter is not None:
         f = law.filter
-        n, m = f.A.shape[0], len(f.measured)
-        macs += n * m + n * n + n * 4
+        macs += nnz(f.L) + nnz(f.A) + nnz(f.B)
         trig += 4 if f.world_pairs else 0
     if law.law is not None:
         p = law.law
-        macs += 4 * 12 + p.GX.size + p.GU.size
-        rows = max(p.rows_x, p.rows_u)
-        trig += (2 + 2 * rows) if frame else 0
+        macs += p.K.size + nnz(p.GX) + nnz(p.GU)
+        trig += frame + (2 * max(p.rows_x, p.rows_u) if frame else 0)
     if law.mpc is not None:
         q = law.mpc
-        nq, k = q.Z.shape[0], len(q.limits)
-        macs += (nq + k) * q.W.shape[1] + nq * nq + k * nq + 16
-        trig += (2 + 2 * 2 * q.horizon) if frame else 0
+        macs += nnz(q.W) + q.Z.size + nnz(q.gamma) + q.mixer.size
+        trig += frame + (2 * (q.horizon + 1) if frame else 0)
     return macs, trig
 
 

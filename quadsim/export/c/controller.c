@@ -82,6 +82,19 @@ static void qs_gemv(qs_real *out, const qs_real *M, const qs_real *v, int rows, 
     }
 }
 
+/* out (rows) += M v for M stored by rows, its nonzero entries only: values V, their columns C, and row i's entries
+ * at [R[i], R[i + 1]) (the same sums as the dense product, in the same order, less the exact zeros) */
+static void qs_spmv(qs_real *out, const qs_real *V, const unsigned short *C, const int *R, const qs_real *v, int rows)
+{
+    for (int i = 0; i < rows; ++i) {
+        qs_real acc = 0;
+        for (int p = R[i]; p < R[i + 1]; ++p) acc += V[p] * v[C[p]];
+        out[i] += acc;
+    }
+}
+
+#define QS_SPMV(out, M, v, rows) qs_spmv(out, M##_V, M##_C, M##_R, v, rows)
+
 /* The law's frame at this update: the heading psi_h (cos, sin) and the tilt turn of the vehicle's own state. */
 typedef struct {
     qs_real c, s;     /* cos, sin of psi_h */
@@ -154,7 +167,7 @@ static void qs_filter_correct(qs_state *st, const qs_real *y)
     for (int i = 0; i < QS_NPAIRS_MEASURED; ++i)
         qs_turn(&innovation[qs_measured_pairs[2 * i]], &innovation[qs_measured_pairs[2 * i + 1]], c, -s);
     for (int i = 0; i < QS_NE; ++i) correction[i] = 0;
-    qs_gemv(correction, QS_FL, innovation, QS_NE, QS_NM);
+    QS_SPMV(correction, QS_FL, innovation, QS_NE);
     qs_filter_turn(correction, c, s);
     for (int i = 0; i < QS_NE; ++i) st->estimate[i] = st->prior[i] + correction[i];
 }
@@ -167,8 +180,8 @@ static void qs_filter_predict(qs_state *st, const qs_real *u)
     for (int i = 0; i < QS_NE; ++i) x[i] = st->estimate[i];
     qs_filter_turn(x, c, -s);
     for (int i = 0; i < QS_NE; ++i) st->prior[i] = QS_FC[i];
-    qs_gemv(st->prior, QS_FA, x, QS_NE, QS_NE);
-    qs_gemv(st->prior, QS_FB, u, QS_NE, QS_NU);
+    QS_SPMV(st->prior, QS_FA, x, QS_NE);
+    QS_SPMV(st->prior, QS_FB, u, QS_NE);
     qs_filter_turn(st->prior, c, s);
 }
 #endif
@@ -182,12 +195,13 @@ static void qs_preview_law(const qs_real *x_hat, const qs_real x_ref[][QS_NX], c
     qs_real x0[QS_NX], window_x[QS_ROWS_X * QS_NX], window_u[QS_ROWS_U * QS_NU];
     qs_current_state(x0, x_hat, x_ref[0], f);
     for (int i = 0; i < QS_NX; ++i) x0[i] = -x0[i];
-    for (int k = 0; k < QS_ROWS_X; ++k) qs_reference_heading_form(window_x + k * QS_NX, 0, x_ref[k], u_ref[k], f);
-    for (int k = 0; k < QS_ROWS_U; ++k) qs_reference_heading_form(0, window_u + k * QS_NU, x_ref[k], u_ref[k], f);
+    for (int k = 0; k < QS_ROWS_X || k < QS_ROWS_U; ++k)  /* each row's heading form once, state and wrench */
+        qs_reference_heading_form(k < QS_ROWS_X ? window_x + k * QS_NX : 0, k < QS_ROWS_U ? window_u + k * QS_NU : 0,
+                                  x_ref[k], u_ref[k], f);
     for (int i = 0; i < QS_NU; ++i) u[i] = QS_C0[i];
     qs_gemv(u, QS_K, x0, QS_NU, QS_NX);
-    qs_gemv(u, QS_GX, window_x, QS_NU, QS_ROWS_X * QS_NX);
-    qs_gemv(u, QS_GU, window_u, QS_NU, QS_ROWS_U * QS_NU);
+    QS_SPMV(u, QS_GX, window_x, QS_NU);
+    QS_SPMV(u, QS_GU, window_u, QS_NU);
 }
 #endif
 
@@ -276,16 +290,16 @@ static void qs_mpc(qs_state *st, const qs_real *est, const qs_real x_ref[][QS_NX
     qs_real v[QS_NV], w[QS_NQ + QS_KS];
     qs_real *d = v + QS_NX + QS_N * (QS_NX + QS_NU);
     qs_current_state(v, est, x_ref[0], f);
-    for (int k = 1; k <= QS_N; ++k) qs_reference_heading_form(v + k * QS_NX, 0, x_ref[k], u_ref[k], f);
-    for (int k = 0; k < QS_N; ++k)
-        qs_reference_heading_form(0, v + QS_NX + QS_N * QS_NX + k * QS_NU, x_ref[k], u_ref[k], f);
+    for (int k = 0; k <= QS_N; ++k)  /* states x_1..x_N, wrenches u_0..u_N-1 */
+        qs_reference_heading_form(k >= 1 ? v + k * QS_NX : 0, k < QS_N ? v + QS_NX + QS_N * QS_NX + k * QS_NU : 0,
+                                  x_ref[k], u_ref[k], f);
     for (int i = 0; i < 6; ++i) d[i] = est[QS_NX + i];
 #if QS_FRAME != QS_FRAME_WORLD
     qs_turn(&d[0], &d[1], f.c, -f.s);  /* the force is a world vector; the torque is the body's */
 #endif
     v[QS_NV - 1] = 1;
     for (int i = 0; i < QS_NQ + QS_KS; ++i) w[i] = 0;
-    qs_gemv(w, QS_W, v, QS_NQ + QS_KS, QS_NV);
+    QS_SPMV(w, QS_W, v, QS_NQ + QS_KS);
     const qs_real *free_response = w + QS_NQ;
 #if QS_EXPLICIT
     {   /* nothing binds: the QP's minimiser in closed form */
@@ -294,7 +308,7 @@ static void qs_mpc(qs_state *st, const qs_real *est, const qs_real x_ref[][QS_NX
         for (int i = 0; i < QS_NQ; ++i) z[i] = 0;
         qs_gemv(z, QS_Z, w, QS_NQ, QS_NQ);
         for (int i = 0; i < QS_KS; ++i) soft[i] = free_response[i];
-        qs_gemv(soft, QS_GAMMA, z, QS_KS, QS_NQ);
+        QS_SPMV(soft, QS_GAMMA, z, QS_KS);
         for (int i = 0; i < QS_NQ && inside; ++i) {
             qs_real r = (z[i] - mid) / half;
             inside = r <= 1 && r >= -1;
