@@ -10,6 +10,7 @@ LAYERS = [
     ["quadsim.cli", "quadsim.__main__"],
     ["quadsim.api", "quadsim.testing", "quadsim.gym", "quadsim"],
     ["quadsim.batch"],
+    ["quadsim.export"],
     ["quadsim.outputs"],
     ["quadsim.sim"],
     ["quadsim.controllers"],
