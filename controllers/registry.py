@@ -2,7 +2,8 @@
 
 Four sources, looked up in this order:
 
-* an **import path** ``module:attribute`` (``mypkg.ctrl:make_pd``), imported on use;
+* an **import path** ``module:attribute`` (``mypkg.ctrl:make_pd``), imported on use, found on ``sys.path`` or else
+  in the current folder (as ``python -m`` finds modules); or a file's, ``path/to/file.py:attribute``;
 * the **built-ins** (models 1-6 and the MPC) and their aliases;
 * an **export folder**, written by ``quadsim export`` (``quadsim.export.flown``): its C, built and flown;
 * **plugins**: installed distributions that declare an entry point in the group ``quadsim.controllers``
@@ -22,11 +23,15 @@ from __future__ import annotations
 import dataclasses
 import functools
 import importlib
+import importlib.util
 import math
+import os
+import sys
 import typing
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -190,18 +195,59 @@ def lookup(name: str) -> ControllerEntry:
 
 
 def _import_path(path: str) -> ControllerEntry:
-    module_name, _, attribute = path.partition(":")
+    module_name, _, attribute = path.rpartition(":")  # the last colon: a file's path may hold one (C:\\...)
     if not module_name or not attribute:
-        raise UserError(f"controller {path!r}: an import path is module:factory, e.g. mypkg.ctrl:make_pd")
-    try:
-        target: Any = importlib.import_module(module_name)
-    except Exception as exc:
-        raise UserError(f"controller {path!r}: cannot import {module_name!r} ({type(exc).__name__}: {exc})") from exc
+        raise UserError(f"controller {path!r}: an import path is module:factory, e.g. mypkg.ctrl:make_pd, or "
+                        "path/to/file.py:factory")
+    target: Any = _import_file(path, module_name) if module_name.endswith(".py") else _import_module(path,
+                                                                                                     module_name)
     for part in attribute.split("."):
         if not hasattr(target, part):
             raise UserError(f"controller {path!r}: {module_name} has no attribute {attribute!r}")
         target = getattr(target, part)
     return entry_for(target, path, "import path")
+
+
+def _import_module(path: str, module_name: str):
+    """The module, imported as ``python -m`` would find it: on ``sys.path``, else from the current folder."""
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        top, here = module_name.split(".")[0], os.getcwd()
+        local = Path(here, top + ".py").is_file() or Path(here, top).is_dir()
+        if exc.name != top or not local or here in sys.path:
+            hint = f"; a file flies as path/to/{top}.py:factory" if exc.name == top else ""
+            raise UserError(f"controller {path!r}: cannot import {module_name!r} ({type(exc).__name__}: {exc}; "
+                            f"looked on sys.path and in the current folder {here}){hint}") from exc
+        sys.path.insert(0, here)  # as ``python -m`` does: the current folder first
+        return _import_module(path, module_name)
+    except Exception as exc:
+        raise UserError(f"controller {path!r}: cannot import {module_name!r} ({type(exc).__name__}: {exc})") from exc
+
+
+def _import_file(path: str, file: str):
+    """The module of a Python file, named after it (``alt.py`` is ``alt``), loaded once per process."""
+    source = Path(file).expanduser().resolve()
+    if not source.is_file():
+        raise UserError(f"controller {path!r}: {file}: no such file")
+    name = source.stem
+    loaded = sys.modules.get(name)
+    if loaded is not None and getattr(loaded, "__file__", None) and Path(loaded.__file__).resolve() == source:
+        return loaded
+    if loaded is not None:
+        raise UserError(f"controller {path!r}: a module named {name!r} is already imported from elsewhere "
+                        f"({getattr(loaded, '__file__', 'built in')}); rename {source.name}")
+    spec = importlib.util.spec_from_file_location(name, source)
+    if spec is None or spec.loader is None:
+        raise UserError(f"controller {path!r}: {file}: not a Python module")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # so that its classes pickle by name, as a pool's workers need
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:
+        del sys.modules[name]
+        raise UserError(f"controller {path!r}: importing {file} raised {type(exc).__name__}: {exc}") from exc
+    return module
 
 
 def option_names(entry: ControllerEntry) -> list[str]:

@@ -34,10 +34,15 @@ def python_block(path: Path) -> str:
 
 
 def test_the_readme_example_runs_and_says_what_is_true(tmp_path, monkeypatch, capsys):
+    """Run as a script it flies and prints; imported as a plugin (module:Altitude) it only defines the class."""
     monkeypatch.chdir(tmp_path)
-    exec(compile(python_block(ROOT / "README.md"), "README.md", "exec"), {"__name__": "readme"})
+    code = compile(python_block(ROOT / "README.md"), "README.md", "exec")
+    exec(code, {"__name__": "__main__"})
     status, rmse_z = capsys.readouterr().out.split()
     assert status == "completed" and 0.01 < float(rmse_z) < 0.1  # "completed, a few centimetres"
+    imported: dict = {"__name__": "alt"}
+    exec(code, imported)
+    assert capsys.readouterr().out == "" and issubclass(imported["Altitude"], api.Controller)
 
 
 @pytest.mark.slow

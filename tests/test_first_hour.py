@@ -1,6 +1,12 @@
-"""What a newcomer trips on first (issue 27): a mistyped scenario file, an angle written in degrees."""
+"""What a newcomer trips on first (issue 27): a mistyped scenario file, an angle written in degrees, a controller
+in the current folder."""
 
 from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from helpers import scenario_file
@@ -52,3 +58,38 @@ def test_the_compare_table_leads_with_the_position_rmse():
     run = result.runs[0]
     error = run.x[:, [0, 2, 4]] - run.x_ref[:, [0, 2, 4]]
     assert float(row.split()[2]) == pytest.approx(np.sqrt(np.mean(np.sum(error**2, axis=1))), rel=2e-3)
+
+
+ALTITUDE = '''import quadsim
+from quadsim import state as S
+
+
+class Altitude(quadsim.Controller):
+    def __init__(self, ctx):
+        self.m, self.g = ctx.params.mass, ctx.params.gravity
+
+    def update(self, j, t, y):
+        r = self.reference.x[j]
+        return [self.m * (self.g + 4.0 * (r[S.Z] - y[S.Z]) + 3.0 * (r[S.ZDOT] - y[S.ZDOT])), 0.0, 0.0, 0.0]
+'''
+
+
+@pytest.mark.slow
+def test_a_plugin_flies_from_its_own_folder_by_module_and_by_file(tmp_path):
+    """The installed ``quadsim`` command (not ``python -m``, which puts the folder on sys.path itself), run in the
+    folder that holds alt.py: ``alt:Altitude`` and ``alt.py:Altitude`` fly, in a compare's two workers too."""
+    (tmp_path / "alt.py").write_text(ALTITUDE)
+    command = str(Path(sys.executable).with_name("quadsim"))
+    done = subprocess.run([command, "compare", "hover", "--controllers", "alt:Altitude,./alt.py:Altitude",
+                           "--plants", "mujoco", "--workers", "2", "--json", "--out", "out"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    runs = json.loads(done.stdout)["runs"]
+    assert [r["controller"] for r in runs] == ["alt:Altitude", "./alt.py:Altitude"]
+    assert all(r["status"] == "completed" for r in runs)
+    assert runs[0]["rmse"]["z"] == runs[1]["rmse"]["z"] > 0  # the same controller, found both ways
+    missing = subprocess.run([command, "run", "hover", "--controller", "nothere:X"], cwd=tmp_path,
+                             capture_output=True, text=True, timeout=300)
+    assert missing.returncode == 2
+    assert missing.stderr.strip().endswith(f"in the current folder {tmp_path}); a file flies as "
+                                           "path/to/nothere.py:factory")
