@@ -1,9 +1,11 @@
 """The documentation matches the code: every scenario key is documented, every generated block has its markers and
-has been generated, every relative link leads to a file, and the README stays a short read."""
+has been generated, every relative link leads to a file, every Python block runs as a script, and the README stays a
+short read."""
 
 from __future__ import annotations
 
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -80,3 +82,18 @@ def test_relative_links_lead_to_files(page):
 def test_the_readme_is_a_short_read():
     words = len((ROOT / "README.md").read_text().split())
     assert words < 1500, f"README.md has {words} words; the reference belongs in docs/"
+
+
+PYTHON_BLOCKS = [(page, i, code) for page in PAGES
+                 for i, code in enumerate(re.findall(r"```python\n(.*?)```", page.read_text(), re.S))]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("page", "index", "code"), PYTHON_BLOCKS,
+                         ids=[f"{p.name}-{i}" for p, i, _ in PYTHON_BLOCKS])
+def test_every_python_block_runs_as_a_script_from_an_empty_folder(tmp_path, page, index, code):
+    """As a newcomer would: the block saved as a file and run with python, in a folder of its own."""
+    script = tmp_path / f"block{index}.py"
+    script.write_text(code)
+    proc = subprocess.run([sys.executable, script.name], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, f"{page.name}, Python block {index + 1}: {proc.stderr[-1500:]}"
