@@ -40,6 +40,13 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _port(text: str) -> int:
+    value = _positive_int(text)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"expected a port, 1 to 65535, got {text!r}")
+    return value
+
+
 def _positive_int(text: str) -> int:
     value = _non_negative_int(text)
     if value < 1:
@@ -336,8 +343,18 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if path.suffix != ".rrd":
         raise UserError(f"{path}: not a rerun recording (expected a .rrd file)")
     rerun = [sys.executable, "-m", "rerun"]
+    if not args.web and (args.bind is not None or args.port is not None):
+        raise UserError(f"{'--bind' if args.bind is not None else '--port'}: only with --web")
     if args.web:
-        return subprocess.call(rerun + ["--web-viewer", str(path)])
+        from quadsim.outputs.viewer import free_port, web_viewer_url
+
+        host, port = args.bind or "127.0.0.1", args.port or 9090
+        free_port(host, port, "--port" if args.port else "--port (default 9090)")
+        grpc = free_port(host, 0, "--bind")
+        print(f"serving {path} at {web_viewer_url(host, port, grpc)} (Ctrl-C stops it)", flush=True)
+        env = {**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "warn")}  # the URL above, not rerun's INFO log
+        return subprocess.call(rerun + ["--web-viewer", "--bind", host, "--web-viewer-port", str(port), "--port",
+                                        str(grpc), str(path)], env=env)
     if not has_display():
         print(f"quadsim: no display on this machine; serve it to a browser with 'quadsim replay --web {path}' "
               f"(or 'rerun --web-viewer {path}'), or list its contents with 'rerun rrd print {path}'",
@@ -548,7 +565,11 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("replay", help="open a recording in the rerun viewer (exit 1 if there is no display and no "
                         "--web)")
     rp.add_argument("file", help="a .rrd recording (e.g. runs/<name>/recording.rrd)")
-    rp.add_argument("--web", action="store_true", help="serve rerun's web viewer instead (works without a display)")
+    rp.add_argument("--web", action="store_true", help="serve rerun's web viewer instead (works without a display); "
+                    "prints its URL")
+    rp.add_argument("--bind", metavar="ADDRESS", help="with --web: the address to listen on (default 127.0.0.1, this "
+                    "machine only; 0.0.0.0 for every interface)")
+    rp.add_argument("--port", type=_port, help="with --web: the viewer page's port (default 9090)")
     rp.set_defaults(func=cmd_replay)
 
     ex = sub.add_parser("export", help="write a design as self-contained C99 (a header and a source), which "

@@ -147,3 +147,44 @@ def test_live_viewer_is_refused_without_a_display(tmp_path):
                           capture_output=True, text=True, env=env, timeout=60)
     assert proc.returncode == 2 and "--viewer needs a display" in proc.stderr
     assert not (tmp_path / "metrics.json").exists()
+
+
+def test_replay_web_prints_its_url_serves_on_localhost_and_names_a_port_in_use(tmp_path, step_run):
+    """The URL printed is the page served (fetched here from this machine's loopback only); a second replay on the
+    same port is refused in one line naming the port and the flag."""
+    import socket
+    import urllib.request
+
+    from helpers import wait_for
+
+    out, _, _ = step_run
+    with socket.socket() as probe:  # a port nothing listens on, for this test
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "replay", "--web", "--port", str(port),
+                             str(out / "recording.rrd")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith(f"serving {out / 'recording.rrd'} at http://localhost:{port}/?url=rerun%2Bhttp"), line
+        url = line.split(" at ", 1)[1].split(" ", 1)[0]
+
+        def page() -> bool:
+            try:
+                with urllib.request.urlopen(url.replace("localhost", "127.0.0.1"), timeout=2) as response:
+                    return response.status == 200
+            except OSError:
+                return False
+
+        wait_for(page, "the web viewer's page", 60)
+        second = quadsim("replay", "--web", "--port", port, out / "recording.rrd")
+        assert second.returncode == 2
+        assert second.stderr.strip() == f"quadsim: error: --port: 127.0.0.1:{port}: in use; choose another"
+        with socket.socket() as other:  # bound to loopback only: this machine's other addresses are not served
+            other.settimeout(1)
+            assert other.connect_ex(("127.0.0.2", port)) != 0
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.communicate(timeout=60)
+    assert quadsim("replay", "--port", "9090", out / "recording.rrd").stderr.strip() == \
+        "quadsim: error: --port: only with --web"

@@ -7,8 +7,12 @@ started without one; the rerun viewer would fail obscurely, so ``quadsim replay`
 from __future__ import annotations
 
 import os
+import socket
 import sys
 import time
+from urllib.parse import quote
+
+from quadsim.errors import UserError
 
 
 def has_display() -> bool:
@@ -16,6 +20,26 @@ def has_display() -> bool:
     if sys.platform == "darwin" or sys.platform == "win32":
         return True
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def free_port(host: str, port: int, flag: str) -> int:
+    """``port`` on ``host`` if nothing listens there (0: any free one), checked by binding it; UserError naming
+    ``flag`` when it is taken or the address is not this machine's."""
+    try:
+        family = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)[0][0]
+        with socket.socket(family, socket.SOCK_STREAM) as probe:
+            probe.bind((host, port))
+            return int(probe.getsockname()[1])
+    except OSError as exc:
+        where = f"{host}:{port}" if port else host
+        reason = "in use; choose another" if getattr(exc, "errno", None) in (98, 48, 10048) else exc.strerror
+        raise UserError(f"{flag}: {where}: {reason or exc}") from None
+
+
+def web_viewer_url(host: str, port: int, grpc_port: int) -> str:
+    """The URL a browser opens for rerun's web viewer on ``host:port`` fed by its gRPC server on ``grpc_port``."""
+    shown = "localhost" if host in ("127.0.0.1", "::1", "localhost", "0.0.0.0", "::") else host
+    return f"http://{shown}:{port}/?url=" + quote(f"rerun+http://{shown}:{grpc_port}/proxy", safe="")
 
 
 class LiveViewer:
