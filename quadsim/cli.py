@@ -369,7 +369,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from quadsim.batch.parallel import default_workers
     from quadsim.batch.sweep.output import summary_table
     from quadsim.batch.sweep.plan import MAX_FLIGHTS, check_size, describe_size
-    from quadsim.batch.sweep.run import estimate_seconds, run_sweep
+    from quadsim.batch.sweep.run import run_sweep
     from quadsim.batch.sweep.spec import load_sweep
 
     sweep = load_sweep(args.sweep)
@@ -377,14 +377,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     workers = args.workers or default_workers()
     total = check_size(sweep, args.max_flights or MAX_FLIGHTS)
     where = f"on {args.cluster}" if args.cluster else f"on {workers} worker{'s' if workers > 1 else ''}"
-    estimate = "" if args.cluster else f", about {_duration(estimate_seconds(sweep, workers))} {where}"
-    print(f"quadsim: sweep {sweep.title}: {describe_size(sweep.spec)}{estimate}", file=sys.stderr, flush=True)
+    print(f"quadsim: sweep {sweep.title}: {describe_size(sweep.spec)} {where}", file=sys.stderr, flush=True)
     bar = tqdm(total=total, desc=f"sweep {sweep.title}", unit="flight", disable=None, file=sys.stderr)
+    pace = _SweepPace(sweep.title, workers, said=not bar.disable)  # a terminal's bar shows its own time left
 
-    def on_row(row, done, _total) -> None:
+    def on_row(row, done, all_flights) -> None:
         bar.n = done
         bar.set_postfix_str(f"sample {row['sample']} {row['controller']}: {row['status']}")
         bar.refresh()
+        pace.landed(done, all_flights)
 
     try:
         result = run_sweep(sweep, out, workers=workers, cluster=args.cluster, resume=args.resume, on_row=on_row,
@@ -398,6 +399,35 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"{args.sweep} --out {out} --resume", file=sys.stderr)
         return EXIT["interrupted"]
     return 0
+
+
+class _SweepPace:
+    """The sweep's time left, said once on stderr, measured from its flights as they land: the rate between the first
+    one and the tenth of those to fly (at least four per worker), so the workers' start-up is not counted in."""
+
+    def __init__(self, title: str, workers: int, said: bool = False):
+        import time
+
+        self.title, self.workers, self.said, self.clock = title, workers, said, time.perf_counter
+        self.first: tuple[int, float] | None = None
+
+    def landed(self, done: int, total: int) -> None:
+        if self.said:
+            return
+        now = self.clock()
+        if self.first is None:
+            self.first = (done, now)
+            return
+        first_done, first_time = self.first
+        to_fly = total - first_done + 1  # this run's flights (those of an earlier run, on resume, excluded)
+        if done - first_done < max(4 * self.workers, to_fly // 10) or done >= total:
+            return
+        rate = (done - first_done) / max(now - first_time, 1e-9)
+        resumed = f" ({first_done - 1} flown before, resumed)" if first_done > 1 else ""
+        left = _duration((total - done) / rate)
+        print(f"quadsim: sweep {self.title}: {done} of {total} flights{resumed}; about {left} more at the pace "
+              "measured so far", file=sys.stderr, flush=True)
+        self.said = True
 
 
 def _duration(seconds: float) -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import re
 import json
 import signal
 import textwrap
@@ -187,3 +188,14 @@ def test_a_lost_flight_counts_as_a_failure_of_its_controller():
 
     assert set(FAILURES) == {s.value for s in Status if s.failed} | {"error"}
     assert "lost" in summary_table([summary]).splitlines()[0]
+
+
+def test_the_time_left_is_said_once_from_the_flights_measured(tmp_path):
+    """Without a terminal (no bar), one line after the first flights: how many landed and the time left at the
+    pace measured between them (not a guess made before any worker started)."""
+    proc = quadsim("sweep", make(tmp_path), "--workers", "1", "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("quadsim: sweep")]
+    assert lines[0].endswith("6 samples x 2 controllers = 12 flights on 1 worker")
+    assert len(lines) == 2 and re.fullmatch(r"quadsim: sweep \S+: 5 of 12 flights; about \d+ s more at the pace "
+                                            r"measured so far", lines[1]), lines

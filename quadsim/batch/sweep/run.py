@@ -1,5 +1,5 @@
 """Flying a sweep: each (sample, controller) flight on a worker, its row appended as it lands, the summary and the
-plots at the end; and a guess of how long it will take."""
+plots at the end."""
 
 from __future__ import annotations
 
@@ -12,29 +12,6 @@ from quadsim.batch.sweep.output import RowLog, row_columns, summarize, typed_row
 from quadsim.batch.sweep.plan import MAX_FLIGHTS, SampleTask, check_size, sample_count, swept_parameters, tasks
 from quadsim.batch.sweep.spec import Sweep
 from quadsim.errors import UserError
-
-ESTIMATE_FLIGHT_S = 1.0
-"""s of simulated flight per controller timed by ``estimate_seconds``."""
-
-
-def estimate_seconds(sweep: Sweep, workers: int) -> float:
-    """Wall time the sweep should take on ``workers`` processes, from one short flight of each controller on the
-    base scenario (``ESTIMATE_FLIGHT_S`` of it), scaled to the scenario's duration and the number of samples."""
-    import time
-
-    from quadsim.sim.flight import prepare_flight
-    from quadsim.sim.loop import fly
-
-    scenario = sweep.scenario
-    duration = min(ESTIMATE_FLIGHT_S, scenario.duration)
-    faults = [f.model_dump() for f in scenario.faults if f.t < duration]  # the faults within the short flight
-    short = scenario.with_overrides(duration=duration, faults=faults)
-    per_sample = 0.0
-    for controller in sweep.spec.controllers:
-        start = time.perf_counter()
-        fly(prepare_flight(short, controller, sweep.spec.plant))
-        per_sample += (time.perf_counter() - start) * scenario.duration / short.duration
-    return per_sample * sample_count(sweep.spec) / max(1, workers)
 
 
 def run_task(task: SampleTask) -> dict[str, Any]:
