@@ -176,7 +176,13 @@ def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpe
 
         outputs = CompareOutputs(Path(out), sc.title, scene(sc), record=record)
 
+    said: set[str] = set()
+
     def landed(run: Run) -> None:
+        for warning in run.warnings:  # said once each, though its flights flew on workers
+            if warning not in said:
+                said.add(warning)
+                warnings.warn(warning, FlightWarning, stacklevel=3)
         if outputs is not None:
             outputs.run_done(run)
         if on_run is not None:

@@ -262,7 +262,10 @@ def _names(text: str | None, what: str) -> list[str] | None:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """``quadsim compare``: ``quadsim.compare`` with the flags' names in its errors, a bar, and the table."""
+    import warnings
+
     from quadsim.batch.parallel import default_workers, start_early
+    from quadsim.errors import FlightWarning
 
     workers = args.workers or default_workers()
     start_early(workers)  # the workers' imports run while this process does its own
@@ -294,11 +297,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
                   flush=True)
 
     try:
-        result = compare(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed,
-                         options=_options(args.option), workers=workers,
-                         out=_out_dir(args, f"compare-{scenario.title}{_vehicle_suffix(args.vehicle)}"),
-                         record=not args.no_recording,
-                         on_run=on_run, sources=COMPARE_COMMAND_LINE)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", FlightWarning)
+            warnings.showwarning = _say_warning
+            result = compare(scenario, controllers, plants, rate_hz=args.rate, seed=args.seed,
+                             options=_options(args.option), workers=workers,
+                             out=_out_dir(args, f"compare-{scenario.title}{_vehicle_suffix(args.vehicle)}"),
+                             record=not args.no_recording,
+                             on_run=on_run, sources=COMPARE_COMMAND_LINE)
     except OutputError as exc:
         if exc.document is not None:
             rows = exc.document["runs"]

@@ -93,3 +93,22 @@ def test_a_plugin_flies_from_its_own_folder_by_module_and_by_file(tmp_path):
     assert missing.returncode == 2
     assert missing.stderr.strip().endswith(f"in the current folder {tmp_path}); a file flies as "
                                            "path/to/nothere.py:factory")
+
+
+def test_compare_says_the_plant_warnings_run_says_once_each(tmp_path):
+    """Its flights fly on workers; what each would have said before take-off is said in the caller, once."""
+    import warnings
+
+    import quadsim
+    from quadsim.errors import FlightWarning
+
+    path = scenario_file(tmp_path, f"duration = 0.5\n[reference]\nwaypoints = [{ROW}]\n[aero]\npreset = "
+                                   "\"hummingbird\"\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = quadsim.compare(path, ["model3", "model4"], ["linear", "mujoco"], workers=2)
+    said = [str(w.message) for w in caught if issubclass(w.category, FlightWarning)]
+    assert said == [f"{path}: aero: the linear plant has no aerodynamics (and the air's velocity does not act on it); "
+                    "fly the mujoco or nonlinear plant to feel them"]
+    assert all(r.warnings == (said[0],) for r in result.runs if r.plant == "linear")
+    assert all(r.warnings == () for r in result.runs if r.plant == "mujoco")

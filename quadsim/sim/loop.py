@@ -119,6 +119,7 @@ class _Buffers:
             rotor_aero=None if self.rotor_aero is None else self.rotor_aero[:rows],
             delivered=None if self.delivered is None else self.delivered[:rows],
             battery=None if self.battery is None else np.column_stack([a[:rows] for a in self.battery]),
+            warnings=tuple(flight.warnings),
         )
 
 

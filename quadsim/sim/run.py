@@ -56,6 +56,7 @@ class Run:
             applied and the battery's thrust ceiling (``quadsim.sim.supply``); None for a flight with neither.
         battery: (K, 3) the battery's state of charge (0..1), terminal voltage (V) and electrical power (W) over
             each sample; None without a ``[battery]``.
+        warnings: what was said before take-off of a setting legal but physically doubtful (``FlightWarning``).
     """
 
     scenario: str
@@ -94,6 +95,7 @@ class Run:
     vehicle_name: str = "hummingbird"
     delivered: np.ndarray | None = None
     battery: np.ndarray | None = None
+    warnings: tuple[str, ...] = ()
 
     def with_files(self, files: Sequence[Path]) -> Run:
         """This Run with the files it was written to (``quadsim.fly(out=...)``); its metrics, once computed, are
