@@ -232,7 +232,8 @@ def _import_file(path: str, file: str):
         raise UserError(f"controller {path!r}: {file}: no such file")
     name = source.stem
     loaded = sys.modules.get(name)
-    if loaded is not None and getattr(loaded, "__file__", None) and Path(loaded.__file__).resolve() == source:
+    known = getattr(loaded, "__file__", None)
+    if loaded is not None and known and Path(known).resolve() == source:
         return loaded
     if loaded is not None:
         raise UserError(f"controller {path!r}: a module named {name!r} is already imported from elsewhere "

@@ -144,7 +144,9 @@ def multiply_adds(law: ExportedLaw) -> tuple[int, int]:
     """(multiply-adds, sines and cosines) of one update of the exported C: its matrix-vector products and its
     rotations' trigonometry. For the MPC, an update where no constraint binds (the closed form); an update that
     calls DAQP adds the solver's iterations."""
-    nnz = np.count_nonzero  # the export stores these maps by their nonzero entries (quadsim.export.csource)
+    def nnz(matrix: np.ndarray) -> int:  # the export stores these maps by their nonzero entries (export.csource)
+        return int(np.count_nonzero(matrix))
+
     frame = {"world": 0, "measured": 2, "reference": 4}[law.frame]  # the law frame's sines and cosines
     macs, trig = 0, 0
     if law.filter is not None:
