@@ -13,7 +13,7 @@ from matplotlib.colors import to_rgba
 
 from quadsim.batch.sweep.plan import SweptParameter
 from quadsim.outputs.plots import LIMIT, ROTOR_COLORS, compare_figure, tracking_figure
-from quadsim.outputs.sweep_plots import sweep_figures
+from quadsim.outputs.sweep_plots import DODGE, sweep_figures
 from quadsim.scenario import load_scenario
 from quadsim.vehicle import state as S
 
@@ -82,10 +82,20 @@ def test_compare_plots_errors_a_column_per_plant_a_colour_per_controller_legend_
     assert [a.get_title() for a in axes[:2]] == ["on linear", "on nonlinear"]
     row = axes[:2]  # a row shares its range, so that the larger error on the nonlinear plant reads as larger
     assert row[0].get_ylim() == row[1].get_ylim()
-    colours = {to_rgba(ln.get_color()) for ln in axes[0].lines if len(ln.get_xdata()) > 2}
-    assert len(colours) == 2  # one per controller (the plants are columns)
+    drawn = [ln for ln in axes[0].lines if len(ln.get_xdata()) > 2]
+    assert len({to_rgba(ln.get_color()) for ln in drawn}) == 2  # one per controller (the plants are columns)
+    assert len({ln.get_linestyle() for ln in drawn}) == 2  # and a style each: coincident results stay two lines
     legend = fig.legends[0]
-    assert [t.get_text() for t in legend.get_texts()] == ["model3", "mpc"]
+
+    def mm(c, p):
+        return f"{next(r for r in runs if r.controller == c and r.plant == p).metrics['rmse']['position'] * 1e3:.3g}"
+
+    assert [t.get_text() for t in legend.get_texts()] == [f"{c}: {mm(c, 'linear')} | {mm(c, 'nonlinear')}"
+                                                          for c in ("model3", "mpc")]
+    assert legend.get_title().get_text() == "position RMSE [mm]\nlinear | nonlinear"
+    # model 3 on the linear design model is orders of magnitude better than on the rigid body: a log scale shows both
+    biggest = [max(abs(ln.get_ydata()).max() for ln in a.lines if len(ln.get_xdata()) > 2) for a in axes[:2]]
+    assert max(biggest) / min(biggest) > 20 and axes[0].get_yscale() == "symlog"
     fig.canvas.draw()
     box = legend.get_window_extent()
     assert not any(box.overlaps(a.get_window_extent()) for a in axes)
@@ -112,9 +122,13 @@ def test_sweep_panels_carry_units_plot_vectors_by_magnitude_and_skip_what_never_
     figures = sweep_figures(rows_of(wind=True), ["model3", "mpc"], params)
     panels = visible_axes(figures["rmse_vs_parameters"])
     assert [a.get_xlabel() for a in panels] == ["plant.mass_scale [x nominal]", "|wind.force| [N]"]
-    wind = next(c for c in panels[1].collections if c.get_label() == "mpc")  # against the wind's magnitude
     rows = [r for r in rows_of(wind=True) if r["controller"] == "mpc"]
-    np.testing.assert_allclose(wind.get_offsets()[:, 0], [np.hypot(r["wind.force.x"], r["wind.force.y"]) for r in rows])
+    median = np.median([r["rmse_position"] for r in rows]) * 1e3
+    wind = next(c for c in panels[1].collections if c.get_label() == f"mpc: median {median:.3g} mm")
+    magnitude = np.array([np.hypot(r["wind.force.x"], r["wind.force.y"]) for r in rows])  # against the magnitude
+    every = np.hypot([r["wind.force.x"] for r in rows_of(wind=True)], [r["wind.force.y"] for r in rows_of(wind=True)])
+    dodge = 0.5 * DODGE * np.ptp(every)  # the second of two controllers, set half a step right of the value
+    np.testing.assert_allclose(wind.get_offsets()[:, 0], magnitude + dodge)
 
 
 def test_the_success_region_is_coloured_by_rmse_and_marks_failures():

@@ -271,7 +271,9 @@ class CompareOutputs:
             _attempt(self.out_dir / "compare.json", lambda: write_json(self.out_dir / "compare.json", document),
                      written, failed)
             if runs:
-                title = f"{self._title}: every controller on every plant"
+                controllers = len(dict.fromkeys(r.controller for r in runs))
+                plants = ", ".join(dict.fromkeys(r.plant for r in runs))
+                title = f"{self._title}: {controllers} controller{'s' if controllers > 1 else ''} on {plants}"
                 _attempt(self.out_dir / "compare.png",
                          lambda: save_png(compare_figure(runs, title), self.out_dir / "compare.png"), written, failed)
             if recording is not None:

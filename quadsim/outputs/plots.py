@@ -3,9 +3,9 @@
 ``tracking_figure`` (one run, ``tracking.png``): each referenced axis against its reference beside its tracking
 error, then the rotor thrusts against their limits and, when the vehicle moves in both x and y, the path seen from
 above. ``compare_figure`` (``compare.png``): the tracking error of every run, one row per referenced axis and one
-column per plant, a colour per controller. A flight that crashed or diverged is marked where it ended. Errors are
-the flown state minus the reference (the yaw's difference wrapped into [-pi, pi)), in mm or mrad when they are
-small. Written atomically as PNG (``save_png``).
+column per plant, a colour and a line style per controller, their position RMSE in the legend. A flight that
+crashed or diverged is marked where it ended. Errors are the flown state minus the reference (the yaw's difference
+wrapped into [-pi, pi)), in mm or mrad when they are small. Written atomically as PNG (``save_png``).
 """
 
 from __future__ import annotations
@@ -27,6 +27,8 @@ WIDTH_IN, ROW_IN, DPI = 13.0, 2.3, 100
 """Figure width and height per row of panels in inches, and resolution (1300 px wide, 230 px a row)."""
 LEFT_IN, TOP_IN, BOTTOM_IN = 0.85, 0.75, 0.55
 """Margins in inches: the y labels, the title (and a legend above the first panel), the x label."""
+TITLE_LINE_IN = 0.22
+"""A title's second line, in inches."""
 MAX_POINTS = 3000
 """Most points drawn per curve (about two per pixel column): longer flights are thinned evenly."""
 MIN_SPAN = 0.02
@@ -101,12 +103,13 @@ def _moves_in_plane(run: Run) -> bool:
 def _tracking_grid(n_axes: int) -> np.ndarray:
     """(n_axes + 1, 2) panels: an axis a row, then the thrust row set apart, leaving room for its legend."""
     gap = 0.65  # in: above the thrust row, for its legend and the time label of the error column
-    height = ROW_IN * (n_axes + 1) + TOP_IN + BOTTOM_IN + gap
+    top = TOP_IN + TITLE_LINE_IN  # a second title line: the RMSE and the conditions
+    height = ROW_IN * (n_axes + 1) + top + BOTTOM_IN + gap
     fig = Figure(figsize=(WIDTH_IN, height), dpi=DPI)
     FigureCanvasAgg(fig)
     left, right = LEFT_IN / WIDTH_IN, 1.0 - 0.25 / WIDTH_IN
     split = (BOTTOM_IN + ROW_IN) / height
-    upper = fig.add_gridspec(n_axes, 2, width_ratios=(3, 2), left=left, right=right, top=1.0 - TOP_IN / height,
+    upper = fig.add_gridspec(n_axes, 2, width_ratios=(3, 2), left=left, right=right, top=1.0 - top / height,
                              bottom=split + gap / height, hspace=0.18, wspace=0.2)
     lower = fig.add_gridspec(1, 2, width_ratios=(3, 2), left=left, right=right, top=split,
                              bottom=BOTTOM_IN / height, wspace=0.2)
@@ -190,8 +193,32 @@ def tracking_figure(run: Run) -> Figure:
         a.tick_params(labelbottom=False)
     grid[-2, 1].tick_params(labelbottom=True)
     grid[-2, 1].set_xlabel("time [s]")
-    fig.suptitle(f"{run.scenario}: {run.label}, {run.status}" + (f" ({run.reason})" if run.reason else ""))
+    fig.suptitle(f"{run.scenario}: {run.label}, {run.status}" + (f" ({run.reason})" if run.reason else "")
+                 + f"\n{_conditions(run)}", fontsize=11)
     return fig
+
+
+def _conditions(run: Run) -> str:
+    """One line: the RMSE of each referenced axis and what the flight flew in (vehicle, wind, aerodynamics,
+    delivered-thrust changes), for a title."""
+    rmse = run.metrics["rmse"]
+    parts = []
+    for axis in [*run.referenced, "position"]:
+        value = rmse.get(axis)
+        if value is not None:
+            unit = UNITS.get(axis, "m")
+            parts.append(f"{axis} {value * 1e3:.3g} m{unit}" if value < SMALL else f"{axis} {value:.3g} {unit}")
+    text = "RMSE " + ", ".join(parts) if parts else "no RMSE"
+    flew = [f"vehicle {run.vehicle_name}"]
+    if run.air is not None and len(run.air) and np.abs(run.air).max() > 0:
+        flew.append(f"air moving up to {np.linalg.norm(run.air, axis=1).max():.2g} m/s")
+    elif run.wind is not None and len(run.wind) and np.abs(run.wind).max() > 0:
+        flew.append(f"wind force up to {np.linalg.norm(run.wind, axis=1).max():.2g} N")
+    if run.rotor_aero is not None:
+        flew.append("rotor and frame aerodynamics")
+    if run.delivered is not None:
+        flew.append("rotor faults or battery")
+    return f"{text}; {', '.join(flew)}"
 
 
 def _at_least(ax, span: float) -> None:
@@ -201,21 +228,53 @@ def _at_least(ax, span: float) -> None:
         ax.set_ylim(mid - span / 2, mid + span / 2)
 
 
+STYLES = ("-", "--", "-.", ":")
+"""Line styles cycled over the controllers, with the colours: two that fly alike still read as two."""
+SPREAD = 20.0
+"""A row whose flights' largest errors differ by more than this factor is drawn on a symmetric log scale, linear
+within the smallest of them (but over at most ``DECADES`` decades): millimetres stay readable beside centimetres."""
+DECADES = 2
+LABEL_CHARS = 28
+"""Longest controller name in a legend; a longer one (an import path) keeps its end."""
+
+
+def _label(name: str) -> str:
+    return name if len(name) <= LABEL_CHARS else "..." + name[-(LABEL_CHARS - 3):]
+
+
+def _rmse_text(run: Run | None) -> str:
+    """The position RMSE of a run in mm (or m when large), for a legend; '-' when absent, the status if failed."""
+    if run is None:
+        return "-"
+    if _failed(run):
+        return str(run.status)
+    value = run.metrics["rmse"].get("position")
+    if value is None:
+        return "-"
+    return f"{value * 1e3:.3g}" if value < 1.0 else f"{value:.3g} m"
+
+
 def compare_figure(runs: Sequence[Run], title: str) -> Figure:
-    """The tracking error of every run: a row per referenced axis, a column per plant, a colour per controller.
+    """The tracking error of every run: a row per referenced axis, a column per plant, a colour and a line style per
+    controller, its position RMSE on each plant in the legend.
 
     The rows share their y-range across plants, so that a plant's larger error reads as larger; that range is set
-    by the flights that completed (a failed flight's error runs off it, and is marked where it ended).
+    by the flights that completed (a failed flight's error runs off it, and is marked where it ended). A row whose
+    flights differ by more than ``SPREAD`` in their largest error is drawn on a symmetric log scale.
     """
     referenced = list(runs[0].referenced) if runs else []
     plants = list(dict.fromkeys(r.plant for r in runs))
     controllers = list(dict.fromkeys(r.controller for r in runs))
     colors = {c: f"C{k % 10}" for k, c in enumerate(controllers)}
-    # earlier controllers drawn wider, so that two that fly alike (models 1 and 2) both stay visible
+    styles = {c: STYLES[k % len(STYLES)] for k, c in enumerate(controllers)}
+    # earlier controllers drawn wider too, so that two that fly alike (models 1 and 2) both stay visible
     last = max(1, len(controllers) - 1)
     widths = {c: 1.0 + 1.6 * (len(controllers) - 1 - k) / last for k, c in enumerate(controllers)}
-    failures = {p: [f"{r.controller} {r.status}" for r in runs if r.plant == p and _failed(r)] for p in plants}
-    fig, grid = _canvas(max(1, len(referenced)), max(1, len(plants)), right_in=1.5, wspace=0.06, hspace=0.12,
+    failures = {p: [f"{_label(r.controller)} {r.status}" for r in runs if r.plant == p and _failed(r)] for p in plants}
+    by_key = {(r.controller, r.plant): r for r in runs}
+    labels = [f"{_label(c)}: {' | '.join(_rmse_text(by_key.get((c, p))) for p in plants)}" for c in controllers]
+    right_in = min(4.5, 0.4 + 0.075 * max(len(t) for t in labels + [" | ".join(plants) + " [mm]"]))
+    fig, grid = _canvas(max(1, len(referenced)), max(1, len(plants)), right_in=right_in, wspace=0.06, hspace=0.12,
                         sharex=True, sharey="row")
     for r, axis in enumerate(referenced):
         i = S.AXIS_INDEX[axis]
@@ -224,13 +283,16 @@ def compare_figure(runs: Sequence[Run], title: str) -> Figure:
                 if not _failed(run) and run.samples]
         largest = max(good) if good else max((np.nanmax(np.abs(e)) for e in errors.values() if e.size), default=0.0)
         factor, unit = error_scale(axis, largest)
+        visible = [g for g in good if g > ROUND_OFF]
+        spread = bool(visible) and max(visible) / min(visible) > SPREAD
         for c, plant in enumerate(plants):
             ax = grid[r, c]
             ax.axhline(0.0, color=REFERENCE, linewidth=0.8)
             for run in (x for x in runs if x.plant == plant):
                 rows = _thin(run)
                 e = factor * errors[(run.controller, run.plant)]
-                ax.plot(run.t[rows], e, color=colors[run.controller], linewidth=widths[run.controller])
+                ax.plot(run.t[rows], e, color=colors[run.controller], linewidth=widths[run.controller],
+                        linestyle=styles[run.controller])
                 if _failed(run) and run.samples:
                     ax.plot(run.t[-1], np.clip(e[-1], -1.05 * factor * largest, 1.05 * factor * largest),
                             marker="x", color=colors[run.controller], markersize=9, markeredgewidth=2)
@@ -239,14 +301,20 @@ def compare_figure(runs: Sequence[Run], title: str) -> Figure:
                 note = f"\n{', '.join(failures[plant])}" if failures[plant] else ""
                 ax.set_title(f"on {plant}{note}", fontsize=10, color=FAILURE if note else "black")
             if c == 0:
-                ax.set_ylabel(f"{axis} error [{unit}]")
+                ax.set_ylabel(f"{axis} error [{unit}" + (", log]" if spread else "]"))
             if r == len(referenced) - 1:
                 ax.set_xlabel("time [s]")
+        if spread:
+            linear = max(min(visible), max(visible) / 10**DECADES)
+            grid[r, 0].set_yscale("symlog", linthresh=factor * linear, linscale=1.0)
+            decades = 10.0 ** np.arange(np.ceil(np.log10(2 * factor * linear)), np.log10(1.1 * factor * largest))
+            grid[r, 0].set_yticks(np.concatenate([-decades[::-1], [0.0], decades]))  # none in the linear band
         if largest > 0:
             grid[r, 0].set_ylim(-1.1 * factor * largest, 1.1 * factor * largest)
-    handles = [grid[0, 0].plot([], [], color=colors[c], linewidth=2)[0] for c in controllers]
-    fig.legend(handles, controllers, loc="upper right", bbox_to_anchor=(1.0, 1.0 - TOP_IN / fig.get_figheight()),
-               fontsize=9, title="controller", frameon=False)
+    handles = [grid[0, 0].plot([], [], color=colors[c], linewidth=2, linestyle=styles[c])[0] for c in controllers]
+    fig.legend(handles, labels, loc="upper right", bbox_to_anchor=(1.0, 1.0 - TOP_IN / fig.get_figheight()),
+               fontsize=9, title=f"position RMSE [mm]\n{' | '.join(plants)}", title_fontsize=9, frameon=False,
+               handlelength=3.0)
     fig.suptitle(f"{title}: tracking error, flown - reference (x: where a failed flight ended)")
     return fig
 

@@ -23,6 +23,8 @@ WIDTH_IN, ROW_IN, DPI = 13.0, 2.8, 100
 FAILURE = "tab:red"
 MARKERS = ("o", "s", "^", "D", "v", "P", "*", "h")
 """One marker shape per controller, so that controllers whose points coincide stay distinguishable."""
+DODGE = 0.004
+"""Horizontal offset between controllers' points, as a fraction of the parameter's range."""
 CONSTANT = 1e-12
 """A parameter whose values span less than this never varied."""
 
@@ -47,40 +49,47 @@ def _completed(row) -> bool:
 
 
 def sweep_figures(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
-                  parameters: Sequence) -> dict[str, Figure]:
-    """The sweep's figures by file stem; ``parameters`` are ``quadsim.batch.sweep.plan.SweptParameter``s."""
+                  parameters: Sequence, title: str = "") -> dict[str, Figure]:
+    """The sweep's figures by file stem; ``parameters`` are ``quadsim.batch.sweep.plan.SweptParameter``s, ``title``
+    names the sweep in their titles (``sweep mass on payload``)."""
     if not rows or not parameters:
         return {}
     varying = [p for p in parameters if np.ptp(_values(rows, p)) > CONSTANT]
     figures = {}
     if varying:
-        figures["rmse_vs_parameters"] = _rmse_figure(rows, controllers, varying)
+        figures["rmse_vs_parameters"] = _rmse_figure(rows, controllers, varying, title)
     plane = [(p, c) for p in parameters for c in p.columns
              if np.ptp([float(r[c]) for r in rows]) > CONSTANT][:2]
     if len(plane) == 2:
-        figures["success_region"] = _region_figure(rows, controllers, plane)
+        figures["success_region"] = _region_figure(rows, controllers, plane, title)
     return figures
 
 
-def _rmse_figure(rows, controllers, varying) -> Figure:
+def _rmse_figure(rows, controllers, varying, title: str) -> Figure:
     n = len(varying)
     fig = Figure(figsize=(WIDTH_IN, ROW_IN * n + 0.9), dpi=DPI)
     FigureCanvasAgg(fig)
     height = fig.get_figheight()
-    fig.subplots_adjust(left=0.07, right=1.0 - 1.6 / WIDTH_IN, top=1.0 - 0.5 / height, bottom=0.55 / height,
+    fig.subplots_adjust(left=0.07, right=1.0 - 2.6 / WIDTH_IN, top=1.0 - 0.5 / height, bottom=0.55 / height,
                         hspace=0.45)
     axes = fig.subplots(n, 1, squeeze=False)[:, 0]
     good = [float(r["rmse_position"]) for r in rows if _completed(r)]
     top = max(good) * 1.6 if good else 1.0
+    labels = {}
+    for name in controllers:
+        mine = [float(r["rmse_position"]) for r in rows if r["controller"] == name and _completed(r)]
+        labels[name] = f"{name}: median {np.median(mine) * 1e3:.3g} mm" if mine else f"{name}: none completed"
     for ax, parameter in zip(axes, varying):
         values = _values(rows, parameter)
+        dodge = DODGE * float(np.ptp(values))  # side by side: controllers that fly alike do not hide each other
         for k, name in enumerate(controllers):
-            mine = [(v, r) for v, r in zip(values, rows) if r["controller"] == name]
+            shift = (k - (len(controllers) - 1) / 2) * dodge
+            mine = [(v + shift, r) for v, r in zip(values, rows) if r["controller"] == name]
             ok = [(v, float(r["rmse_position"])) for v, r in mine if _completed(r)]
             bad = [v for v, r in mine if not _completed(r)]
             if ok:
                 ax.scatter(*zip(*ok), s=30, facecolors="none", edgecolors=f"C{k}", linewidths=1.3,
-                           marker=MARKERS[k % len(MARKERS)], label=name)
+                           marker=MARKERS[k % len(MARKERS)], label=labels[name])
             if bad:
                 ax.scatter(bad, [top] * len(bad), s=40, marker="x", color=f"C{k}")
         ax.set_xlabel(_label(parameter, len(parameter.columns) > 1))
@@ -88,13 +97,14 @@ def _rmse_figure(rows, controllers, varying) -> Figure:
         ax.set_yscale("log")
         ax.grid(alpha=0.3, which="both")
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper right", bbox_to_anchor=(1.0, 1.0 - 0.5 / height), title="controller",
-               frameon=False, fontsize=9)
-    fig.suptitle("position RMSE against each varied parameter (x at the top: crashed, diverged, lost or error)")
+    fig.legend(handles, labels, loc="upper right", bbox_to_anchor=(1.0, 1.0 - 0.5 / height),
+               title="controller, position RMSE", frameon=False, fontsize=9)
+    fig.suptitle(f"{title + ': ' if title else ''}position RMSE against each varied parameter (controllers set "
+                 f"{DODGE:.1%} of its range apart; x at the top: failed)")
     return fig
 
 
-def _region_figure(rows, controllers, plane) -> Figure:
+def _region_figure(rows, controllers, plane, title: str) -> Figure:
     (px, cx), (py, cy) = plane
     n = len(controllers)
     ncols = min(3, n)
@@ -129,5 +139,6 @@ def _region_figure(rows, controllers, plane) -> Figure:
     if points is not None:
         bar = fig.colorbar(points, ax=list(grid.flat), fraction=0.03, pad=0.02)
         bar.set_label("position RMSE [m]")
-    fig.suptitle(f"where each controller flies, over {cx} and {cy} (colour: RMSE; red x: failed)")
+    fig.suptitle(f"{title + ': ' if title else ''}where each controller flies, over {cx} and {cy} (colour: RMSE; "
+                 "red x: failed)")
     return fig

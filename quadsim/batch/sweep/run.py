@@ -105,6 +105,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
     from quadsim.outputs.plots import save_png
     from quadsim.outputs.sweep_plots import sweep_figures
 
-    for name, fig in sweep_figures(typed, sweep.spec.controllers, swept_parameters(sweep.spec)).items():
+    title = f"sweep {sweep.title} on {sweep.scenario.title}"
+    for name, fig in sweep_figures(typed, sweep.spec.controllers, swept_parameters(sweep.spec), title).items():
         files.append(save_png(fig, out_dir / f"{name}.png"))
     return SweepResult(rows=typed, summary=summary, complete=complete, files=files)
