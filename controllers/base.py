@@ -33,6 +33,10 @@ What the loop reads back: ``estimate``, when it is an array once ``reset`` has r
 update (the Run's ``fallbacks``); ``stats()`` once, at the end (metrics.json's counters). ``measures`` is checked
 before take-off: a scenario whose sensors do not provide a channel it names refuses the controller.
 
+A flight stack's view: ``quadsim.state.flight_stack(y)`` gives the measurement as position, velocity, attitude
+quaternion (w, x, y, z) and body rates (p, q, r, about the body's forward, left and up axes), and the reference
+carries its acceleration (``ReferenceSamples.acceleration``) beside its yaw rate.
+
 Frames and units: the thesis state ``[x, xdot, y, ydot, z, zdot, phi, phidot, theta, thetadot, psi, psidot]``
 (m, m/s, rad, rad/s; world frame z up, ZYX Euler angles), indexed by name in ``quadsim.state`` (``S.Z``).
 """
@@ -53,12 +57,17 @@ class ReferenceSamples(NamedTuple):
     """A flight's reference at the controller's period: row j is the j-th control update.
 
     Attributes:
-        x: (M + preview, 12) reference states (thesis order), held at the end so the last preview is defined.
+        x: (M + preview, 12) reference states (thesis order), held at the end so the last preview is defined; the
+            yaw rate is ``x[:, S.PSIDOT]``.
         u: (M + preview, 4) reference wrenches (N, N m), hover trim and feed-forward included.
+        acceleration: (M + preview, 3) the reference position's acceleration (m/s^2, world frame), the path's own
+            second derivative (the feed-forward of a geometric or flatness-based controller); None when the
+            samples were made by hand without it.
     """
 
     x: np.ndarray
     u: np.ndarray
+    acceleration: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -79,7 +79,8 @@ class Flight:
         """The reference at the control period, as a controller's ``reset`` gets it (row j: update j)."""
         every = self.updates_every
         return ReferenceSamples(np.ascontiguousarray(self.trajectory.x[::every]),
-                                np.ascontiguousarray(self.trajectory.u[::every]))
+                                np.ascontiguousarray(self.trajectory.u[::every]),
+                                np.ascontiguousarray(self.trajectory.acceleration[::every]))
 
 
 def _wind_scale(scenario: Scenario, params: VehicleParams) -> float:

@@ -159,6 +159,7 @@ class Trajectory:
         u: (K, 4) reference wrench [T, tau_x, tau_y, tau_z] (N, N m).
         referenced: the axes the scenario names (the ones metrics score).
         free: state indices whose error controllers ignore (positions of unreferenced x, y, z, psi).
+        acceleration: (K, 3) the reference position's acceleration, m/s^2, world frame (the signals' own, exact).
     """
 
     t: np.ndarray
@@ -166,6 +167,7 @@ class Trajectory:
     u: np.ndarray
     referenced: tuple[str, ...]
     free: np.ndarray
+    acceleration: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -233,7 +235,8 @@ class Reference:
                 x[:, i + 1] = grad(x[:, i])
                 angle_acc = grad(x[:, i + 1])
             u[:, col] = J * angle_acc
-        return Trajectory(t=t, x=x, u=u, referenced=self.referenced, free=self.free)
+        return Trajectory(t=t, x=x, u=u, referenced=self.referenced, free=self.free,
+                          acceleration=np.column_stack([ax, ay, az]))
 
     def _horizontal(self, signals, x: np.ndarray, psi: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """World-frame horizontal accelerations (m/s^2), writing x, y and their velocities into ``x``.

@@ -12,6 +12,7 @@ body-frame torques. Controllers compute this wrench; the mixer turns it into fou
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -103,6 +104,31 @@ def euler_rates_to_body_rates(
         cphi * thetadot + sphi * ctheta * psidot,
         -sphi * thetadot + cphi * ctheta * psidot,
     )
+
+
+class FlightStackState(NamedTuple):
+    """A thesis state as flight stacks and geometric controllers read it (``flight_stack``).
+
+    Attributes:
+        position (3,) m and velocity (3,) m/s, world frame z up; quaternion (4,) the body-to-world rotation as
+        (w, x, y, z); body_rates (3,) rad/s, (p, q, r) about the body's x (forward), y (left) and z (up) axes.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    quaternion: np.ndarray
+    body_rates: np.ndarray
+
+
+def flight_stack(y: np.ndarray) -> FlightStackState:
+    """The measured (or any) thesis state y (12,) as a flight stack sees it: position, velocity, attitude quaternion
+    and body rates (``euler_to_quat``, ``euler_rates_to_body_rates``)."""
+    phi, theta, psi = float(y[PHI]), float(y[THETA]), float(y[PSI])
+    return FlightStackState(
+        position=np.array([y[X], y[Y], y[Z]], dtype=float), velocity=np.array([y[XDOT], y[YDOT], y[ZDOT]], dtype=float),
+        quaternion=np.array(euler_to_quat(phi, theta, psi), dtype=float),
+        body_rates=np.array(euler_rates_to_body_rates(phi, theta, float(y[PHIDOT]), float(y[THETADOT]),
+                                                      float(y[PSIDOT]))))
 
 
 def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
