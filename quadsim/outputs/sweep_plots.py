@@ -77,8 +77,8 @@ def _rmse_figure(rows, controllers, varying, title: str) -> Figure:
     top = max(good) * 1.6 if good else 1.0
     labels = {}
     for name in controllers:
-        mine = [float(r["rmse_position"]) for r in rows if r["controller"] == name and _completed(r)]
-        labels[name] = f"{name}: median {np.median(mine) * 1e3:.3g} mm" if mine else f"{name}: none completed"
+        flown = [float(r["rmse_position"]) for r in rows if r["controller"] == name and _completed(r)]
+        labels[name] = f"{name}: median {np.median(flown) * 1e3:.3g} mm" if flown else f"{name}: none completed"
     for ax, parameter in zip(axes, varying):
         values = _values(rows, parameter)
         dodge = DODGE * float(np.ptp(values))  # side by side: controllers that fly alike do not hide each other
