@@ -35,7 +35,7 @@ before take-off: a scenario whose sensors do not provide a channel it names refu
 
 A flight stack's view: ``quadsim.state.flight_stack(y)`` gives the measurement as position, velocity, attitude
 quaternion (w, x, y, z) and body rates (p, q, r, about the body's forward, left and up axes), and the reference
-carries its acceleration (``ReferenceSamples.acceleration``) beside its yaw rate.
+carries its acceleration and jerk (``ReferenceSamples.acceleration``, ``.jerk``) beside its yaw rate.
 
 Frames and units: the thesis state ``[x, xdot, y, ydot, z, zdot, phi, phidot, theta, thetadot, psi, psidot]``
 (m, m/s, rad, rad/s; world frame z up, ZYX Euler angles), indexed by name in ``quadsim.state`` (``S.Z``).
@@ -63,11 +63,14 @@ class ReferenceSamples(NamedTuple):
         acceleration: (M + preview, 3) the reference position's acceleration (m/s^2, world frame), the path's own
             second derivative (the feed-forward of a geometric or flatness-based controller); None when the
             samples were made by hand without it.
+        jerk: (M + preview, 3) its derivative (m/s^3): exact for a referenced axis, differentiated for a free one
+            (``quadsim.sim.reference``); None likewise.
     """
 
     x: np.ndarray
     u: np.ndarray
     acceleration: np.ndarray | None = None
+    jerk: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

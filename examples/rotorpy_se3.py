@@ -3,7 +3,8 @@ McClamroch's SE(3) tracking law, IEEE CDC 2010) flown in quadsim through its pub
 
 The adapter does what a flight stack's integration would: it hands the controller quadsim's measurement as a flight
 stack reads it (``quadsim.state.flight_stack``: position, velocity, attitude quaternion, body rates) and the
-reference with its acceleration and yaw rate (``ReferenceSamples``), and flies the thrust and body moments it
+reference with its acceleration, jerk and yaw rate (``ReferenceSamples``; RotorPy's SE3 law reads the jerk and
+snap only in its other control abstractions), and flies the thrust and body moments it
 returns as quadsim's wrench. RotorPy's controller knows nothing of quadsim's conventions (Euler order, signs, frames)
 beyond that: if any of them were wrong, it would not fly. tests/test_se3_rotorpy.py flies it on every plant.
 
@@ -37,8 +38,8 @@ class SE3(quadsim.Controller):
     def update(self, j, t, y):
         now = quadsim.state.flight_stack(y)
         w, x, yq, z = now.quaternion
-        r, a = self.reference.x[j], self.reference.acceleration[j]
-        flat = {"x": r[[S.X, S.Y, S.Z]], "x_dot": r[[S.XDOT, S.YDOT, S.ZDOT]], "x_ddot": a, "x_dddot": np.zeros(3),
+        r, a, jerk = self.reference.x[j], self.reference.acceleration[j], self.reference.jerk[j]
+        flat = {"x": r[[S.X, S.Y, S.Z]], "x_dot": r[[S.XDOT, S.YDOT, S.ZDOT]], "x_ddot": a, "x_dddot": jerk,
                 "x_ddddot": np.zeros(3), "yaw": r[S.PSI], "yaw_dot": r[S.PSIDOT]}
         command = self.law.update(t, {"x": now.position, "v": now.velocity, "q": np.array([x, yq, z, w]),
                                       "w": now.body_rates}, flat)

@@ -71,3 +71,30 @@ def test_the_reference_acceleration_is_the_path_s_second_derivative():
         # central differences at 100 Hz, off by O(dt^2) of the jerk's changes where the blends join
         assert np.abs(ref.acceleration[5:-5, k] - numeric[5:-5]).max() < 0.01 * max(1.0, np.abs(numeric).max())
     assert np.abs(ref.acceleration[:, :2]).max() > 0.3  # the eight does accelerate
+
+
+SPLINE = """duration = 8.0
+[reference]
+interpolation = "spline"
+waypoints = [{ t = 0.0, x = 0.0, y = 0.0, z = 1.0, psi = 0.0 }, { t = 2.0, x = 1.0, y = 0.5, z = 1.5 },
+             { t = 4.0, x = 0.0, y = 1.0, z = 1.0 }, { t = 6.0, x = -1.0, y = 0.0, z = 1.2 }]
+"""
+
+
+@pytest.mark.parametrize("scenario", ["figure8", "figure8_fast", "spline"])
+def test_the_reference_jerk_is_the_acceleration_s_derivative(scenario, tmp_path):
+    """Exact (analytic) jerk of the figure-eight, of smooth waypoints and of a spline through waypoints, against
+    central differences of the exact acceleration at the control period: everywhere but the samples beside a jump
+    (a smooth blend's jerk starts and ends each segment at 60 dv / T^3, not 0)."""
+    from quadsim.scenario import load_scenario
+    from quadsim.sim.flight import prepare_flight
+
+    if scenario == "spline":
+        (tmp_path / "spline.toml").write_text(SPLINE)
+        scenario = str(tmp_path / "spline.toml")
+    flight = prepare_flight(load_scenario(scenario), "model3")
+    ref = flight.reference_samples()
+    numeric = np.gradient(ref.acceleration, 1.0 / flight.rate_hz, axis=0)
+    scale = np.abs(numeric).max()
+    error = np.abs(ref.jerk - numeric).max(axis=1)
+    assert scale > 0.1 and np.quantile(error, 0.99) < 0.02 * scale  # it changes its acceleration, as its jerk says

@@ -80,7 +80,8 @@ class Flight:
         every = self.updates_every
         return ReferenceSamples(np.ascontiguousarray(self.trajectory.x[::every]),
                                 np.ascontiguousarray(self.trajectory.u[::every]),
-                                np.ascontiguousarray(self.trajectory.acceleration[::every]))
+                                np.ascontiguousarray(self.trajectory.acceleration[::every]),
+                                np.ascontiguousarray(self.trajectory.jerk[::every]))
 
 
 def _wind_scale(scenario: Scenario, params: VehicleParams) -> float:

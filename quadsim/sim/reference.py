@@ -87,6 +87,19 @@ class KeyframeAxis:
         return v0 + dv * s, np.where(inside, dv * ds / span, 0.0), np.where(inside, dv * dds / span**2, 0.0)
 
 
+    def jerk(self, t: np.ndarray) -> np.ndarray:
+        """The third derivative at times t (s): exact for every interpolation (zero where it ramps or steps)."""
+        times, values = np.asarray(self.times), np.asarray(self.values)
+        if len(times) == 1 or self.interpolation in ("step", "linear"):
+            return np.zeros_like(t)
+        inside = (t >= times[0]) & (t < times[-1])
+        if self.interpolation == "spline":
+            return np.where(inside, self._spline()(np.clip(t, times[0], times[-1]), 3), 0.0)
+        seg = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+        span, dv = times[seg + 1] - times[seg], values[seg + 1] - values[seg]
+        u = np.clip((t - times[seg]) / span, 0.0, 1.0)
+        return np.where(inside, dv * 60 * (1 - 6 * u + 6 * u**2) / span**3, 0.0)
+
     def _spline(self):
         """The quintic interpolating spline, at rest (zero velocity and acceleration) at both ends."""
         from scipy.interpolate import make_interp_spline  # scipy.interpolate only for the paths that use it
@@ -135,6 +148,21 @@ class FigureEight:
         s[t >= self.end] = total
         return s, ds, dds
 
+    def jerk(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(x, y) third derivatives (m/s^3) at times t, exact."""
+        s, ds, dds = self._phase(t)
+        w, tr = 2.0 * math.pi / self.period, self.ramp
+        d3s = np.zeros_like(t)
+        rise = (t >= self.start) & (t < self.start + tr)
+        fall = (t >= self.end - tr) & (t < self.end)
+        d3s[rise] = w * 6 * (1 - 2 * (t[rise] - self.start) / tr) / tr**2
+        d3s[fall] = w * 6 * (1 - 2 * (self.end - t[fall]) / tr) / tr**2
+        ax, ay = self.size[0] / 2.0, self.size[1] / 2.0
+        jx = ax * (-np.cos(s) * ds**3 - 3 * np.sin(s) * ds * dds + np.cos(s) * d3s)
+        jy = ay * (-8 * np.cos(2 * s) * ds**3 - 12 * np.sin(2 * s) * ds * dds + 2 * np.cos(2 * s) * d3s)
+        c, r = math.cos(self.rotation), math.sin(self.rotation)
+        return c * jx - r * jy, r * jx + c * jy
+
     def sample(self, t: np.ndarray) -> tuple[Signal, Signal]:
         """((x, xdot, xddot), (y, ydot, yddot)) offsets at times t."""
         s, ds, dds = self._phase(t)
@@ -160,6 +188,8 @@ class Trajectory:
         referenced: the axes the scenario names (the ones metrics score).
         free: state indices whose error controllers ignore (positions of unreferenced x, y, z, psi).
         acceleration: (K, 3) the reference position's acceleration, m/s^2, world frame (the signals' own, exact).
+        jerk: (K, 3) its derivative, m/s^3: exact for a referenced axis; a free axis's (one that follows the
+            attitude references, or none) is its acceleration differentiated numerically.
     """
 
     t: np.ndarray
@@ -168,6 +198,7 @@ class Trajectory:
     referenced: tuple[str, ...]
     free: np.ndarray
     acceleration: np.ndarray
+    jerk: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -194,6 +225,14 @@ class Reference:
             extra = self.figure_eight.sample(t)[0 if name == "x" else 1]
             signal = extra if signal is None else (signal[0] + extra[0], signal[1] + extra[1], signal[2] + extra[2])
         return signal
+
+    def _jerk(self, name: str, t: np.ndarray) -> np.ndarray | None:
+        """A referenced axis's third derivative (its keyframes' and the figure-eight's), or None if not referenced."""
+        jerk = self.axes[name].jerk(t) if name in self.axes else None
+        if self.figure_eight is not None and name in ("x", "y"):
+            extra = self.figure_eight.jerk(t)[0 if name == "x" else 1]
+            jerk = extra if jerk is None else jerk + extra
+        return jerk
 
     def sample(self, dt: float, n: int) -> Trajectory:
         """The reference at t = k dt for k = 0..n-1 (s).
@@ -235,8 +274,14 @@ class Reference:
                 x[:, i + 1] = grad(x[:, i])
                 angle_acc = grad(x[:, i + 1])
             u[:, col] = J * angle_acc
-        return Trajectory(t=t, x=x, u=u, referenced=self.referenced, free=self.free,
-                          acceleration=np.column_stack([ax, ay, az]))
+        acceleration = np.column_stack([ax, ay, az])
+        columns = []
+        for k, axis in enumerate(("x", "y", "z")):
+            exact = self._jerk(axis, t) if signals[axis] is not None else None
+            columns.append(exact if exact is not None else grad(acceleration[:, k]))  # a free axis's: differentiated
+        jerk = np.column_stack(columns)
+        return Trajectory(t=t, x=x, u=u, referenced=self.referenced, free=self.free, acceleration=acceleration,
+                          jerk=jerk)
 
     def _horizontal(self, signals, x: np.ndarray, psi: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """World-frame horizontal accelerations (m/s^2), writing x, y and their velocities into ``x``.
