@@ -3,7 +3,8 @@
 The session fails if it leaves a process running (``tests/leftovers.py``).
 
 ``pytest -m "not slow"`` is the fast subset (under a minute on two cores): the tests that start quadsim as a
-command (a subprocess), install packages, fly sweeps or many long flights, or put RotorPy in the loop are marked
+command (a subprocess), install packages, fly sweeps or many long flights, compile exports, or put RotorPy in the
+loop are marked
 ``slow``, by module (``SLOW_MODULES``) or one by one (``@pytest.mark.slow``).
 """
 
@@ -16,7 +17,8 @@ from quadsim.sim.world import build_world, resolve_model
 from quadsim.vehicle.params import VehicleParams
 
 SLOW_MODULES = {"test_cli_run.py", "test_hostile.py", "test_packaging.py", "test_parallel.py", "test_plugins.py",
-                "test_reliability.py", "test_sweep.py", "test_messages.py", "test_cli_linearize.py", "test_record.py"}
+                "test_reliability.py", "test_sweep.py", "test_messages.py", "test_cli_linearize.py", "test_record.py",
+                "test_export.py"}
 """Test modules whose every test runs quadsim as a command or flies many flights."""
 
 

@@ -123,8 +123,8 @@ def test_a_constraint_binding_is_solved_by_daqp_in_the_c(exports):
 
 
 def test_the_readme_builds_as_it_says_from_an_empty_folder(tmp_path, exports):
-    """Every design's README: its example program and build command, run as written, give the Python design's
-    command at that input."""
+    """Model 5's README and the MPC's (DAQP built from its own sources too): the example program and the build
+    command, run as written in a new folder, give the Python design's command at that input."""
     for design in ("model5", "mpc"):
         folder = tmp_path / design
         folder.mkdir()
