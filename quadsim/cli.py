@@ -383,7 +383,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     workers = args.workers or default_workers()
     total = check_size(sweep, args.max_flights or MAX_FLIGHTS)
     where = f"on {args.cluster}" if args.cluster else f"on {workers} worker{'s' if workers > 1 else ''}"
-    print(f"quadsim: sweep {sweep.title}: {describe_size(sweep.spec)} {where}", file=sys.stderr, flush=True)
+    rows = out / "rows.csv"
+    flown = max(0, len(rows.read_text().splitlines()) - 1) if args.resume and rows.is_file() else 0
+    resuming = f"; {flown} flown before, the rest now" if flown else ""
+    print(f"quadsim: sweep {sweep.title}: {describe_size(sweep.spec)} {where}{resuming}", file=sys.stderr, flush=True)
     bar = tqdm(total=total, desc=f"sweep {sweep.title}", unit="flight", disable=None, file=sys.stderr)
     pace = _SweepPace(sweep.title, workers, said=not bar.disable)  # a terminal's bar shows its own time left
 

@@ -145,6 +145,7 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path, signu
     assert proc.returncode == 2 and "--resume" in proc.stderr  # nothing is overwritten by accident
     proc = quadsim("sweep", sweep, "--workers", "2", "--out", out, "--resume")
     assert proc.returncode == 0, proc.stderr
+    assert f"12 flights on 2 workers; {kept} flown before, the rest now" in proc.stderr.splitlines()[0]
     with rows_file.open() as f:
         rows = list(csv.DictReader(f))
     assert sorted((int(r["sample"]), r["controller"]) for r in rows) == [(i, c) for i in range(6)
