@@ -156,15 +156,15 @@ def test_a_huge_sweep_is_counted_not_listed_and_refused_unless_asked(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
-def test_a_sweep_says_its_size_and_time_before_it_starts(tmp_path):
+def test_a_sweep_says_its_size_before_it_starts(tmp_path):
+    """Its time left comes from its flights once enough have landed (tests/test_sweep.py); two flights say none."""
     scenario_file(tmp_path, HOVER, "base.toml")
     path = scenario_file(tmp_path, SWEEP + '[vary."plant.mass_scale"]\ndistribution = "uniform"\nlow = 0.9\n'
                          'high = 1.1\n', "sweep.toml")
     proc = quadsim("sweep", path, "--workers", "1", "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
-    first = proc.stderr.splitlines()[0]
-    assert first.startswith("quadsim: sweep sweep: 2 samples x 1 controller = 2 flights, about ")
-    assert first.endswith(" s on 1 worker")
+    said = [line for line in proc.stderr.splitlines() if line.startswith("quadsim: sweep")]
+    assert said == ["quadsim: sweep sweep: 2 samples x 1 controller = 2 flights on 1 worker"]
 
 
 # ------------------------------------------------------------------------------------------- a full disk
