@@ -24,7 +24,7 @@ each update, so their commands agree to rounding (the tests hold them to 1e-12 r
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -170,9 +170,9 @@ def exported_law(controller: Controller, design: str, rate_hz: float) -> Exporte
         raise UserError(f"controller {design}: compensate_latency has no C form yet; export it without that option")
     if isinstance(controller, KalmanLQR):
         base = _common(controller.law, design, rate_hz, controller.preview)
-        return _with(base, law=_preview_law(controller.law), filter=_filter(controller.kf, WORLD_PAIRS))
+        return replace(base, law=_preview_law(controller.law), filter=_filter(controller.kf, WORLD_PAIRS))
     if isinstance(controller, (StateFeedback, RecedingHorizon)):
-        return _with(_common(controller, design, rate_hz, controller.preview), law=_preview_law(controller))
+        return replace(_common(controller, design, rate_hz, controller.preview), law=_preview_law(controller))
     if isinstance(controller, ConstrainedMPC):
         return _mpc_law(controller, design, rate_hz)
     raise UserError(f"controller {design}: has no C form (quadsim exports its built-in designs, models 1-6 and "
@@ -188,11 +188,6 @@ def _frame_name(frame) -> str:
 def _common(law, design: str, rate_hz: float, preview: int) -> ExportedLaw:
     return ExportedLaw(design=design, rate_hz=float(rate_hz), preview=int(preview), frame=_frame_name(law.frame),
                        free=np.asarray(law.free, dtype=int), Jx=float(law.pair.Jx), Jy=float(law.pair.Jy))
-
-
-def _with(base: ExportedLaw, **parts) -> ExportedLaw:
-    fields = {name: getattr(base, name) for name in base.__dataclass_fields__}
-    return ExportedLaw(**{**fields, **parts})
 
 
 def _preview_law(law) -> PreviewLaw:
