@@ -193,11 +193,8 @@ class ConstrainedMPC(Controller):
         self.frame = law_frame(opts)
         self._pair = WrenchPair(*params.inertia[:2])
 
-        self.rate_hz = ctx.rate_hz
         self.preview = opts.horizon
         self._free = ctx.free
-        self._plan: np.ndarray | None = None  # the last plan, normalised as UnconstrainedStep's rows ((f - mid) / half)
-        self._plan_age = 0
         self.fallbacks = 0
         self.lqr_fallbacks = 0
         self.timings: list | None = None
@@ -209,8 +206,8 @@ class ConstrainedMPC(Controller):
         # direct path (_heading_form).
         self._fold: ReferenceFold | None = None
         self._fold_qp: ReferenceFold | None = None
-        self._explicit: UnconstrainedStep | None = None
-        self._checked = 0  # the explicit step's rows that are thrusts, checked against their limits
+        self._explicit: UnconstrainedStep | None = None  # the closed-form step (quadsim.export reads it too)
+        self._checked = 0  # the explicit step's rows that are thrusts, checked against their limits (with _fold)
         if not self.frame.enabled or self.frame.measured:
             self._fold_qp = ReferenceFold(affine_map(self.qp.vectors, opts.horizon), opts.horizon, self._free,
                                           self.frame.enabled, self._pair)
@@ -239,7 +236,7 @@ class ConstrainedMPC(Controller):
             self._ref_x, self._ref_u = reference_world_form(reference.x, reference.u, self._pair)
         else:
             self._ref_x, self._ref_u = reference.x, reference.u
-        self._plan = None
+        self._plan: np.ndarray | None = None  # the last plan, normalised as UnconstrainedStep's rows ((f - mid) / half)
         self._plan_age = 0
         self.fallbacks = self.lqr_fallbacks = 0
         for fold, eager in ((self._fold, True), (self._fold_qp, self._fold is None)):

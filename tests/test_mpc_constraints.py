@@ -9,6 +9,8 @@ condensed prediction matrices; python-control's ``dlqr`` for the fallback law.
 
 from __future__ import annotations
 
+import dataclasses
+
 import control
 import numpy as np
 import pytest
@@ -191,12 +193,22 @@ def dlqr_law(c: ConstrainedMPC, est: np.ndarray, reference: ReferenceSamples, j:
     return reference.u[j] + shift[S.NX:] - K @ (est[:S.NX] - reference.x[j] - shift[:S.NX])
 
 
-@pytest.mark.parametrize("heading_frame", [True, False], ids=["heading-frame", "world-frame"])
-def test_a_failing_solver_flies_the_last_plan_then_the_dlqr_law(params, heading_frame):
+def lifted(params, thrust_min: float):
+    """The vehicle with rotors that cannot idle below ``thrust_min`` (N): the thrust range no longer starts at 0."""
+    return dataclasses.replace(params, thrust_min=thrust_min)
+
+
+@pytest.mark.parametrize("frame, thrust_min", [({"heading_frame": True}, 0.0), ({"heading_frame": False}, 0.0),
+                                               ({"heading": "reference"}, 0.0), ({"heading_frame": True}, 0.8)],
+                         ids=["heading-frame", "world-frame", "reference-heading", "rotors-idling-at-0.8-N"])
+def test_a_failing_solver_flies_the_last_plan_then_the_dlqr_law(params, frame, thrust_min):
     """The solver fails from update 5 on: updates 5 .. 5 + N - 2 fly the last plan's next moves (its thrusts,
     through the mixer), the rest the DLQR law on the estimate (python-control's gain), each counted; in the
-    heading-aligned law frame and in the thesis's world frame."""
-    c = designed(params, explicit_unconstrained=False, heading_frame=heading_frame)
+    heading-aligned law frame, in the thesis's world frame, at the reference's heading (the direct plan, not the
+    fold), and for rotors whose range does not start at 0 (the stored plan is normalised by the range's middle and
+    half-width)."""
+    params = lifted(params, thrust_min) if thrust_min else params
+    c = designed(params, explicit_unconstrained=False, **frame)
     reference = _reset(c, params)
     real = c.solve
     plans = []
@@ -275,13 +287,161 @@ def test_the_reference_heading_flies_the_direct_plan(params):
     assert np.sqrt((error**2).sum(axis=1).mean()) < 0.02
 
 
-def test_a_budget_that_the_solves_meet_changes_nothing(params):
-    """A generous budget: the same flight as without one, and no fallback."""
+@pytest.mark.parametrize("explicit", [True, False], ids=["explicit-step", "solver"])
+def test_a_budget_that_the_solves_meet_changes_nothing(params, explicit):
+    """A generous budget: the same flight as without one, and no fallback, on the explicit step's path and on the
+    solver's."""
     sc = load_scenario("step").with_overrides(duration=3.0)
-    a = flown(sc, controller="mpc", plant="nonlinear")
-    b = flown(sc, controller="mpc", plant="nonlinear", options={"time_budget": 10.0})
+    options = {"explicit_unconstrained": explicit}
+    a = flown(sc, controller="mpc", plant="nonlinear", options=options)
+    b = flown(sc, controller="mpc", plant="nonlinear", options={**options, "time_budget": 10.0})
     assert b.controller_stats["mpc_fallbacks"] == 0
     assert np.array_equal(a.thrust, b.thrust)
+
+
+class FakeClock:
+    """``time.perf_counter`` for the MPC module, advanced only by the test (s): a budget decided by the test's own
+    arithmetic, not by how busy the machine is."""
+
+    def __init__(self, now: float = 100.0):
+        self.now = now
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def on_a_fake_clock(monkeypatch, c: ConstrainedMPC, solve_s: float, fill_s: float = 0.0,
+                    explicit_s: float = 0.0) -> list[int]:
+    """Give ``c`` a fake clock on which a solve takes ``solve_s``, filling a block of the QP's reference part
+    ``fill_s`` and the explicit step's evaluation ``explicit_s``; returns the list of updates that solved."""
+    import quadsim.controllers.mpc as module
+
+    clock = FakeClock()
+    monkeypatch.setattr(module.time, "perf_counter", clock)
+    solves: list[int] = []
+    real_solve, real_fill = c.solve, c._fold_qp._fill
+
+    def solve(q, lower, upper):
+        clock.now += solve_s
+        solves.append(1)
+        return real_solve(q, lower, upper)
+
+    def fill(j):
+        clock.now += fill_s
+        return real_fill(j)
+
+    c.solve, c._fold_qp._fill = solve, fill
+    c._fold_qp.bind(c._ref_x, c._ref_u, eager=False)  # its first block is filled at the first update, on the clock
+    if c._fold is not None:
+        real_value = c._fold.value
+
+        def value(j, xe, cs):
+            clock.now += explicit_s
+            return real_value(j, xe, cs)
+
+        c._fold.value = value
+    return solves
+
+
+@pytest.mark.parametrize("solve_s, late", [(0.3, False), (0.5, False), (0.6, True)])
+def test_a_solve_is_late_only_when_it_takes_longer_than_the_budget(params, monkeypatch, solve_s, late):
+    """A 0.5 s budget on a clock where each solve takes ``solve_s`` and filling the reference's block takes 1 s
+    (which is not solve time): 0.3 s and exactly 0.5 s are on time and flown; 0.6 s is late, and the update flies
+    the DLQR law instead."""
+    c = designed(params, explicit_unconstrained=False, time_budget=0.5)
+    reference = _reset(c, params)
+    on_a_fake_clock(monkeypatch, c, solve_s, fill_s=1.0)
+    y = reference.x[0].copy()
+    y[S.X] -= 0.3
+    c.update(0, 0.0, y)
+    assert c.stats()["mpc_fallbacks"] == (1.0 if late else 0.0)
+
+
+@pytest.mark.parametrize("explicit_s, solved", [(0.5, False), (0.6, True)])
+def test_the_explicit_step_is_taken_only_on_time(params, monkeypatch, explicit_s, solved):
+    """With no constraint binding, the explicit step is the update's answer when it is ready within the budget
+    (exactly 0.5 s of 0.5 s is); when it is late the solver is asked instead."""
+    c = designed(params, time_budget=0.5)
+    reference = _reset(c, params)
+    solves = on_a_fake_clock(monkeypatch, c, 0.0, explicit_s=explicit_s)
+    c.update(0, 0.0, reference.x[0].copy())
+    assert len(solves) == (1 if solved else 0)
+
+
+def test_daqp_is_given_the_budget_as_its_own_time_limit(params):
+    """DAQP stops a solve at the budget (its ``time_limit``, s) rather than running on to an answer that would be
+    dropped as late; without a budget it has none (0)."""
+    assert designed(params, time_budget=0.004).backend._model.settings["time_limit"] == pytest.approx(0.004)
+    assert designed(params).backend._model.settings["time_limit"] == 0.0
+
+
+def test_osqp_plans_on_the_sparse_formulation_unless_told(params):
+    """OSQP's default is the sparse formulation (its ADMM exploits the structure); DAQP needs the condensed one."""
+    assert designed(params, solver="osqp").qp.name == "sparse"
+    assert designed(params, solver="osqp", formulation="condensed").qp.name == "condensed"
+    assert designed(params).qp.name == "condensed"
+
+
+@pytest.mark.parametrize("formulation", ["sparse", "condensed"])
+def test_osqp_flies_the_tilt_limit_as_daqp_does(params, formulation):
+    """0.3 m behind with a 0.15 rad tilt limit (the row binds, test_the_tilt_limit_binds): OSQP, which reads the
+    constraint bounds the update passes it (DAQP reads them in place), commands what DAQP does, to its tolerance."""
+    commands = []
+    for solver in ("daqp", "osqp"):
+        extra = {"formulation": formulation} if solver == "osqp" else {}
+        c = designed(params, tilt_limit=0.15, explicit_unconstrained=False, solver=solver, **extra)
+        reference = _reset(c, params)
+        y = reference.x[0].copy()
+        y[S.X] -= 0.3
+        commands.append(c.update(0, 0.0, y))
+    assert c.stats()["mpc_fallbacks"] == 0
+    assert commands[1] == pytest.approx(commands[0], abs=1e-4)
+
+
+def test_the_explicit_step_exists_only_when_asked_for(params):
+    """What ``quadsim export`` reads to decide whether the C takes the closed-form step before calling DAQP."""
+    assert designed(params)._explicit is not None
+    assert designed(params, explicit_unconstrained=False)._explicit is None
+    assert designed(params, heading="reference")._explicit is None  # the direct plan has no fold to take it from
+
+
+def test_a_fresh_design_has_counted_no_fallbacks(params):
+    assert designed(params).stats() == {"mpc_fallbacks": 0.0, "mpc_lqr_fallbacks": 0.0}
+
+
+def test_the_filter_reads_only_the_channels_it_is_told_to(params):
+    """``measure = ["position", "attitude"]``: the filter ignores the velocity and rate entries of the
+    measurement (NaN here, as for a sensor the scenario lacks) and its estimate stays finite."""
+    c = designed(params, measure=["position", "attitude"])
+    assert c.measures == ("position", "attitude")
+    reference = _reset(c, params)
+    y = reference.x[0].copy()
+    y[S.VELOCITY] = np.nan
+    y[S.RATE] = np.nan
+    assert np.isfinite(c.update(0, 0.0, y)).all()
+    assert np.isfinite(c.estimate).all()
+
+
+def test_the_law_frame_is_the_options_one(params):
+    assert not designed(params, heading_frame=False).frame.enabled
+    frame = designed(params, heading="reference").frame
+    assert frame.enabled and not frame.measured
+
+
+def test_the_disturbances_enter_as_a_force_on_the_mass_and_a_torque_on_the_inertia(params):
+    """The disturbance model's input matrix, against the rigid-body equations: over one sample dt a world force F
+    (N) adds F dt / m to the velocity and F dt^2 / (2 m) to the position; a body torque tau (N m) adds tau dt / J
+    to the body rate and tau dt^2 / (2 J) to the angle (the hover model's angles and rates are the same at hover,
+    and nothing else drives them within a sample to first order)."""
+    from quadsim.controllers.mpc import disturbance_model
+
+    dt = 0.01
+    _, _, E = disturbance_model(params, dt)
+    J = np.asarray(params.inertia)
+    assert E[S.VELOCITY, [0, 1, 2]] == pytest.approx(np.full(3, dt / params.mass), rel=1e-12)
+    assert E[S.POSITION, [0, 1, 2]] == pytest.approx(np.full(3, dt**2 / (2 * params.mass)), rel=1e-12)
+    assert E[S.RATE, [3, 4, 5]] == pytest.approx(dt / J, rel=1e-12)
+    assert E[S.ATTITUDE, [3, 4, 5]] == pytest.approx(dt**2 / (2 * J), rel=1e-12)
 
 
 def test_without_offset_free_a_heavier_vehicle_keeps_its_offset():
@@ -298,12 +458,13 @@ def test_without_offset_free_a_heavier_vehicle_keeps_its_offset():
     assert final[0] > 0.05 and final[1] < 0.02
 
 
-@pytest.mark.parametrize("explicit", [True, False], ids=["explicit-step", "solver"])
-def test_each_update_times_its_five_pieces_when_asked(params, explicit):
+@pytest.mark.parametrize("options", [{}, {"explicit_unconstrained": False}, {"heading": "reference"}],
+                         ids=["explicit-step", "solver", "direct-plan"])
+def test_each_update_times_its_five_pieces_when_asked(params, options):
     """``timings`` (what benchmarks/mpc_solvers.py reads): every update appends the nanoseconds of its estimator,
     its QP vectors (or the explicit step), its solve, its mapping to thrusts and its prediction, on the explicit
-    step's path and on the solver's."""
-    c = designed(params, explicit_unconstrained=explicit)
+    step's path, on the solver's and on the direct plan's (the reference's heading)."""
+    c = designed(params, **options)
     reference = _reset(c, params)
     c.timings = []
     y = reference.x[0].copy()
