@@ -25,6 +25,7 @@ Both formulations give the same minimiser. They are written as ``min 1/2 z' H z 
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -195,6 +196,19 @@ class CondensedQP(_Formulation):
         self._q = np.empty(self.n)
         self._q[-1] = prob.slack_linear
         self.N = N
+
+    def __deepcopy__(self, memo):
+        """A copy whose bound views are views of the copy's own bound arrays (numpy copies a view as a new array,
+        which would leave ``upper`` written where DAQP no longer reads)."""
+        new = object.__new__(CondensedQP)
+        memo[id(self)] = new
+        for name, value in vars(self).items():
+            setattr(new, name, copy.deepcopy(value, memo))
+        new.ub, new.upper = new.bounds_upper[:new.n], new.bounds_upper[new.n:]
+        new.lb, new.lower = new.bounds_lower[:new.n], new.bounds_lower[new.n:]
+        for old, view in ((self.ub, new.ub), (self.upper, new.upper), (self.lb, new.lb), (self.lower, new.lower)):
+            memo[id(old)] = view  # whoever else holds the original views gets the copy's
+        return new
 
     def vectors(self, x0: np.ndarray, d: np.ndarray, Xr: np.ndarray, Ur: np.ndarray):
         """(q, lower, upper) for the current state x0 (nx), disturbance d, and the unshifted references

@@ -10,9 +10,15 @@ A backend is built from a QP formulation (``quadsim.controllers.mpc_qp``): ``min
   from the previous primal and dual solution.
 * ``qpsolvers:NAME``: any solver qpsolvers knows (``qpsolvers.available_solvers``); it builds a new problem at
   every call, so it is for experiments and cross-checks, not for speed.
+
+A deep copy of a DAQP or OSQP backend is a new one set up on the copy of its QP (their workspaces cannot be
+copied): it starts cold, as the original did before its first solve (``quadsim.sim.build_cache`` copies
+controllers only then).
 """
 
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 import scipy.sparse as sp
@@ -28,6 +34,7 @@ class DaqpBackend:
 
         if sp.issparse(qp.H):
             raise ValueError("DAQP needs the condensed (dense) formulation")
+        self._qp, self._time_limit = qp, time_limit
         self._model = daqp.Model()
         # the condensed QP keeps its bounds in DAQP's layout (simple bounds first), updated in place
         self._bu, self._bl = qp.bounds_upper, qp.bounds_lower
@@ -43,6 +50,9 @@ class DaqpBackend:
             settings["time_limit"] = time_limit
         self._model.settings = settings
 
+    def __deepcopy__(self, memo):
+        return DaqpBackend(copy.deepcopy(self._qp, memo), self._time_limit)
+
     def solve(self, q, lower, upper):
         # lower and upper are views into the QP's bound arrays, already in place
         self._model.update(f=q, bupper=self._bu, blower=self._bl)
@@ -56,6 +66,7 @@ class OsqpBackend:
     def __init__(self, qp, time_limit: float | None = None, eps: float = 1e-6):
         import osqp
 
+        self._qp, self._time_limit, self._eps = qp, time_limit, eps
         n = qp.n
         A = sp.vstack([sp.csc_matrix(qp.A), sp.eye(n, format="csc")], format="csc")
         self._l = np.concatenate([qp.lower, qp.lb])
@@ -68,6 +79,9 @@ class OsqpBackend:
             settings["time_limit"] = time_limit
         self._solver.setup(sp.triu(sp.csc_matrix(qp.H), format="csc"), np.zeros(n), A,
                            np.maximum(self._l, -INF), np.minimum(self._u, INF), **settings)
+
+    def __deepcopy__(self, memo):
+        return OsqpBackend(copy.deepcopy(self._qp, memo), self._time_limit, self._eps)
 
     def solve(self, q, lower, upper):
         m = self._m

@@ -7,6 +7,7 @@ from typing import Any
 
 from quadsim.batch.parallel import FlightSpec, fly_spec, run_all
 from quadsim.scenario import Scenario
+from quadsim.sim.build_cache import BuildCache
 from quadsim.sim.flight import prepare_flight, validate_flight
 from quadsim.sim.loop import BlockSink, fly
 from quadsim.sim.plan import Sources
@@ -51,10 +52,11 @@ def compare(
         order = sorted(range(len(specs)), key=lambda i: -expected_cost(specs[i]))
         return [r for r in run_all(specs, fly_spec, workers, deliver, order=order) if r is not None]
     runs = []
+    cache = BuildCache()  # each controller designed once for its flights on every plant
     try:
         for s in specs:
             flight = prepare_flight(s.scenario, controller=s.controller, plant=s.plant, rate_hz=s.rate_hz,
-                                    seed=s.seed, options=s.options)
+                                    seed=s.seed, options=s.options, cache=cache)
             run = fly(flight, on_block=sink)
             runs.append(run)
             if on_run is not None:

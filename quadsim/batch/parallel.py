@@ -51,6 +51,21 @@ class FlightSpec:
 _stop = None
 """In a pool worker: the pool's shared stop flag (a multiprocessing Event), set by ``_init_worker``."""
 
+_cache = None
+"""In a worker process (a pool's or a Dask cluster's): the vehicle files and designs its flights share
+(``worker_cache``)."""
+
+
+def worker_cache():
+    """The ``quadsim.sim.build_cache.BuildCache`` of this worker process, made at its first flight: every flight
+    the worker builds after that reads the same vehicle files and copies the same built-in designs."""
+    global _cache
+    if _cache is None:
+        from quadsim.sim.build_cache import BuildCache
+
+        _cache = BuildCache()
+    return _cache
+
 
 def _init_worker(stop, owner: int) -> None:
     global _stop
@@ -118,13 +133,15 @@ def stop_if_requested(done: int = 0, total: int = 0) -> None:
 
 
 def fly_spec(spec: FlightSpec):
-    """Prepare and fly one spec in this process; returns the Run (interrupted if the pool is stopping)."""
+    """Prepare (with the worker's ``worker_cache``) and fly one spec in this worker process; returns the Run
+    (interrupted if the pool is stopping)."""
     from quadsim.sim.flight import prepare_flight
     from quadsim.sim.loop import fly
 
     one_blas_thread()  # on a Dask worker too, which has no initializer of ours
     return fly(prepare_flight(spec.scenario, controller=spec.controller, plant=spec.plant, rate_hz=spec.rate_hz,
-                              seed=spec.seed, options=spec.options), progress=stop_if_requested)
+                              seed=spec.seed, options=spec.options, cache=worker_cache()),
+               progress=stop_if_requested)
 
 
 def default_workers() -> int:

@@ -8,8 +8,10 @@ one-line ``UserError`` naming the file and key, so that a flight that starts has
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,6 +20,7 @@ from quadsim.controllers import registry
 from quadsim.controllers.base import Controller, DesignContext, NoiseLevels, ReferenceSamples
 from quadsim.errors import UserError, VehicleModelError
 from quadsim.scenario import Scenario
+from quadsim.sim.build_cache import BuildCache, VehicleFile
 from quadsim.sim.plan import ControllerSpec, FlightPlan, Sources, plan_flight, plan_open_loop
 from quadsim.sim.plant import Plant, make_plant
 from quadsim.sim.preflight import check_sensors, feasibility_warnings, rate_warnings
@@ -84,19 +87,26 @@ class Flight:
                                 np.ascontiguousarray(self.trajectory.jerk[::every]))
 
 
-def _wind_scale(scenario: Scenario, params: VehicleParams) -> float:
+def _wind_scale(scenario: Scenario, params: VehicleParams, load: Callable[[Path], VehicleFile]) -> float:
     """The factor on the scenario's wind forces: 1, or with ``wind.sized_for`` the flown vehicle's mass over the
     mass of the shipped vehicle they are sized for (exactly 1 when that is the flown one)."""
     sized_for = scenario.wind.sized_for
     if sized_for is None:
         return 1.0
-    _, sized = load_vehicle(resolve_model(sized_for))
-    return params.mass / sized.mass
+    return params.mass / load(resolve_model(sized_for)).params.mass
 
 
-def build_flight(plan: FlightPlan) -> Flight:
+def _vehicle_file(path: Path) -> VehicleFile:
+    """A vehicle file's parameters and floor (raises as ``load_vehicle``)."""
+    world, params = load_vehicle(path)
+    return VehicleFile(params=params, floor_height=ground_height(world))
+
+
+def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
     """The flight of a plan, built: the vehicle loaded, the controller designed, the plant, the reference, the
     initial state, the noise and the wind computed, and the pre-flight checks made (``quadsim.sim.preflight``).
+    With a ``cache``, the vehicle file is read and a built-in controller designed once for every flight built
+    with it (``quadsim.sim.build_cache``; the flight is the same).
 
     Raises:
         UserError: the vehicle file does not load, the reference cannot be sampled, or the designed controller
@@ -104,17 +114,19 @@ def build_flight(plan: FlightPlan) -> Flight:
     """
     scenario, name, clock = plan.scenario, plan.controller_name, plan.timing
     where = scenario.where
+    load = _vehicle_file if cache is None else partial(cache.vehicle, load=_vehicle_file)
     try:
-        nominal_world, params = load_vehicle(plan.vehicle_path)
+        vehicle = load(plan.vehicle_path)
     except (FileNotFoundError, VehicleModelError) as exc:
         raise UserError(f"{where}: vehicle.model: {plan.vehicle_path.name}: {exc}") from None
+    params = vehicle.params
 
     reference = build_reference(scenario.reference, params)
     noise_levels = NoiseLevels(**scenario.noise.model_dump())
     sensors = tuple(scenario.sensors.channels)
-    ctrl = _design(plan, DesignContext(params=params, rate_hz=plan.rate_hz, free=reference.free, noise=noise_levels,
-                                       sensors=sensors, options=plan.options, latency=_latency(scenario),
-                                       delay=scenario.controller.delay))
+    ctx = DesignContext(params=params, rate_hz=plan.rate_hz, free=reference.free, noise=noise_levels, sensors=sensors,
+                        options=plan.options, latency=_latency(scenario), delay=scenario.controller.delay)
+    ctrl = _design(plan, cache, ctx)
     if ctrl is not None:
         check_sensors(scenario, name, tuple(getattr(ctrl, "measures", S.ALL_CHANNELS)))
     preview = int(getattr(ctrl, "preview", 0) or 0)
@@ -158,7 +170,7 @@ def build_flight(plan: FlightPlan) -> Flight:
     if clock.channels:
         sensing = Sensing(schedules(clock.channels, updates_every, n_samples, noise, noise_levels.per_state(),
                                     scenario.seed))
-    wind = force_samples(scenario.wind, trajectory.t[:n_samples], _wind_scale(scenario, params))
+    wind = force_samples(scenario.wind, trajectory.t[:n_samples], _wind_scale(scenario, params, load))
     air = None if aero is None else air_samples(scenario.wind, n_samples, clock.sample_dt, scenario.seed)
 
     warnings = feasibility_warnings(scenario, params, plan.rate_hz)
@@ -168,7 +180,7 @@ def build_flight(plan: FlightPlan) -> Flight:
         scenario=scenario, controller_name=name, plant=sim_plant, controller=ctrl,
         mixer=Mixer.from_params(params), params=params, rate_hz=plan.rate_hz, sample_dt=clock.sample_dt,
         updates_every=updates_every, physics_steps=clock.physics_steps, n_samples=n_samples,
-        trajectory=trajectory, x0=x0, noise=noise, wind=wind, floor_height=ground_height(nominal_world),
+        trajectory=trajectory, x0=x0, noise=noise, wind=wind, floor_height=vehicle.floor_height,
         warnings=tuple(warnings), controller_source=plan.controller_source, air=air, sensing=sensing,
         delay=clock.delay,
     )
@@ -183,11 +195,17 @@ def _latency(scenario: Scenario) -> float | None:
     return latency if rate is None else None
 
 
-def _design(plan: FlightPlan, ctx: DesignContext) -> Controller | None:
-    """The plan's controller: designed by its entry on ``ctx``, the object given built, or None (an open loop)."""
-    if plan.entry is not None:
-        return registry.build(plan.entry, ctx, plan.scenario.where)
-    return plan.built
+def _design(plan: FlightPlan, cache: BuildCache | None, ctx: DesignContext) -> Controller | None:
+    """The plan's controller: designed by its entry on ``ctx`` (through ``cache`` if there is one), the object
+    given built, or None (an open loop)."""
+    if plan.entry is None:
+        return plan.built
+    entry = plan.entry
+
+    def design() -> Controller:
+        return registry.build(entry, ctx, plan.scenario.where)
+
+    return design() if cache is None else cache.design(entry, ctx, design)
 
 
 def prepare_flight(
@@ -198,10 +216,11 @@ def prepare_flight(
     seed: int | None = None,
     options: Mapping[str, Any] | None = None,
     sources: Sources = Sources(),
+    cache: BuildCache | None = None,
 ) -> Flight:
-    """Everything a flight needs, from a scenario and optional overrides: ``build_flight(plan_flight(...))``
-    (arguments as ``quadsim.sim.plan.plan_flight``)."""
-    return build_flight(plan_flight(scenario, controller, plant, rate_hz, seed, options, sources))
+    """Everything a flight needs, from a scenario and optional overrides: ``build_flight(plan_flight(...),
+    cache)`` (arguments as ``quadsim.sim.plan.plan_flight``)."""
+    return build_flight(plan_flight(scenario, controller, plant, rate_hz, seed, options, sources), cache)
 
 
 def validate_flight(scenario: Scenario, controller: ControllerSpec = None, plant: str | None = None,

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -12,11 +13,14 @@ from quadsim.batch.sweep.output import RowLog, row_columns, summarize, typed_row
 from quadsim.batch.sweep.plan import MAX_FLIGHTS, SampleTask, check_size, sample_count, swept_parameters, tasks
 from quadsim.batch.sweep.spec import Sweep
 from quadsim.errors import UserError
+from quadsim.sim.build_cache import BuildCache
 
 
-def run_task(task: SampleTask) -> dict[str, Any]:
-    """Fly one task and make its row; any exception becomes an ``error`` row (it never stops the sweep)."""
-    from quadsim.batch.parallel import one_blas_thread, stop_if_requested
+def run_task(task: SampleTask, cache: BuildCache | None = None) -> dict[str, Any]:
+    """Fly one task and make its row; any exception becomes an ``error`` row (it never stops the sweep). The
+    flight is built with ``cache``, or in a worker process with the worker's own
+    (``quadsim.batch.parallel.worker_cache``)."""
+    from quadsim.batch.parallel import one_blas_thread, stop_if_requested, worker_cache
     from quadsim.outputs.metrics import metrics
     from quadsim.sim.flight import prepare_flight
     from quadsim.sim.loop import fly
@@ -26,7 +30,8 @@ def run_task(task: SampleTask) -> dict[str, Any]:
     if task.error or task.scenario is None:  # the sample's scenario is invalid: there is no flight
         return {**row, "status": "error", "reason": task.error}
     try:
-        run = fly(prepare_flight(task.scenario, controller=task.controller), progress=stop_if_requested)
+        flight = prepare_flight(task.scenario, controller=task.controller, cache=cache or worker_cache())
+        run = fly(flight, progress=stop_if_requested)
         m = metrics(run)
     except KeyboardInterrupt:
         raise
@@ -94,7 +99,9 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
         if on_row is not None:
             on_row(row, len(rows), total)
 
-    results = run_all(todo, run_task, workers, landed, cluster)
+    # in this process, the flights share a cache of this sweep's own (a worker process keeps one for its life)
+    work = partial(run_task, cache=BuildCache()) if workers <= 1 and cluster is None else run_task
+    results = run_all(todo, work, workers, landed, cluster)
     complete = not interrupted and all(r is not None for r in results)
     rows.sort(key=lambda r: (int(r["sample"]), sweep.spec.controllers.index(r["controller"])))
     typed = [typed_row(r, sweep.spec) for r in rows]
