@@ -12,6 +12,7 @@ from quadsim.sim.plant import LinearPlant, MujocoPlant, NonlinearPlant, make_pla
 from quadsim.sim.status import Status
 from quadsim.sim.world import Mismatch
 from quadsim.vehicle import state as S
+from quadsim.vehicle.dynamics import RigidBodyODE
 from quadsim.vehicle.mixer import Mixer
 
 CONTROL_DT = 0.01
@@ -137,3 +138,27 @@ def test_mujoco_ground_holds_a_resting_vehicle_and_a_drop_is_a_crash(vehicle_pat
 def test_unknown_plant_kind_is_refused(vehicle_path):
     with pytest.raises(ValueError, match="unknown plant kind 'quantum'"):
         make_plant("quantum", vehicle_path)
+
+
+def textbook_rk4(ode: RigidBodyODE, s, w0, wh, w1, force, h):
+    """Classical RK4 from four calls of the ODE's right-hand side, stage states s + h/2 k1, s + h/2 k2, s + h k3,
+    combined as s + h/6 (k1 + 2 (k2 + k3) + k4): the step the nonlinear plant takes, written the plain way."""
+    h2, h6 = 0.5 * h, h / 6.0
+    k1 = ode.derivative(s, w0, force)
+    k2 = ode.derivative([a + h2 * b for a, b in zip(s, k1)], wh, force)
+    k3 = ode.derivative([a + h2 * b for a, b in zip(s, k2)], wh, force)
+    k4 = ode.derivative([a + h * b for a, b in zip(s, k3)], w1, force)
+    return tuple(a + h6 * (b1 + 2 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4))
+
+
+def test_the_written_out_rk4_step_is_the_textbook_step_to_the_bit(params):
+    """``RigidBodyODE.rk4_step`` writes the four stages out for speed; from random states, three different
+    wrenches (a rotor lag's start, middle and end) and a wind, it gives the textbook step's every bit."""
+    ode = RigidBodyODE(params)
+    rng = np.random.default_rng(7)
+    scale = np.array([20.0, 0.5, 0.5, 0.05])
+    for _ in range(2000):
+        s = tuple(rng.uniform(-1.5, 1.5, 12))
+        w0, wh, w1 = (tuple(rng.uniform(-1.0, 1.0, 4) * scale) for _ in range(3))
+        force = tuple(rng.uniform(-2.0, 2.0, 3))
+        assert ode.rk4_step(s, w0, wh, w1, force, 0.002) == textbook_rk4(ode, s, w0, wh, w1, force, 0.002)

@@ -122,29 +122,79 @@ class RigidBodyODE:
         """One classical Runge-Kutta step of length h (s) from rigid state s.
 
         w0, wh, w1 are the wrenches at the start, middle and end of the step, so that a rotor lag solved in closed
-        form by the caller enters each stage exactly (pass the same wrench three times for a held command). The
-        stages are written out component by component: this is the nonlinear plant's hot path.
+        form by the caller enters each stage exactly (pass the same wrench three times for a held command).
+
+        This is the nonlinear plant's hot path, so ``derivative`` is written out inside it, stage by stage, with
+        every operation of ``derivative`` in the same order (the result is the same to the last bit as four calls
+        of it, ``tests/test_model.py``); what does not change within the step (the wrench over the inertia, the
+        wind over the mass) is computed once, and the stages' positions, which no derivative reads, are not formed.
         """
-        f = self.derivative
+        m, g = self._m, self._g
+        ix, iy, iz = self._inv_J
+        cx, cy, cz = self._coupling
+        sin, cos = math.sin, math.cos
         h2, h6 = 0.5 * h, h / 6.0
-        s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11 = s
-        a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11 = f(s, w0, force_W)
-        b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11 = f(
-            (s0 + h2 * a0, s1 + h2 * a1, s2 + h2 * a2, s3 + h2 * a3, s4 + h2 * a4, s5 + h2 * a5, s6 + h2 * a6,
-             s7 + h2 * a7, s8 + h2 * a8, s9 + h2 * a9, s10 + h2 * a10, s11 + h2 * a11), wh, force_W)
-        c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11 = f(
-            (s0 + h2 * b0, s1 + h2 * b1, s2 + h2 * b2, s3 + h2 * b3, s4 + h2 * b4, s5 + h2 * b5, s6 + h2 * b6,
-             s7 + h2 * b7, s8 + h2 * b8, s9 + h2 * b9, s10 + h2 * b10, s11 + h2 * b11), wh, force_W)
-        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11 = f(
-            (s0 + h * c0, s1 + h * c1, s2 + h * c2, s3 + h * c3, s4 + h * c4, s5 + h * c5, s6 + h * c6,
-             s7 + h * c7, s8 + h * c8, s9 + h * c9, s10 + h * c10, s11 + h * c11), w1, force_W)
+        fx, fy, fz = force_W[0] / m, force_W[1] / m, force_W[2] / m
+        s0, s1, s2, vx, vy, vz, phi, theta, psi, p, q, r = s
+
+        # stage 1, at s, under w0
+        T, tx, ty, tz = w0
+        Tm, ax, ay, az = T / m, tx * ix, ty * iy, tz * iz
+        sf, cf, st, ct, sp, cp = sin(phi), cos(phi), sin(theta), cos(theta), sin(psi), cos(psi)
+        qr = sf * q + cf * r
+        a3 = Tm * (cf * st * cp + sf * sp) + fx
+        a4 = Tm * (cf * st * sp - sf * cp) + fy
+        a5 = Tm * (cf * ct) - g + fz
+        a6, a7, a8 = p + qr * st / ct, cf * q - sf * r, qr / ct
+        a9, a10, a11 = ax + cx * q * r, ay + cy * r * p, az + cz * p * q
+
+        # stage 2, at s + h/2 k1, under wh
+        T, tx, ty, tz = wh
+        Tm, ax, ay, az = T / m, tx * ix, ty * iy, tz * iz
+        b0, b1, b2 = vx + h2 * a3, vy + h2 * a4, vz + h2 * a5
+        e6, e7, e8 = phi + h2 * a6, theta + h2 * a7, psi + h2 * a8
+        ep, eq, er = p + h2 * a9, q + h2 * a10, r + h2 * a11
+        sf, cf, st, ct, sp, cp = sin(e6), cos(e6), sin(e7), cos(e7), sin(e8), cos(e8)
+        qr = sf * eq + cf * er
+        b3 = Tm * (cf * st * cp + sf * sp) + fx
+        b4 = Tm * (cf * st * sp - sf * cp) + fy
+        b5 = Tm * (cf * ct) - g + fz
+        b6, b7, b8 = ep + qr * st / ct, cf * eq - sf * er, qr / ct
+        b9, b10, b11 = ax + cx * eq * er, ay + cy * er * ep, az + cz * ep * eq
+
+        # stage 3, at s + h/2 k2, under wh
+        c0, c1, c2 = vx + h2 * b3, vy + h2 * b4, vz + h2 * b5
+        e6, e7, e8 = phi + h2 * b6, theta + h2 * b7, psi + h2 * b8
+        ep, eq, er = p + h2 * b9, q + h2 * b10, r + h2 * b11
+        sf, cf, st, ct, sp, cp = sin(e6), cos(e6), sin(e7), cos(e7), sin(e8), cos(e8)
+        qr = sf * eq + cf * er
+        c3 = Tm * (cf * st * cp + sf * sp) + fx
+        c4 = Tm * (cf * st * sp - sf * cp) + fy
+        c5 = Tm * (cf * ct) - g + fz
+        c6, c7, c8 = ep + qr * st / ct, cf * eq - sf * er, qr / ct
+        c9, c10, c11 = ax + cx * eq * er, ay + cy * er * ep, az + cz * ep * eq
+
+        # stage 4, at s + h k3, under w1
+        T, tx, ty, tz = w1
+        Tm, ax, ay, az = T / m, tx * ix, ty * iy, tz * iz
+        d0, d1, d2 = vx + h * c3, vy + h * c4, vz + h * c5
+        e6, e7, e8 = phi + h * c6, theta + h * c7, psi + h * c8
+        ep, eq, er = p + h * c9, q + h * c10, r + h * c11
+        sf, cf, st, ct, sp, cp = sin(e6), cos(e6), sin(e7), cos(e7), sin(e8), cos(e8)
+        qr = sf * eq + cf * er
+        d3 = Tm * (cf * st * cp + sf * sp) + fx
+        d4 = Tm * (cf * st * sp - sf * cp) + fy
+        d5 = Tm * (cf * ct) - g + fz
+        d6, d7, d8 = ep + qr * st / ct, cf * eq - sf * er, qr / ct
+        d9, d10, d11 = ax + cx * eq * er, ay + cy * er * ep, az + cz * ep * eq
+
         return (
-            s0 + h6 * (a0 + 2 * (b0 + c0) + d0), s1 + h6 * (a1 + 2 * (b1 + c1) + d1),
-            s2 + h6 * (a2 + 2 * (b2 + c2) + d2), s3 + h6 * (a3 + 2 * (b3 + c3) + d3),
-            s4 + h6 * (a4 + 2 * (b4 + c4) + d4), s5 + h6 * (a5 + 2 * (b5 + c5) + d5),
-            s6 + h6 * (a6 + 2 * (b6 + c6) + d6), s7 + h6 * (a7 + 2 * (b7 + c7) + d7),
-            s8 + h6 * (a8 + 2 * (b8 + c8) + d8), s9 + h6 * (a9 + 2 * (b9 + c9) + d9),
-            s10 + h6 * (a10 + 2 * (b10 + c10) + d10), s11 + h6 * (a11 + 2 * (b11 + c11) + d11),
+            s0 + h6 * (vx + 2 * (b0 + c0) + d0), s1 + h6 * (vy + 2 * (b1 + c1) + d1),
+            s2 + h6 * (vz + 2 * (b2 + c2) + d2), vx + h6 * (a3 + 2 * (b3 + c3) + d3),
+            vy + h6 * (a4 + 2 * (b4 + c4) + d4), vz + h6 * (a5 + 2 * (b5 + c5) + d5),
+            phi + h6 * (a6 + 2 * (b6 + c6) + d6), theta + h6 * (a7 + 2 * (b7 + c7) + d7),
+            psi + h6 * (a8 + 2 * (b8 + c8) + d8), p + h6 * (a9 + 2 * (b9 + c9) + d9),
+            q + h6 * (a10 + 2 * (b10 + c10) + d10), r + h6 * (a11 + 2 * (b11 + c11) + d11),
         )
 
 
