@@ -10,6 +10,7 @@ condensed prediction matrices; python-control's ``dlqr`` for the fallback law.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import control
 import numpy as np
@@ -237,10 +238,13 @@ def test_a_failing_solver_flies_the_last_plan_then_the_dlqr_law(params, frame, t
     assert stats["mpc_lqr_fallbacks"] == len(commands) - 5 - (HORIZON - 1)
 
 
-def test_a_failure_after_the_explicit_step_flies_the_explicit_plan(params):
+@pytest.mark.parametrize("thrust_min", [0.0, 0.8], ids=["rotors-from-0", "rotors-idling-at-0.8-N"])
+def test_a_failure_after_the_explicit_step_flies_the_explicit_plan(params, thrust_min):
     """The explicit step (no constraint binding) made the last plan; then a large error makes a constraint bind,
     the solver is called and fails: the next command is that plan's next move, un-normalised from the explicit
-    step's own scaling."""
+    step's own scaling (the rotors' range's middle and half-width, which differ from its half-sum when the range
+    does not start at 0)."""
+    params = lifted(params, thrust_min) if thrust_min else params
     c = designed(params)
     reference = _reset(c, params)
     c.solve = lambda q, lower, upper: None
@@ -256,6 +260,48 @@ def test_a_failure_after_the_explicit_step_flies_the_explicit_plan(params):
             break
     assert c.stats()["mpc_fallbacks"] == 1
     assert command == pytest.approx(c.problem.M @ planned[1], abs=1e-12)
+
+
+FREE_HORIZONTAL = """
+duration = 4.0
+
+[reference]
+interpolation = "smooth"
+waypoints = [ { t = 0.0, z = 1.0, psi = 0.3 }, { t = 2.0, z = 1.5 } ]
+"""
+"""A climb with x and y left free (no waypoint names them): their errors are not regulated."""
+
+
+def test_the_reference_heading_flies_a_free_axis_as_the_measured_one(tmp_path):
+    """x and y free: the direct plan sets the state's free entries on the reference (they do not enter the
+    dynamics); it flies the measured heading's climb to a tenth of a millimetre, with no failed solve."""
+    from helpers import scenario_file
+
+    path = scenario_file(tmp_path, FREE_HORIZONTAL)
+    measured = flown(path, controller="mpc", plant="nonlinear")
+    direct = flown(path, controller="mpc", plant="nonlinear", options={"heading": "reference"})
+    assert direct.status is Status.COMPLETED and direct.controller_stats["mpc_fallbacks"] == 0
+    assert np.abs(direct.x[:, S.Z] - measured.x[:, S.Z]).max() < 1e-4
+    assert abs(direct.x[-1, S.Z] - 1.5) < 0.01
+
+
+def test_a_yaw_more_than_pi_from_the_reference_is_flown_the_short_way(params):
+    """Heading 0.1 rad from the reference across the wrap (yaw pi - 0.05 against a reference of -pi + 0.05): the
+    law sees the 0.1 rad the short way round, so it commands what it commands for the same attitude written as
+    -pi - 0.05, on the explicit step's path and on the solver's (yaw has no dynamics: only the difference counts)."""
+    for options in ({}, {"explicit_unconstrained": False}):
+        commands = []
+        for own in (math.pi - 0.05, -math.pi - 0.05):
+            c = designed(params, **options)
+            X, U = hover_window(params, 200 + HORIZON)
+            X[:, S.PSI] = -math.pi + 0.05
+            x0 = X[0].copy()
+            x0[S.PSI] = own
+            x0[S.X] -= 0.2  # and an error to correct, so that the command is not the reference's
+            c.reset(x0.copy(), ReferenceSamples(X, U))
+            commands.append(c.update(0, 0.0, x0))
+        assert commands[0] == pytest.approx(commands[1], abs=1e-9), options
+        assert abs(commands[0][3]) < 0.05  # N m: a small yaw torque, not one that turns the vehicle 6 rad
 
 
 def test_a_budget_that_every_solve_misses_flies_the_dlqr_law(params):
@@ -453,6 +499,7 @@ def test_without_offset_free_a_heavier_vehicle_keeps_its_offset():
     plain = fly(flight)
     free = flown("mismatch", controller="mpc", plant="nonlinear")
     assert np.abs(flight.controller.disturbance).max() < 0.02  # N, N m: pinned, against 0.5 N of wind alone
+    assert not flight.controller._shift.any()  # and what little is estimated does not shift the reference
     assert plain.status is free.status is Status.COMPLETED
     final = [np.linalg.norm(r.x[-1, S.POSITION] - r.x_ref[-1, S.POSITION]) for r in (plain, free)]
     assert final[0] > 0.05 and final[1] < 0.02
