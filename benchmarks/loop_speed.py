@@ -4,9 +4,10 @@
    the same physics steps in the same process (the flight's own rotor commands replayed, so both pay for the same
    contacts).
 2. Real-time factor of every controller on every plant on the thesis flight.
+3. The nonlinear ODE plant against MuJoCo: the same flights, flown alternately, the best of five of each.
 (What a user waits for end to end is ``benchmarks/end_to_end.py``.)
 
-Prints numbers; asserts nothing.   python benchmarks/loop_speed.py
+Prints numbers; asserts nothing.   python benchmarks/loop_speed.py [--quick | --plants]
 """
 
 from __future__ import annotations
@@ -58,10 +59,25 @@ def overhead_ratio(scenario, repeats: int = 7) -> tuple[float, float, float]:
     return min(loops) / min(bares), min(loops), min(bares)
 
 
+def plants_side_by_side(scenario, controllers=("model3", "model1", "mpc"), repeats: int = 5) -> None:
+    """Section 3: each controller's thesis flight on the nonlinear plant and on MuJoCo, flown alternately."""
+    print("\n3. the nonlinear ODE plant against MuJoCo, thesis flight (best of 5 each, flown alternately)")
+    for name in controllers:
+        best = {"nonlinear": float("inf"), "mujoco": float("inf")}
+        for _ in range(repeats):
+            for plant in best:
+                best[plant] = min(best[plant], fly(prepare_flight(scenario, controller=name, plant=plant)).wall_time_s)
+        print(f"{name:<8} nonlinear {best['nonlinear'] * 1e3:6.0f} ms, mujoco {best['mujoco'] * 1e3:6.0f} ms: "
+              f"nonlinear / mujoco {best['nonlinear'] / best['mujoco']:.2f}")
+
+
 def main() -> None:
     quick = "--quick" in sys.argv  # section 1 only
     scenario = load_scenario("thesis")
     print(f"{platform.machine()}, Python {platform.python_version()}, mujoco {mujoco.__version__}")
+    if "--plants" in sys.argv:  # section 3 only
+        plants_side_by_side(scenario)
+        return
     ratio, loop_us, bare_us = overhead_ratio(scenario)
     print(f"\n1. model 3, thesis flight, MuJoCo: {loop_us:.1f} us per 10 ms sample against {bare_us:.1f} us of bare "
           f"mj_step (5 physics steps): overhead ratio {ratio:.2f}; MuJoCo alone: {1e4 / bare_us:.0f}x real time")
@@ -74,6 +90,7 @@ def main() -> None:
         factors = [100.0 / min(fly(prepare_flight(scenario, controller=name, plant=p)).wall_time_s for _ in range(3))
                    for p in plants]
         print(f"{name:<12}" + "".join(f"{f:>11.0f}x" for f in factors))
+    plants_side_by_side(scenario)
     print("\npeers, for context:")
     for name, figure in PEERS:
         print(f"   {name}: {figure} real time")

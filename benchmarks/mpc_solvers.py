@@ -5,7 +5,11 @@ every control update, then replays that same sequence of updates through each co
 times ``update()`` as the simulation loop does (estimator + QP + glue). Prints median, 99th percentile and
 maximum in microseconds, on this machine, in one run. Timing numbers only: nothing is asserted.
 
-    pip install -e ".[bench]" && python benchmarks/mpc_solvers.py [--scenario NAME] [--horizon N]
+    pip install -e ".[bench]" && python benchmarks/mpc_solvers.py [--scenario NAME] [--horizon N] [--waypoints DT]
+
+``--waypoints DT`` flies the scenario's reference given instead as waypoints every DT seconds, linearly
+interpolated (a figure-eight as a user with a recorded path would write it): the velocity steps at each waypoint
+are what the explicit step cannot always take.
 """
 
 from __future__ import annotations
@@ -28,6 +32,23 @@ except ImportError:  # quadsim 0.1's layout, for benchmarks/revisions.py
     from quadsim.sim import fly
 
 PIECES = ("estimator", "vectors", "solve or check", "mapping to thrusts", "prediction")
+
+
+def as_waypoints(scenario, every: float):
+    """The scenario with its reference replaced by waypoints every ``every`` s (x, y, z, psi of the reference,
+    linearly interpolated)."""
+    from quadsim.scenario import ReferenceSpec, Waypoint
+    from quadsim.sim.reference import build_reference
+    from quadsim.sim.vehicle_file import load_vehicle
+    from quadsim.sim.world import resolve_model
+    from quadsim.vehicle import state as S
+
+    _, params = load_vehicle(resolve_model(scenario.vehicle.model))
+    n = int(round(scenario.duration / every)) + 1
+    x = build_reference(scenario.reference, params).sample(every, n).x
+    points = [Waypoint(t=k * every, x=float(r[S.X]), y=float(r[S.Y]), z=float(r[S.Z]), psi=float(r[S.PSI]))
+              for k, r in enumerate(x)]
+    return scenario.model_copy(update={"reference": ReferenceSpec(waypoints=points, interpolation="linear")})
 
 
 def record_updates(scenario, horizon: int):
@@ -117,15 +138,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="figure8_fast")
     parser.add_argument("--horizon", type=int, default=20)
+    parser.add_argument("--waypoints", type=float, default=None, metavar="DT",
+                        help="the reference as linear waypoints every DT s instead")
     parser.add_argument("--updates", type=int, default=2000, help="updates replayed per configuration")
     parser.add_argument("--repeats", type=int, default=3,
                         help="replays per configuration; the one with the lowest median is shown (the machine's "
                              "noise only ever adds time)")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
+    if args.waypoints:
+        scenario = as_waypoints(scenario, args.waypoints)
     x0, reference, inputs = record_updates(scenario, args.horizon)
     inputs = inputs[: args.updates]
-    print(f"{len(inputs)} updates of {args.scenario} at 100 Hz, N = {args.horizon}; "
+    given = f" as waypoints every {args.waypoints:g} s (linear)" if args.waypoints else ""
+    print(f"{len(inputs)} updates of {args.scenario}{given} at 100 Hz, N = {args.horizon}; "
           f"{platform.processor() or platform.machine()}, Python {platform.python_version()}")
 
     def ctrl(name, **options):
