@@ -8,6 +8,7 @@ sweep parameters, recording entities) are read from the code they describe, so t
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 import tempfile
@@ -557,12 +558,30 @@ def speed_end_to_end() -> str:
     return benchmark("end_to_end.py")
 
 
-def speed_mpc() -> str:
-    return benchmark("mpc_solvers.py")
-
-
 def speed_sweep() -> str:
     return benchmark("sweep_throughput.py")
+
+
+SPEED_BASE = "fd24653"
+"""The revision before issue 29's work (the previous round's last commit): the "before" of the before-and-after."""
+
+
+def speed_before_after() -> str:
+    """The sweep, the plants and the commands end to end on ``SPEED_BASE`` and on this tree, alternately in one
+    run (``benchmarks/revisions.py``)."""
+    parts = []
+    for script in (["sweep_throughput.py", "--samples", "10"], ["loop_speed.py", "--plants"],
+                   ["end_to_end.py", "--repeats", "1"]):
+        proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "revisions.py"), SPEED_BASE, "--rounds", "1",
+                               "--", f"benchmarks/{script[0]}", *script[1:]], capture_output=True, text=True,
+                              check=True, cwd=ROOT)
+        parts.append(f"`python benchmarks/revisions.py {SPEED_BASE} --rounds 1 -- benchmarks/{' '.join(script)}`:\n\n"
+                     + fenced(re.sub(r" \((/[^)]*|\.)\)", "", proc.stdout.replace(str(ROOT), "."))))
+    return "\n\n".join(parts)
+
+
+def speed_mpc() -> str:
+    return benchmark("mpc_solvers.py") + "\n\n" + benchmark("mpc_solvers.py", "--waypoints", "0.05")
 
 
 def speed_long_flight() -> str:
@@ -599,9 +618,8 @@ def mutation_counts() -> str:
     rows = []
     for group in M.GROUPS:
         if only and group.name not in only:
-            if group.name not in kept:
-                raise RuntimeError(f"mutation group {group.name}: no row of an earlier run to keep; measure it")
-            rows.append(kept[group.name])
+            modules = ", ".join(f"`{m}`" for m in group.modules)
+            rows.append(kept.get(group.name, [group.name, modules, "not measured yet", "", "", "", "", ""]))
             continue
         target = work / group.name
         if os.environ.get("QUADSIM_MUTATION_REUSE") != "1" or not (target / "mutants").is_dir():

@@ -62,9 +62,10 @@ BLOCKS = [
     Block("recording-entities", "docs/recordings.md", "instant", B.recording_entities),
     Block("speed-loop", "docs/speed.md", "about 1 min", B.speed_loop),
     Block("speed-end-to-end", "docs/speed.md", "about 2 min", B.speed_end_to_end),
-    Block("speed-mpc", "docs/speed.md", "about 2 min", B.speed_mpc),
+    Block("speed-mpc", "docs/speed.md", "about 4 min", B.speed_mpc),
     Block("speed-sweep", "docs/speed.md", "about 2 min", B.speed_sweep),
     Block("speed-long-flight", "docs/speed.md", "about 1 min", B.speed_long_flight),
+    Block("speed-before-after", "docs/speed.md", "about 10 min", B.speed_before_after),
     Block("export-footprint", "docs/export.md", "about 30 s", B.export_footprint),
     Block("mutation-counts", "docs/testing.md", "about 1 h", B.mutation_counts),
 ]
