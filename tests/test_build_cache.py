@@ -8,6 +8,7 @@ The independent reference is the flight built without the cache: the path every 
 from __future__ import annotations
 
 import copy
+import os
 from types import SimpleNamespace
 
 import numpy as np
@@ -74,6 +75,16 @@ def test_a_copied_condensed_qp_writes_its_bounds_where_its_solver_reads_them(par
     assert twin.backend._bu is qp.bounds_upper and twin.backend._bl is qp.bounds_lower
     qp.upper[0] = 7.5
     assert mpc.qp.upper[0] != 7.5
+
+
+def test_each_flight_s_copy_is_its_own(params):
+    """Two flights built from one cache share no state: the MPC's QP bounds, written at every update, are two
+    buffers (a shallow copy would hand both flights the same QP)."""
+    sc = short("figure8_fast", 0.2)
+    cache = BuildCache()
+    a, b = (prepare_flight(sc, controller="mpc", cache=cache).controller for _ in range(2))
+    assert a.qp is not b.qp and not np.shares_memory(a.qp.bounds_upper, b.qp.bounds_upper)
+    assert a.kf is not b.kf
 
 
 def test_a_design_is_made_once_per_context_and_options():
@@ -149,3 +160,15 @@ def test_an_edited_vehicle_file_is_read_again(tmp_path):
     path.write_text(text + "\n")  # another size: another content
     assert cache.vehicle(path, load).floor_height == 2.0
     assert len(reads) == 2
+
+
+def test_two_vehicle_files_alike_in_size_and_time_are_two_files(tmp_path):
+    """The key is the file's path as well as its size and modification time."""
+    first, second = tmp_path / "a.xml", tmp_path / "b.xml"
+    first.write_text("<mujoco>1</mujoco>")
+    second.write_text("<mujoco>2</mujoco>")
+    os.utime(second, ns=(first.stat().st_atime_ns, first.stat().st_mtime_ns))
+    cache = BuildCache()
+    loaded = [cache.vehicle(p, lambda p: VehicleFile(params=None, floor_height=float(p.read_text()[8])))
+              for p in (first, second)]
+    assert [v.floor_height for v in loaded] == [1.0, 2.0]

@@ -24,9 +24,9 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from quadsim.controllers.base import Controller, DesignContext
+from quadsim.controllers.registry import ControllerEntry
 from quadsim.vehicle.params import VehicleParams
 
 
@@ -57,10 +57,10 @@ class BuildCache:
             self._vehicles[key] = load(path)
         return self._vehicles[key]
 
-    def design(self, entry: Any, ctx: DesignContext, build: Callable[[], Controller]) -> Controller:
+    def design(self, entry: ControllerEntry, ctx: DesignContext, build: Callable[[], Controller]) -> Controller:
         """A controller as ``build()`` makes it for ``entry`` on ``ctx``: for a built-in entry, a deep copy of the
         one design made for that context; else ``build()`` itself."""
-        if getattr(entry, "source", None) != "built-in":
+        if entry.source != "built-in":
             return build()
         try:
             key = pickle.dumps((entry.name, ctx))
