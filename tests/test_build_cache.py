@@ -82,9 +82,11 @@ def test_each_flight_s_copy_is_its_own(params):
     buffers (a shallow copy would hand both flights the same QP)."""
     sc = short("figure8_fast", 0.2)
     cache = BuildCache()
-    a, b = (prepare_flight(sc, controller="mpc", cache=cache).controller for _ in range(2))
-    assert a.qp is not b.qp and not np.shares_memory(a.qp.bounds_upper, b.qp.bounds_upper)
-    assert a.kf is not b.kf
+    first, a, b = (prepare_flight(sc, controller="mpc", cache=cache).controller for _ in range(3))
+    assert cache.designed == 1  # the first flight flies the design, the others copies of its prototype
+    for one, other in ((a, b), (first, a)):
+        assert one.qp is not other.qp and not np.shares_memory(one.qp.bounds_upper, other.qp.bounds_upper)
+        assert one.kf is not other.kf
 
 
 def test_a_design_is_made_once_per_context_and_options():
