@@ -206,12 +206,12 @@ def _key_path(loc: list[Any]) -> str:
         elif not isinstance(part, str) or part in ("float", "int", "list[float]", "none"):
             continue
         else:
-            part = _printable_key(part)
+            part = printable_key(part)
             out += f".{part}" if out else part
     return out
 
 
-def _printable_key(key: str) -> str:
+def printable_key(key: str) -> str:
     """A key as it can be printed on one line: as is if it is a plain word, else quoted with escapes (a key of a
     newline is ``'\\n'``), shortened."""
     if key and all(c.isprintable() and not c.isspace() for c in key):

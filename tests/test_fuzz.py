@@ -7,7 +7,7 @@ import tomllib
 
 import pytest
 from helpers import assert_clean_refusal
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from quadsim.errors import UserError
@@ -160,6 +160,7 @@ def controller_options(draw):
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(controller_options())
+@example(("model1", {"max_position": 1.0, "\n": 1.0}))  # an unknown key of a newline: one line, the key escaped
 def test_random_controller_options_fly_or_are_refused_cleanly(case):
     """Random values across many orders of magnitude for every built-in controller's options: the only outcomes
     are a flight (which may crash: that is a result), or a one-line refusal naming the option or the design."""

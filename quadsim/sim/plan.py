@@ -22,7 +22,7 @@ from quadsim.sim.plant import PLANT_KINDS
 from quadsim.sim.preflight import check_sensors
 from quadsim.sim.sensing import ChannelClock
 from quadsim.sim.world import resolve_model
-from quadsim.validation import did_you_mean
+from quadsim.validation import did_you_mean, printable_key
 from quadsim.vehicle import state as S
 
 SAMPLE_DT_TARGET = 0.01
@@ -83,7 +83,7 @@ def controller_options(scenario: Scenario, entry: registry.ControllerEntry,
     for name in mine:
         if name not in known:
             listing = f"its options: {', '.join(known)}" if known else "it takes no options"
-            raise UserError(f"{sources.options}: {name}: unknown key for {entry.name}"
+            raise UserError(f"{sources.options}: {printable_key(name)}: unknown key for {entry.name}"
                             f"{did_you_mean(name, known) or f' ({listing})'}")
     return registry.parse_options(entry, {**from_file, **mine}, sources.options, "")
 
