@@ -16,8 +16,8 @@ import pytest
 from quadsim.sim.world import build_world, resolve_model
 from quadsim.vehicle.params import VehicleParams
 
-SLOW_MODULES = {"test_cli_run.py", "test_hostile.py", "test_packaging.py", "test_parallel.py", "test_plugins.py",
-                "test_reliability.py", "test_sweep.py", "test_messages.py", "test_cli_linearize.py", "test_record.py",
+SLOW_MODULES = {"test_hostile.py", "test_packaging.py", "test_parallel.py", "test_plugins.py",
+                "test_reliability.py", "test_sweep.py", "test_cli_linearize.py", "test_record.py",
                 "test_export.py"}
 """Test modules whose every test runs quadsim as a command or flies many flights."""
 
@@ -26,8 +26,12 @@ def pytest_configure(config):
     leftovers.start(config)
 
 
+@pytest.hookimpl(wrapper=True)
 def pytest_sessionfinish(session, exitstatus):
+    """After every other plugin's end of session (under xdist: after its workers have been shut down)."""
+    result = yield
     leftovers.finish(session)
+    return result
 
 
 def pytest_collection_modifyitems(config, items):

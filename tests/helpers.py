@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import subprocess
 import sys
 import textwrap
@@ -26,8 +28,26 @@ def flown(scenario: str | Path | Scenario, **kw):
 
 
 def quadsim(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``quadsim ARGS`` as a command of its own (``python -m quadsim``): for what needs a process (its exit status
+    as the shell sees it, signals, a fresh interpreter, plugins found from the current folder)."""
     return subprocess.run([sys.executable, "-m", "quadsim", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, timeout=timeout)
+
+
+def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """``quadsim ARGS`` in this process, through ``quadsim.cli.main`` (what ``python -m quadsim`` calls), its
+    standard output and error captured: the same exit code and text as the command, without a new interpreter's
+    two seconds of imports, and seen by mutation testing (which sees only in-process tests). An argparse refusal
+    or ``--help``/``--version`` (``SystemExit``) gives its exit code as the command would."""
+    from quadsim.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.chdir(cwd or Path.cwd()), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as stop:
+            code = stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 1)
+    return subprocess.CompletedProcess(["quadsim", *map(str, args)], code, out.getvalue(), err.getvalue())
 
 
 def wait_for(condition, what: str, timeout: float) -> None:

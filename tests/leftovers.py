@@ -5,6 +5,11 @@ inherits it, however deep and whether or not it is later orphaned and adopted by
 died, a command started in a session of its own). At the end, any live process still carrying the mark is named,
 killed, and fails the session. Left alone: this process's own multiprocessing fork server and resource tracker,
 which end when it does.
+
+Under pytest-xdist (``-n``), the controller's mark is the one: its workers inherit it and keep it (a worker's
+``start`` leaves it as it is), so every process any worker's tests start carries it; the check runs in the
+controller once its workers have ended (``tests/conftest.py`` calls ``finish`` after every other
+``pytest_sessionfinish``, xdist's own shutdown of its workers included), and does nothing in a worker.
 """
 
 from __future__ import annotations
@@ -25,8 +30,13 @@ GRACE_S = float(os.environ.get("QUADSIM_LEFTOVERS_GRACE_S", "15"))
 OWN_HELPERS = ("multiprocessing.forkserver", "multiprocessing.resource_tracker")
 
 
+def _is_xdist_worker(config) -> bool:
+    return hasattr(config, "workerinput")
+
+
 def start(config) -> None:
-    os.environ[MARK] = str(os.getpid())
+    if not _is_xdist_worker(config):  # a worker keeps its controller's mark, inherited
+        os.environ[MARK] = str(os.getpid())
 
 
 def marked_processes() -> dict[int, str]:
@@ -52,7 +62,7 @@ def marked_processes() -> dict[int, str]:
 
 def finish(session) -> None:
     """Fail the session, naming them, if processes it started are still running (after ``GRACE_S``)."""
-    if not os.environ.get(MARK) or not Path("/proc").is_dir():
+    if _is_xdist_worker(session.config) or not os.environ.get(MARK) or not Path("/proc").is_dir():
         return
     deadline = time.monotonic() + GRACE_S
     left = marked_processes()

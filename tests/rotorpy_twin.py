@@ -132,3 +132,14 @@ def open_loop(params: VehicleParams, coefficients, motor_tau: float, x0: np.ndar
         state = rotorpy.step(state, {"cmd_motor_speeds": speed_commands(thrusts(j * dt), params)}, dt)
         out.append(thesis_state(state))
     return np.array(out)
+
+
+def one_loop_figure8():
+    """The shipped figure8 with one loop of its figure-eight instead of two (20 s instead of 36 s): the closed-loop
+    comparisons check how alike two simulators fly the same loop, which a second identical loop only repeats."""
+    from quadsim.scenario import load_scenario
+
+    scenario = load_scenario("figure8")
+    reference = scenario.model_dump()["reference"]
+    reference["figure_eight"]["cycles"] = 1
+    return scenario.with_overrides(reference=reference, duration=20.0)

@@ -98,15 +98,15 @@ def test_open_loop_mujoco_plant_matches_rotorpy_to_its_first_order_step(rotorpy_
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["model3", "mpc"])
 def test_closed_loop_figure8_matches_rotorpy(controller):
-    """The shipped figure8 with the Hummingbird coefficients and a 5 ms rotor-speed lag: the same controller flown
+    """The shipped figure8 (one loop) with the Hummingbird coefficients and a 5 ms rotor-speed lag: the same controller flown
     on MuJoCo and on RotorPy (reference, rate, mixer, initial state the same) scores within 15 % of it. Off, model 3
     tracks to a fraction of a millimetre; the aerodynamics cost it tens of times that, the MPC (whose disturbance
     estimate absorbs them) much less."""
-    scenario = load_scenario("figure8").with_overrides(aero="hummingbird",
-                                                        plant={"motor_model": "speed", "motor_tau": TAU})
+    figure8 = twin.one_loop_figure8()
+    scenario = figure8.with_overrides(aero="hummingbird", plant={"motor_model": "speed", "motor_tau": TAU})
     on_mujoco, on_rotorpy = twin.closed_loop_rmse(scenario, controller)
     assert abs(on_mujoco / on_rotorpy - 1.0) < 0.15
-    without = fly(prepare_flight(load_scenario("figure8"), controller, "mujoco")).metrics["rmse"]["position"]
+    without = fly(prepare_flight(figure8, controller, "mujoco")).metrics["rmse"]["position"]
     if controller == "model3":
         assert on_mujoco > 20 * without and on_mujoco > 5e-3
     else:

@@ -1,12 +1,15 @@
-"""``quadsim run``, ``compare``, ``scenarios`` and ``controllers`` end to end through subprocesses."""
+"""``quadsim run``, ``compare``, ``scenarios`` and ``controllers`` end to end: through ``quadsim.cli.main`` in this
+process (``helpers.cli``), and the first as a command of its own, from another folder."""
 
 from __future__ import annotations
 
 import json
 
-from helpers import quadsim
+import pytest
+from helpers import cli, quadsim
 
 
+@pytest.mark.slow
 def test_run_a_shipped_scenario_from_any_folder(tmp_path):
     proc = quadsim("run", "hover", "--plant", "linear", "--out", tmp_path / "out", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -17,7 +20,7 @@ def test_run_a_shipped_scenario_from_any_folder(tmp_path):
 
 
 def test_run_with_overrides_and_options(tmp_path):
-    proc = quadsim("run", "hover", "--plant", "nonlinear", "--rate", "50", "--seed", "4", "--option", "max_position=0.05",
+    proc = cli("run", "hover", "--plant", "nonlinear", "--rate", "50", "--seed", "4", "--option", "max_position=0.05",
                    "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     m = json.loads((tmp_path / "metrics.json").read_text())
@@ -25,32 +28,34 @@ def test_run_with_overrides_and_options(tmp_path):
 
 
 def test_run_refuses_a_bad_option_and_rate(tmp_path):
-    proc = quadsim("run", "hover", "--option", "max_positon=0.05", "--out", tmp_path / "x")
+    proc = cli("run", "hover", "--option", "max_positon=0.05", "--out", tmp_path / "x")
     assert proc.returncode == 2 and "--option: max_positon: unknown key for model3 (did you mean 'max_position'?)" in proc.stderr
-    proc = quadsim("run", "hover", "--rate", "-3")
+    proc = cli("run", "hover", "--rate", "-3")
     assert proc.returncode == 2 and "--rate" in proc.stderr
-    proc = quadsim("run", "hovr")
+    proc = cli("run", "hovr")
     assert proc.returncode == 2 and "unknown scenario 'hovr' (did you mean 'hover'?)" in proc.stderr
     assert not (tmp_path / "x").exists()
 
 
 def test_compare_prints_a_table_and_writes_json(tmp_path):
-    proc = quadsim("compare", "hover", "--controllers", "model3", "--plants", "linear,mujoco", "--out", tmp_path)
+    proc = cli("compare", "hover", "--controllers", "model3", "--plants", "linear,mujoco", "--workers", "1",
+                "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "controller" in proc.stdout and "z RMSE [m]" in proc.stdout and "mujoco" in proc.stdout
     doc = json.loads((tmp_path / "compare.json").read_text())
     assert [(r["controller"], r["plant"]) for r in doc["runs"]] == [("model3", "linear"), ("model3", "mujoco")]
-    proc = quadsim("compare", "hover", "--controllers", "model3", "--plants", "linear", "--json", "--out", tmp_path)
+    proc = cli("compare", "hover", "--controllers", "model3", "--plants", "linear", "--workers", "1", "--json",
+                "--out", tmp_path)
     assert json.loads(proc.stdout)["runs"][0]["status"] == "completed"
 
 
 def test_compare_refuses_unknown_names(tmp_path):
-    proc = quadsim("compare", "hover", "--plants", "linear,warp", "--out", tmp_path)
+    proc = cli("compare", "hover", "--plants", "linear,warp", "--out", tmp_path)
     assert proc.returncode == 2 and "unknown plant 'warp'" in proc.stderr
 
 
 def test_listings():
-    proc = quadsim("scenarios")
+    proc = cli("scenarios")
     assert proc.returncode == 0 and "thesis" in proc.stdout and "figure8" in proc.stdout
-    proc = quadsim("controllers")
+    proc = cli("controllers")
     assert proc.returncode == 0 and "model3" in proc.stdout

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 import rotorpy_twin as twin
 
-from quadsim.scenario import load_scenario
 from quadsim.sim.flight import prepare_flight
 from quadsim.sim.loop import fly
 from quadsim.sim.plant import make_plant
@@ -82,12 +81,13 @@ def test_open_loop_the_crazyflie_matches_rotorpy_to_integration_error(rotorpy_do
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["model3", "mpc"])
 def test_closed_loop_figure8_on_the_crazyflie_matches_rotorpy(controller):
-    """figure8 on the Crazyflie with its RotorPy aerodynamics and a 20 ms rotor-speed lag: the same controller on
+    """figure8 (one loop) on the Crazyflie with its RotorPy aerodynamics and a 20 ms rotor-speed lag: the same controller on
     MuJoCo and on RotorPy scores within 15 %; the aerodynamics cost model 3 tens of times its still-air error."""
-    scenario = load_scenario("figure8").with_overrides(vehicle={"model": "crazyflie"}, aero="crazyflie",
-                                                        plant={"motor_model": "speed", "motor_tau": TAU})
+    figure8 = twin.one_loop_figure8()
+    scenario = figure8.with_overrides(vehicle={"model": "crazyflie"}, aero="crazyflie",
+                                      plant={"motor_model": "speed", "motor_tau": TAU})
     on_mujoco, on_rotorpy = twin.closed_loop_rmse(scenario, controller)
     assert abs(on_mujoco / on_rotorpy - 1.0) < 0.15
-    still = load_scenario("figure8").with_overrides(vehicle={"model": "crazyflie"})
+    still = figure8.with_overrides(vehicle={"model": "crazyflie"})
     without = fly(prepare_flight(still, controller, "mujoco")).metrics["rmse"]["position"]
     assert on_mujoco > (20 if controller == "model3" else 3) * without

@@ -84,8 +84,16 @@ def test_the_readme_is_a_short_read():
     assert words < 1500, f"README.md has {words} words; the reference belongs in docs/"
 
 
+def _run_by_test_api(page: Path, code: str) -> bool:
+    """controllers.md's "Your controller" example, which tests/test_api.py runs as a script the same way and checks
+    more of (the files it writes, that compare's workers do not fly it again)."""
+    text = page.read_text()
+    return page.name == "controllers.md" and "## Your controller" in text[:text.find(code)]
+
+
 PYTHON_BLOCKS = [(page, i, code) for page in PAGES
-                 for i, code in enumerate(re.findall(r"```python\n(.*?)```", page.read_text(), re.S))]
+                 for i, code in enumerate(re.findall(r"```python\n(.*?)```", page.read_text(), re.S))
+                 if not _run_by_test_api(page, code)]
 
 
 @pytest.mark.slow

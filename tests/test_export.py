@@ -29,6 +29,10 @@ pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc
 DESIGNS = ["model1", "model2", "model3", "model4", "model5", "model6", "mpc"]
 SCENARIOS = ["figure8_fast", "noisy"]
 PLANTS = ["linear", "nonlinear", "mujoco"]
+FLOWN_S = {"figure8_fast": 7.0, "noisy": 10.0}
+"""How long the agreement tests fly each scenario, s: figure8_fast past its ramp, at full speed and tilt (it starts
+at 1 s and ramps for 2 s); noisy through its climb and into its first move (4 s and 8 s). The agreement is checked
+at every update, so a longer flight repeats what these already check."""
 TOLERANCE = {"mpc": 1e-6}
 """Relative agreement of the commands (the thrust's to its largest magnitude in the flight, the torques' to the
 largest torque's): 1e-12 but the MPC's."""
@@ -68,6 +72,13 @@ def exports(tmp_path_factory, daqp_source):
     return get
 
 
+def _short(name: str):
+    """The shipped scenario ``name``, flown for ``FLOWN_S[name]``."""
+    from quadsim.scenario import load_scenario
+
+    return load_scenario(name).with_overrides(duration=FLOWN_S[name])
+
+
 def _prepared(scenario, design, **kw):
     from quadsim.scenario import load_scenario
     from quadsim.sim.flight import prepare_flight
@@ -88,8 +99,8 @@ def _agreement(python, exported) -> float:
 def test_exported_design_flies_its_python_flight_on_every_plant(exports, design, scenario):
     folder = exports(design, scenario)
     for plant in PLANTS:
-        python = quadsim.fly(scenario, design, plant=plant)
-        exported = quadsim.fly(scenario, str(folder), plant=plant)
+        python = quadsim.fly(_short(scenario), design, plant=plant)
+        exported = quadsim.fly(_short(scenario), str(folder), plant=plant)
         assert exported.status == python.status == "completed", plant
         assert _agreement(python, exported) <= TOLERANCE.get(design, 1e-12), plant
         if python.estimate is not None:  # the filter's posterior, read from the C state
@@ -101,8 +112,8 @@ def test_exported_design_flies_its_python_flight_on_every_plant(exports, design,
 @pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.parametrize("design", DESIGNS)
 def test_single_precision_tracks_as_the_double(exports, design, scenario):
-    double = quadsim.fly(scenario, str(exports(design, scenario)))
-    single = quadsim.fly(scenario, str(exports(design, scenario, float32=True)))
+    double = quadsim.fly(_short(scenario), str(exports(design, scenario)))
+    single = quadsim.fly(_short(scenario), str(exports(design, scenario, float32=True)))
     rmse_d, rmse_s = double.metrics["rmse"]["position"], single.metrics["rmse"]["position"]
     assert abs(rmse_s - rmse_d) <= 0.01 * rmse_d
     assert 0 < _agreement(double, single) < 1e-3  # it is single precision: close, and not the same
@@ -111,12 +122,12 @@ def test_single_precision_tracks_as_the_double(exports, design, scenario):
 def test_a_constraint_binding_is_solved_by_daqp_in_the_c(exports):
     """figure8_fast's MPC meets its tilt limit: the C then calls DAQP, and its commands still agree."""
     folder = exports("mpc", "figure8_fast")
-    python = quadsim.fly("figure8_fast", "mpc", options={"tilt_limit": 0.2})
+    python = quadsim.fly(_short("figure8_fast"), "mpc", options={"tilt_limit": 0.2})
     with pytest.raises(UserError, match="takes no options"):
         quadsim.fly("figure8_fast", str(folder), options={"tilt_limit": 0.2})
     tight = folder.parent / "mpc-tight"
     export("figure8_fast", "mpc", tight, options={"tilt_limit": 0.2}, daqp_source=folder / "daqp")
-    exported = quadsim.fly("figure8_fast", str(tight))
+    exported = quadsim.fly(_short("figure8_fast"), str(tight))
     tilt = np.abs(np.asarray(python.x)[:, [S.PHI, S.THETA]]).max()
     assert tilt > 0.19  # the limit is met, so the QP's constraints were active
     assert _agreement(python, exported) <= 1e-6
@@ -228,8 +239,8 @@ def test_every_frame_exports(tmp_path, exports, design, options):
     """The world-frame law and the reference's heading: the C turns the same vectors as the Python."""
     daqp = exports("mpc", "figure8_fast") / "daqp" if design == "mpc" else None
     export("figure8_fast", design, tmp_path / "e", options=options, daqp_source=daqp)
-    python = quadsim.fly("figure8_fast", design, options=options)
-    exported = quadsim.fly("figure8_fast", str(tmp_path / "e"))
+    python = quadsim.fly(_short("figure8_fast"), design, options=options)
+    exported = quadsim.fly(_short("figure8_fast"), str(tmp_path / "e"))
     assert _agreement(python, exported) <= TOLERANCE.get(design, 1e-12)
 
 

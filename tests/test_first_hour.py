@@ -74,6 +74,7 @@ class Altitude(quadsim.Controller):
 '''
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 @pytest.mark.slow
 def test_a_plugin_flies_from_its_own_folder_by_module_and_by_file(tmp_path):
     """The installed ``quadsim`` command (not ``python -m``, which puts the folder on sys.path itself), run in the
@@ -95,6 +96,7 @@ def test_a_plugin_flies_from_its_own_folder_by_module_and_by_file(tmp_path):
                                            "path/to/nothere.py:factory")
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_compare_says_the_plant_warnings_run_says_once_each(tmp_path):
     """Its flights fly on workers; what each would have said before take-off is said in the caller, once."""
     import warnings

@@ -1,5 +1,8 @@
 """Hostile and clumsy input, full disks and SIGTERM, end to end through the command line: one line, a documented
-exit code, nothing lost, nothing written outside the folder the user chose."""
+exit code, nothing lost, nothing written outside the folder the user chose.
+
+Refusals run the command line in this process (``helpers.cli``); what needs a process of its own (a full disk in a
+namespace, peak memory, a stuck writer, stop signals, SIGKILL) runs ``quadsim`` as a command."""
 
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from helpers import assert_clean_refusal, busy_workers, processes, quadsim, scenario_file, wait_for
+from helpers import assert_clean_refusal, busy_workers, cli, processes, scenario_file, wait_for
 from rrd import read_recording, series
 
 HOVER = """
@@ -41,7 +44,7 @@ def test_a_scenario_name_never_chooses_where_files_land(tmp_path):
     work = tmp_path / "work"
     work.mkdir()
     scenario_file(work, 'name = "../../../escaped-here"\n' + textwrap.dedent(HOVER))
-    proc = quadsim("run", "case.toml", "--plant", "linear", "--no-recording", cwd=work)
+    proc = cli("run", "case.toml", "--plant", "linear", "--no-recording", cwd=work)
     assert proc.returncode == 0, proc.stderr
     assert (work / "runs" / "escaped-here-model3-linear" / "metrics.json").is_file()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["work"]  # nothing above the folder it ran in
@@ -53,7 +56,7 @@ def test_a_scenario_name_never_chooses_where_files_land(tmp_path):
 ])
 def test_a_name_is_one_bounded_line(tmp_path, name, message):
     path = scenario_file(tmp_path, f'name = "{name}"\n' + textwrap.dedent(HOVER))
-    assert message in _refused(quadsim("run", path, "--out", tmp_path / "out"), str(path))
+    assert message in _refused(cli("run", path, "--out", tmp_path / "out"), str(path))
     assert not (tmp_path / "out").exists()
 
 
@@ -63,7 +66,7 @@ def test_a_huge_file_is_refused_before_it_is_parsed(tmp_path):
         f.write('name = "')
         f.write("x" * (17 * 2**20))
         f.write('"\n')
-    assert "larger than a scenario or sweep file may be (16 MiB)" in _refused(quadsim("run", path), str(path))
+    assert "larger than a scenario or sweep file may be (16 MiB)" in _refused(cli("run", path), str(path))
 
 
 # ------------------------------------------------------------------------------------------- tracebacks before
@@ -75,14 +78,14 @@ def test_a_huge_file_is_refused_before_it_is_parsed(tmp_path):
 def test_deep_nesting_is_refused_in_one_line(tmp_path, text, where):
     path = tmp_path / "deep.toml"
     path.write_text(text)
-    assert where in _refused(quadsim("run", path), str(path))
+    assert where in _refused(cli("run", path), str(path))
 
 
 @pytest.mark.parametrize("key, value", [("max_position", "1e-300"), ("max_position", "1e300"),
                                         ("max_tilt", "1e-300")])
 def test_extreme_option_values_are_refused_naming_them(key, value):
     """Finite but extreme option values: a design that cannot be computed with them says which, in one line."""
-    line = _refused(quadsim("run", "hover", "--option", f"{key}={value}"), "")
+    line = _refused(cli("run", "hover", "--option", f"{key}={value}"), "")
     assert f"design failed with {key} = {float(value)!r}" in line or f"--option: {key}" in line, line
 
 
@@ -107,14 +110,14 @@ SWEEP = """
 def test_bad_sweep_distributions_are_refused_before_anything_runs(tmp_path, vary, message):
     scenario_file(tmp_path, HOVER, "base.toml")
     path = scenario_file(tmp_path, SWEEP + vary + "\n", "sweep.toml")
-    assert message in _refused(quadsim("sweep", path, "--out", tmp_path / "out"), str(path))
+    assert message in _refused(cli("sweep", path, "--out", tmp_path / "out"), str(path))
     assert not (tmp_path / "out").exists()
 
 
 def test_a_binary_sweep_file_is_refused(tmp_path):
     path = tmp_path / "sweep.toml"
     path.write_bytes(bytes(range(256)) * 10)
-    assert "not a UTF-8 text file" in _refused(quadsim("sweep", path), str(path))
+    assert "not a UTF-8 text file" in _refused(cli("sweep", path), str(path))
 
 
 def _grid_sweep(tmp_path: Path, count: int) -> Path:
@@ -161,7 +164,7 @@ def test_a_sweep_says_its_size_before_it_starts(tmp_path):
     scenario_file(tmp_path, HOVER, "base.toml")
     path = scenario_file(tmp_path, SWEEP + '[vary."plant.mass_scale"]\ndistribution = "uniform"\nlow = 0.9\n'
                          'high = 1.1\n', "sweep.toml")
-    proc = quadsim("sweep", path, "--workers", "1", "--out", tmp_path / "out")
+    proc = cli("sweep", path, "--workers", "1", "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
     said = [line for line in proc.stderr.splitlines() if line.startswith("quadsim: sweep")]
     assert said == ["quadsim: sweep sweep: 2 samples x 1 controller = 2 flights on 1 worker"]
@@ -250,7 +253,7 @@ def test_a_recording_writer_that_never_finishes_is_a_file_not_written(tmp_path):
 
 
 def test_an_unwritable_output_folder_is_one_line():
-    proc = quadsim("run", "hover", "--plant", "linear", "--out", "/proc/quadsim-out")
+    proc = cli("run", "hover", "--plant", "linear", "--out", "/proc/quadsim-out")
     assert proc.returncode == 4 and "\n" not in proc.stderr.strip(), proc.stderr
     assert proc.stderr.startswith("quadsim: error: /proc/quadsim-out")
 
@@ -302,6 +305,7 @@ def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
     _assert_nothing_left(proc)
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 @pytest.mark.parametrize("signum, target, code", [
     (signal.SIGTERM, "group", 143), (signal.SIGTERM, "parent", 143), (signal.SIGHUP, "group", 129),
 ], ids=["sigterm-group", "sigterm-parent", "sighup-group"])
@@ -330,6 +334,7 @@ def test_a_stop_signal_ends_a_parallel_compare_keeping_its_flights(tmp_path, sig
     _assert_nothing_left(proc)
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_a_killed_compare_leaves_no_worker_flying(tmp_path):
     """SIGKILL of a compare's process (the OOM killer, a scheduler's hard limit) while two flights are in the air:
     its workers end at once (they watch their owner) and the fork server and resource tracker after them; no
@@ -347,6 +352,7 @@ def test_a_killed_compare_leaves_no_worker_flying(tmp_path):
     assert not any(p.name in ("compare.json", "compare.png", "compare.rrd") for p in out.iterdir())
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_a_sigterm_to_a_parallel_sweep_keeps_its_rows_and_says_how_to_resume(tmp_path):
     scenario_file(tmp_path, LONG.replace("3000.0", "300.0"), "base.toml")
     path = scenario_file(tmp_path, SWEEP.replace("samples = 2", "samples = 8")
@@ -382,7 +388,7 @@ def test_a_new_run_removes_a_killed_runs_temporary_files_and_only_those(tmp_path
         """)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     assert holder.stdout.readline().strip() == "locked"
     try:
-        proc = quadsim("run", "hover", "--plant", "linear", "--out", out)
+        proc = cli("run", "hover", "--plant", "linear", "--out", out)
     finally:
         holder.communicate("", timeout=30)
     assert proc.returncode == 0, proc.stderr

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from quadsim.batch.parallel import run_all
 
 
@@ -15,6 +17,7 @@ def interrupt_at_two(x):
     return x * x
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_results_come_back_in_item_order_on_any_worker_count():
     seen = []
     assert run_all([3, 1, 2], square, workers=1, on_result=lambda i, r: seen.append(i)) == [9, 1, 4]
@@ -26,6 +29,7 @@ def test_a_ctrl_c_between_items_keeps_the_results_so_far():
     assert run_all([0, 1, 2, 3], interrupt_at_two, workers=1) == [0, 1, None, None]
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_results_keep_the_items_order_whatever_order_they_are_handed_out_in():
     assert run_all([3, 1, 2, 5], square, workers=2, order=[3, 2, 1, 0]) == [9, 1, 4, 25]
 

@@ -79,6 +79,7 @@ def test_interrupted_compare_keeps_the_runs_flown(tmp_path):
     assert t[-1] == pytest.approx(doc["runs"][-1]["duration_s"] - 0.01, abs=0.02)
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_interrupted_parallel_compare_stops_its_workers_promptly(tmp_path):
     """Ctrl-C with two flights in the air on two workers: the first interrupted flight lands within two seconds
     (the workers stop at their next progress tick, 1 % of a flight: 0.2 s here; the rest is the Run coming back

@@ -10,7 +10,7 @@ import textwrap
 
 import numpy as np
 import pytest
-from helpers import quadsim, quadsim_background, wait_for
+from helpers import cli, quadsim, quadsim_background, wait_for
 
 from quadsim.batch.sweep.output import summarize
 from quadsim.batch.sweep.plan import sample_points
@@ -100,12 +100,14 @@ def test_summary_agrees_with_the_rows(serial):
         assert s["rmse_worst_m"] == pytest.approx(rmse.max(), rel=1e-12)
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_two_workers_give_the_same_rows(serial, tmp_path):
     parallel = run_sweep(load_sweep(make(tmp_path)), tmp_path / "out", workers=2)
     assert key(parallel.rows) == key(serial.rows)
     assert numbers(parallel.rows) == pytest.approx(numbers(serial.rows), rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_a_dask_cluster_gives_the_same_rows(serial, tmp_path):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
@@ -114,6 +116,7 @@ def test_a_dask_cluster_gives_the_same_rows(serial, tmp_path):
     assert numbers(remote.rows) == pytest.approx(numbers(serial.rows), rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_a_sample_that_fails_is_recorded_and_the_sweep_completes(tmp_path):
     sweep = SWEEP.replace('distribution = "uniform"\nlow = 0.8\nhigh = 1.2',
                           'distribution = "normal"\nmean = 0.3\nstd = 0.5')  # some draws are negative masses
@@ -127,10 +130,11 @@ def test_a_sample_that_fails_is_recorded_and_the_sweep_completes(tmp_path):
     assert sum(s["error"] for s in summarize(result.rows, ["model3", "mpc"])) == len(errors)
 
 
+@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["ctrl-c", "sigterm"])
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path, signum, code):
     """Ctrl-C, or SIGTERM (what schedulers send, exit 143), ends a sweep keeping its rows; --resume flies the rest."""
-    sweep = make(tmp_path, SWEEP, SCENARIO.replace("4.0", "40.0"))
+    sweep = make(tmp_path, SWEEP, SCENARIO.replace("4.0", "12.0"))  # long enough to stop with rows still to fly
     out = tmp_path / "out"
     proc = quadsim_background("sweep", sweep, "--workers", "1", "--out", out)
     rows_file = out / "rows.csv"
@@ -141,7 +145,7 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path, signu
     assert "interrupted after" in stderr and "--resume" in stderr
     kept = len(rows_file.read_text().splitlines()) - 1
     assert 3 <= kept < 12
-    proc = quadsim("sweep", sweep, "--workers", "2", "--out", out)
+    proc = cli("sweep", sweep, "--workers", "2", "--out", out)
     assert proc.returncode == 2 and "--resume" in proc.stderr  # nothing is overwritten by accident
     proc = quadsim("sweep", sweep, "--workers", "2", "--out", out, "--resume")
     assert proc.returncode == 0, proc.stderr

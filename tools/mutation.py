@@ -103,6 +103,7 @@ def prepare(work: Path, group: Group) -> Path:
         'source_paths = ["quadsim"]',
         f"only_mutate = {json.dumps(modules)}",
         f"pytest_add_cli_args_test_selection = {json.dumps([*group.tests, '-m', 'not slow'])}",
+        'pytest_add_cli_args = ["-n", "0"]',  # mutmut runs its tests in its own process: no xdist workers
         'also_copy = ["models", "scenarios", "examples", "docs", "README.md", "benchmarks"]', "",
     ])
     with open(target / "pyproject.toml", "a") as f:
