@@ -12,17 +12,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from quadsim.errors import OutputError, UserError, describe_os_error
 from quadsim.interrupts import StopSignals, exit_code
+
+if TYPE_CHECKING:  # numpy and the rest are imported by the commands that use them, after the stop signals are
+    import numpy as np  # handled (main): a Ctrl-C during start-up is then quadsim's to report, not a traceback
 
 EXIT = {"done": 0, "no display": 1, "bad input": 2, "flight failed": 3, "output not written": 4,
         "interrupted": exit_code(signal.SIGINT), "terminated": exit_code(signal.SIGTERM),
@@ -35,7 +37,7 @@ def _positive_float(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0.0 or not np.isfinite(value):
+    if not value > 0.0 or not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
     return value
 
@@ -74,6 +76,8 @@ def _matrix_text(name: str, M: np.ndarray, rows: Sequence[str], cols: Sequence[s
 
 
 def cmd_linearize(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from quadsim.sim.world import build_world, resolve_model
     from quadsim.vehicle import state as S
     from quadsim.vehicle.fdlinear import mujoco_hover_model
@@ -657,6 +661,13 @@ def _end_now(code: int) -> None:
     os._exit(code)
 
 
+def _say_stopped(code: int) -> int:
+    """Say that the command was stopped (by Ctrl-C, or by the signal its exit ``code`` names); return ``code``."""
+    print("quadsim: interrupted" if code == EXIT["interrupted"] else
+          f"quadsim: stopped by {signal.Signals(code - 128).name}", file=sys.stderr)
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -677,10 +688,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 _end_now(EXIT["output not written"])
             return EXIT["output not written"]
         except KeyboardInterrupt:  # before or after a flight (a flight itself ends as "interrupted" and is written)
-            code = stopped(EXIT["interrupted"])
-            print("quadsim: interrupted" if code == EXIT["interrupted"] else
-                  f"quadsim: stopped by {signal.Signals(code - 128).name}", file=sys.stderr)
-            return code
+            return _say_stopped(stopped(EXIT["interrupted"]))
         except BrokenPipeError:  # output piped into a command that stopped reading (e.g. head)
             sys.stdout = open(os.devnull, "w")
             return 0
@@ -688,3 +696,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             where = f"{exc.filename}: " if exc.filename else ""
             print(f"quadsim: error: {where}{describe_os_error(exc)}", file=sys.stderr)
             return EXIT["output not written"]
+        except Exception:
+            if stops.received:  # the stop, turned into another error by a library it landed in (an import's
+                return _say_stopped(stopped(EXIT["interrupted"]))  # ImportError, in MuJoCo's initialisation)
+            raise

@@ -13,6 +13,11 @@ did, and hung the pool's shutdown for good); a signal noted cancels what has not
 flag that every flight in the air checks at each progress tick (about 1% of its samples), so those flights end as
 "interrupted" and come back as results; ``run_all`` then returns what it has, the pool shut down.
 
+On a Dask cluster the same holds through a distributed ``Event`` of the run's own: a stop sets it, and every
+flight in the air on the cluster's workers reads it at its progress ticks (at most every ``CLUSTER_POLL_S``, each
+read a question to the scheduler) and ends as "interrupted", freeing its worker (the cluster's processes are not
+ours to signal, and cancelling a Dask future does not stop a task that has started).
+
 A pool worker never outlives the process that owns the pool, however that one ends (SIGKILL, the OOM killer): it
 watches its owner (``os.pidfd_open`` on Linux, else by polling) and exits the moment the owner has gone. The fork
 server ends by itself when its owner's pipe closes, and the resource tracker when the last of them has.
@@ -25,6 +30,8 @@ import os
 import select
 import signal
 import threading
+import time
+import uuid
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -50,6 +57,12 @@ class FlightSpec:
 
 _stop = None
 """In a pool worker: the pool's shared stop flag (a multiprocessing Event), set by ``_init_worker``."""
+
+_task_stop = threading.local()
+"""On a Dask worker's thread: ``flag``, the stop flag of the task it runs (``_on_cluster``), or None."""
+
+CLUSTER_POLL_S = 0.2
+"""How often, at most, a flight on a Dask worker asks the scheduler whether its run has been stopped (s)."""
 
 _cache = None
 """In a worker process (a pool's or a Dask cluster's): the vehicle files and designs its flights share
@@ -127,9 +140,39 @@ def one_blas_thread() -> None:
 
 
 def stop_if_requested(done: int = 0, total: int = 0) -> None:
-    """A ``fly`` progress callback: raises KeyboardInterrupt in a pool worker whose pool is stopping."""
-    if _stop is not None and _stop.is_set():
+    """A ``fly`` progress callback: raises KeyboardInterrupt in a pool worker whose pool is stopping, or in a task
+    on a Dask worker whose run has been stopped."""
+    flag = _stop if _stop is not None else getattr(_task_stop, "flag", None)
+    if flag is not None and flag.is_set():
         raise KeyboardInterrupt
+
+
+class _ClusterStop:
+    """A run's stop flag on a Dask cluster: its distributed ``Event`` (by name), asked at most every
+    ``CLUSTER_POLL_S``; once set, set for good."""
+
+    def __init__(self, name: str):
+        from distributed import Event
+
+        self._event = Event(name)
+        self._set = False
+        self._next = 0.0
+
+    def is_set(self) -> bool:
+        now = time.monotonic()
+        if not self._set and now >= self._next:
+            self._next = now + CLUSTER_POLL_S
+            self._set = bool(self._event.is_set())
+        return self._set
+
+
+def _on_cluster(work: Callable[[Any], Any], item: Any, stop_name: str) -> Any:
+    """``work(item)`` on a Dask worker, with the run's stop flag (``stop_if_requested`` reads it) for its thread."""
+    _task_stop.flag = _ClusterStop(stop_name)
+    try:
+        return work(item)
+    finally:
+        _task_stop.flag = None
 
 
 def fly_spec(spec: FlightSpec):
@@ -275,20 +318,23 @@ def _interrupted(result: Any) -> bool:
 def _run_dask(items, work, address: str, on_result, order: list[int]) -> list[Any]:
     """The same on a Dask distributed cluster (``tcp://scheduler:8786``); needs the ``cluster`` extra."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client, Event, as_completed
     except ImportError:
         from quadsim.errors import UserError
 
         raise UserError("--cluster needs Dask distributed: pip install 'quadsim[cluster]'") from None
     results: list[Any] = [None] * len(items)
     with Client(address) as client:
-        futures = {client.submit(work, items[i], pure=False): i for i in order}
+        stop_name = f"quadsim-stop-{uuid.uuid4().hex}"  # this run's own, whatever else the cluster runs
+        stop = Event(stop_name, client=client)
+        futures = {client.submit(_on_cluster, work, items[i], stop_name, pure=False): i for i in order}
         try:
             for future in as_completed(futures):
                 i = futures[future]
                 results[i] = future.result()
                 if on_result is not None:
                     on_result(i, results[i])
-        except KeyboardInterrupt:  # the cluster's workers are not ours to signal: drop what has not landed
-            client.cancel(list(futures))
+        except KeyboardInterrupt:  # the cluster's workers are not ours to signal: what is flying stops by the flag
+            stop.set()
+            client.cancel(list(futures))  # and what has not started never does
     return results

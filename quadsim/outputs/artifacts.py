@@ -1,6 +1,9 @@
 """Writing output files safely: every artifact is written to a temporary name in its folder and renamed.
 
-A reader never sees a half-written file, and a failed or interrupted write leaves the previous file intact.
+A reader never sees a half-written file, and a failed or interrupted write leaves the previous file intact. A
+temporary file is made, locked and given its removal in one section that no stop signal cuts
+(``quadsim.interrupts.held``), so that a stop at any moment (SIGTERM during start-up included) leaves either the
+final file or nothing: never a temporary one.
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from quadsim.interrupts import held
 
 
 def temporary_beside(path: Path) -> Path:
@@ -67,16 +72,21 @@ def _umask() -> int:
 def atomic_write(path: Path, write: Callable[[Path], object]) -> Path:
     """Call ``write(tmp)`` to produce the file at a temporary path beside ``path``, then rename it into place."""
     path = Path(path)
-    tmp = temporary_beside(path)
-    fd = lock(tmp)
+    tmp: Path | None = None
+    fd: int | None = None
     try:
+        with held():  # the temporary file and its lock are both made (and so removed below), or neither
+            tmp = temporary_beside(path)
+            fd = lock(tmp)
         write(tmp)
         os.replace(tmp, path)
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         raise
     finally:
-        os.close(fd)
+        if fd is not None:
+            os.close(fd)
     return path
 
 

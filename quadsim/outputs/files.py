@@ -9,16 +9,23 @@ A file that cannot be written (a full disk) does not stop the others: each artif
 ``finish`` raises ``OutputError`` naming what failed, with what was written. A recording whose writer fails
 mid-flight is dropped (its temporary file removed) while the flight goes on. Temporary files left behind by a
 killed predecessor (``.NAME.*.tmp``) are removed when a new run writes into the same folder.
+
+A stop signal never leaves a temporary file: the recording's is made with its removal attached
+(``weakref.finalize``: removed when the recording is dropped, whichever exception dropped it, and at exit), and
+the files of a flight that has ended are written whole, the stop signals held off until they are
+(``quadsim.interrupts.held``): a stop at any moment leaves the complete files of what was flown, or none.
 """
 
 from __future__ import annotations
 
 import os
+import weakref
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from quadsim.errors import OutputError
+from quadsim.interrupts import held
 from quadsim.outputs.artifacts import lock, remove_leftovers, temporary_beside, write_json
 from quadsim.outputs.scene import Scene
 from quadsim.sim.flight import Flight
@@ -38,12 +45,19 @@ class _StreamedRecording:
     def __init__(self, path: Path, name: str, blueprint, details: bool = True):
         from quadsim.outputs.record import Recording  # rerun is imported only when recording
 
-        self.path, self._tmp = path, temporary_beside(path)
-        # held while the recording is written (remove_leftovers leaves it alone)
-        self._lock: int | None = lock(self._tmp)
+        self.path = path
         self.failure: BaseException | None = None
         self.unreleased = False
-        self.rec = Recording(self._tmp, name, blueprint, details)
+        with held():  # the temporary file, its lock (remove_leftovers leaves a locked one alone) and its removal
+            self._tmp = temporary_beside(path)
+            # removal whenever this recording is dropped uncommitted (an exception in the middle of start-up
+            # included) and at exit; called by commit and abandon, then a no-op
+            self._discard = weakref.finalize(self, _discard, self._tmp, lock(self._tmp))
+        try:
+            self.rec = Recording(self._tmp, name, blueprint, details)
+        except BaseException:
+            self._discard()
+            raise
 
     def guarded(self, call, *args) -> None:
         from quadsim.outputs.record import WriterStuck
@@ -60,35 +74,36 @@ class _StreamedRecording:
 
     def commit(self) -> Path | None:
         """Close the recording and rename it into place; None (the temporary file removed) if it failed."""
-        self._close()
         try:
+            self._close()
             if self.failure is None:
                 try:
                     os.replace(self._tmp, self.path)
                     return self.path
                 except OSError as exc:
                     self.failure = exc
-            self._tmp.unlink(missing_ok=True)
             return None
         finally:
-            self._release()
+            self._discard()  # the lock released; the temporary file removed unless renamed into place
 
     def abandon(self) -> None:
         try:
             self._close()
         finally:
-            self._tmp.unlink(missing_ok=True)
-            self._release()
+            self._discard()
 
     def _close(self) -> None:
         """Close the recording and its file, unless its writer has failed (it could not be released)."""
         if self.failure is None:
             self.guarded(self.rec.close)
 
-    def _release(self) -> None:
-        if self._lock is not None:
-            os.close(self._lock)
-            self._lock = None
+
+def _discard(tmp: Path, fd: int) -> None:
+    """Remove a recording's temporary file (if it is still there: not renamed into place) and release its lock."""
+    try:
+        tmp.unlink(missing_ok=True)
+    finally:
+        os.close(fd)
 
 
 def _os_error_of(path: Path, error: BaseException) -> BaseException:
@@ -152,7 +167,11 @@ class RunOutputs:
 
             self._recording = _StreamedRecording(self.out_dir / "recording.rrd", title,
                                                  single_run_blueprint(referenced))
-            self._recording.guarded(self._recording.rec.log_scene, vehicle, floor_height, t, x_ref, referenced)
+            try:
+                self._recording.guarded(self._recording.rec.log_scene, vehicle, floor_height, t, x_ref, referenced)
+            except BaseException:  # a stop signal while the scene is logged
+                self.abandon()
+                raise
 
     @classmethod
     def for_flight(cls, out_dir: Path, flight: Flight, record: bool = True) -> RunOutputs:
@@ -183,10 +202,18 @@ class RunOutputs:
         Raises:
             OutputError: a file could not be written (the others were; the error holds the metrics and paths).
         """
-        from quadsim.outputs.plots import save_png, tracking_figure
 
         written: list[Path] = []
         failed: list = []
+        with held():  # written whole: a stop signal now takes effect once they are
+            document = self._write(run, written, failed)
+        if failed:
+            raise _failed(failed, written, document, self._recording)
+        return document, written
+
+    def _write(self, run: Run, written: list[Path], failed: list) -> dict[str, Any]:
+        from quadsim.outputs.plots import save_png, tracking_figure
+
         try:
             document = run.metrics
             recording = _drop_if_failed(self._recording, failed)  # its space, for the small files
@@ -200,9 +227,7 @@ class RunOutputs:
         except BaseException:
             self.abandon()
             raise
-        if failed:
-            raise _failed(failed, written, document, self._recording)
-        return document, written
+        return document
 
     def abandon(self) -> None:
         """Drop a recording whose flight never produced a Run (an error in our own code)."""
@@ -232,8 +257,12 @@ class CompareOutputs:
 
             self._recording = _StreamedRecording(self.out_dir / "compare.rrd", f"compare {title}",
                                                  compare_blueprint(scene.referenced), details=False)
-            self._recording.guarded(self._recording.rec.log_scene, scene.params, scene.floor_height, scene.t,
-                                    scene.x_ref, scene.referenced)
+            try:
+                self._recording.guarded(self._recording.rec.log_scene, scene.params, scene.floor_height, scene.t,
+                                        scene.x_ref, scene.referenced)
+            except BaseException:  # a stop signal while the scene is logged
+                self.abandon()
+                raise
 
     @property
     def sink(self):
@@ -262,10 +291,17 @@ class CompareOutputs:
         Raises:
             OutputError: a file could not be written (the others were).
         """
-        from quadsim.outputs.plots import compare_figure, save_png
-
         written: list[Path] = []
         failed: list = []
+        with held():  # written whole: a stop signal now takes effect once they are
+            self._write(runs, document, written, failed)
+        if failed:
+            raise _failed(failed, written, document, self._recording)
+        return written
+
+    def _write(self, runs: Sequence[Run], document: dict[str, Any], written: list[Path], failed: list) -> None:
+        from quadsim.outputs.plots import compare_figure, save_png
+
         try:
             recording = _drop_if_failed(self._recording, failed)
             _attempt(self.out_dir / "compare.json", lambda: write_json(self.out_dir / "compare.json", document),
@@ -281,9 +317,6 @@ class CompareOutputs:
         except BaseException:
             self.abandon()
             raise
-        if failed:
-            raise _failed(failed, written, document, self._recording)
-        return written
 
     def abandon(self) -> None:
         """Drop the recording of a comparison that did not finish writing."""

@@ -13,6 +13,7 @@ from quadsim.batch.sweep.output import RowLog, row_columns, summarize, typed_row
 from quadsim.batch.sweep.plan import MAX_FLIGHTS, SampleTask, check_size, sample_count, swept_parameters, tasks
 from quadsim.batch.sweep.spec import Sweep
 from quadsim.errors import UserError
+from quadsim.interrupts import held
 from quadsim.sim.build_cache import BuildCache
 
 
@@ -106,13 +107,14 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
     rows.sort(key=lambda r: (int(r["sample"]), sweep.spec.controllers.index(r["controller"])))
     typed = [typed_row(r, sweep.spec) for r in rows]
     summary = summarize(typed, sweep.spec.controllers)
-    files = [log.path, write_json(out_dir / "summary.json", {"sweep": sweep.title, "complete": complete,
-                                                             "summary": summary})]
-    files += write_tables(out_dir, typed, summary, row_columns(sweep.spec))
-    from quadsim.outputs.plots import save_png
-    from quadsim.outputs.sweep_plots import sweep_figures
+    with held():  # the summary, tables and plots written whole: a stop signal now takes effect once they are
+        files = [log.path, write_json(out_dir / "summary.json", {"sweep": sweep.title, "complete": complete,
+                                                                 "summary": summary})]
+        files += write_tables(out_dir, typed, summary, row_columns(sweep.spec))
+        from quadsim.outputs.plots import save_png
+        from quadsim.outputs.sweep_plots import sweep_figures
 
-    title = f"sweep {sweep.title} on {sweep.scenario.title}"
-    for name, fig in sweep_figures(typed, sweep.spec.controllers, swept_parameters(sweep.spec), title).items():
-        files.append(save_png(fig, out_dir / f"{name}.png"))
+        title = f"sweep {sweep.title} on {sweep.scenario.title}"
+        for name, fig in sweep_figures(typed, sweep.spec.controllers, swept_parameters(sweep.spec), title).items():
+            files.append(save_png(fig, out_dir / f"{name}.png"))
     return SweepResult(rows=typed, summary=summary, complete=complete, files=files)
