@@ -160,11 +160,12 @@ CLUSTER_SWEEP = """
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("pools")  # starts a cluster of its own (pyproject.toml's addopts)
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
-def test_a_sweep_stopped_on_a_dask_cluster_stops_its_flight_in_the_air(tmp_path, signum):
-    """A one-thread Dask worker flying a 20000 s hover (minutes of flight) for a sweep that is then stopped: the
-    worker is free again within a minute (a task submitted after the stop runs), because the flight read the run's
-    stop flag and ended. Cancelling its future alone, as before, left the worker flying it to the end."""
+def test_a_sweep_stopped_on_a_dask_cluster_stops_its_flight_in_the_air(tmp_path):
+    """A one-thread Dask worker flying a 20000 s hover (minutes of flight) for a sweep that is then stopped by
+    SIGTERM (SIGINT takes the same path: both are a KeyboardInterrupt in the sweep's process): the worker is free
+    again within a minute (a task submitted after the stop runs), because the flight read the run's stop flag and
+    ended. Cancelling its future alone, as before, left the worker flying it to the end."""
+    signum = signal.SIGTERM
     distributed = pytest.importorskip("distributed")
     scenario_file(tmp_path, LONG.replace("3000.0", "20000.0"), "long.toml")
     sweep = scenario_file(tmp_path, CLUSTER_SWEEP, "sweep.toml")
