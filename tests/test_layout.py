@@ -82,3 +82,22 @@ def test_no_top_level_controllers_import_anywhere():
                                                    for n in names):
                     offenders.append(str(path.relative_to(ROOT)))
     assert offenders == [], offenders
+
+
+def test_every_module_is_named_in_docs_architecture():
+    """Each module of the package is named in docs/architecture.md's table, in the row of its folder (a module
+    of the package's top by its path): a reader finds every file there."""
+    rows = [line for line in (ROOT / "docs" / "architecture.md").read_text().splitlines() if line.startswith("| ")]
+    missing = set()
+    for _, path in modules():
+        rel = path.resolve().relative_to(ROOT)  # quadsim/controllers is a link to controllers/
+        if rel.name == "__init__.py" and rel != Path("quadsim/__init__.py"):
+            continue
+        if len(rel.parts) == 2 and rel.parts[0] == "quadsim":
+            named = any(f"`{rel}`" in row for row in rows)
+        else:
+            folder = "controllers/" if rel.parts[0] == "controllers" else f"quadsim/{rel.parts[1]}/"
+            named = any(f"`{folder}`" in row and f"`{rel.name}`" in row for row in rows)
+        if not named:
+            missing.add(str(rel))
+    assert not missing, f"docs/architecture.md does not name {sorted(missing)}"
