@@ -23,8 +23,8 @@ from quadsim.export.folder import MANIFEST, export
 from quadsim.export.law import exported_law
 from quadsim.vehicle import state as S
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
-                                reason="no C compiler")
+pytestmark = [pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"),
+              pytest.mark.xdist_group("export")]  # one worker: the exports, DAQP's build and the sdist made once
 
 DESIGNS = ["model1", "model2", "model3", "model4", "model5", "model6", "mpc"]
 SCENARIOS = ["figure8_fast", "noisy"]

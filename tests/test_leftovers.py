@@ -40,7 +40,8 @@ def test_a_session_that_leaves_a_process_running_fails_naming_it(tmp_path, distr
 
         def test_passes_but_leaves_a_process():
             proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)  # left-behind"],
-                                    start_new_session=True)
+                                    start_new_session=True, stdin=subprocess.DEVNULL,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             open("pid", "w").write(str(proc.pid))
         """))
     env = {k: v for k, v in os.environ.items() if k != "PYTEST_ADDOPTS"}

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.xdist_group("pools")  # pools and a cluster of its own; the example installed once
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "pd_controller"
 
@@ -62,7 +64,6 @@ def test_the_plugins_options_are_validated_like_the_built_ins(plugin, tmp_path):
     assert proc.returncode == 0, proc.stderr
 
 
-@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_the_plugin_flies_on_pool_workers_and_by_import_path(plugin, tmp_path):
     proc = cli(plugin, tmp_path, "compare", "hover", "--controllers", "pd,model3", "--plants", "linear,mujoco",
                "--workers", "2", "--no-recording", "--out", "cmp")
@@ -93,7 +94,6 @@ def sweep_rows(folder: Path) -> list[tuple[str, str]]:
         return sorted((r["controller"], r["status"]) for r in csv.DictReader(f))
 
 
-@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_the_plugin_flies_in_a_sweep_on_a_pool_and_on_a_dask_cluster(plugin, tmp_path, monkeypatch):
     (tmp_path / "s.toml").write_text(textwrap.dedent(SWEEP))
     proc = cli(plugin, tmp_path, "sweep", "s.toml", "--workers", "2", "--out", "pool")

@@ -14,6 +14,8 @@ from helpers import quadsim, quadsim_background, scenario_file
 from matplotlib.image import imread
 from rrd import blueprints, read_recording, series
 
+pytestmark = pytest.mark.xdist_group("record")  # one worker: the module's step run flown once
+
 
 @pytest.fixture(scope="module")
 def step_run(tmp_path_factory):

@@ -42,6 +42,8 @@ distribution = "grid"
 values = [[0.0, 0.0, 0.0], [0.5, -0.5, 0.0]]
 """
 
+pytestmark = pytest.mark.xdist_group("pools")  # pools and a cluster of its own; the serial sweep flown once
+
 NUMERIC = ["plant.mass_scale", "wind.force.x", "wind.force.y", "rmse_position", "final_position_error", "energy_J"]
 
 
@@ -100,14 +102,12 @@ def test_summary_agrees_with_the_rows(serial):
         assert s["rmse_worst_m"] == pytest.approx(rmse.max(), rel=1e-12)
 
 
-@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_two_workers_give_the_same_rows(serial, tmp_path):
     parallel = run_sweep(load_sweep(make(tmp_path)), tmp_path / "out", workers=2)
     assert key(parallel.rows) == key(serial.rows)
     assert numbers(parallel.rows) == pytest.approx(numbers(serial.rows), rel=1e-9, abs=1e-12)
 
 
-@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_a_dask_cluster_gives_the_same_rows(serial, tmp_path):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
@@ -116,7 +116,6 @@ def test_a_dask_cluster_gives_the_same_rows(serial, tmp_path):
     assert numbers(remote.rows) == pytest.approx(numbers(serial.rows), rel=1e-9, abs=1e-12)
 
 
-@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_a_sample_that_fails_is_recorded_and_the_sweep_completes(tmp_path):
     sweep = SWEEP.replace('distribution = "uniform"\nlow = 0.8\nhigh = 1.2',
                           'distribution = "normal"\nmean = 0.3\nstd = 0.5')  # some draws are negative masses
@@ -130,11 +129,11 @@ def test_a_sample_that_fails_is_recorded_and_the_sweep_completes(tmp_path):
     assert sum(s["error"] for s in summarize(result.rows, ["model3", "mpc"])) == len(errors)
 
 
-@pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["ctrl-c", "sigterm"])
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path, signum, code):
-    """Ctrl-C, or SIGTERM (what schedulers send, exit 143), ends a sweep keeping its rows; --resume flies the rest."""
-    sweep = make(tmp_path, SWEEP, SCENARIO.replace("4.0", "12.0"))  # long enough to stop with rows still to fly
+    """Ctrl-C, or SIGTERM (what schedulers send, exit 143), ends a sweep keeping its rows; --resume flies the rest,
+    to the rows of the same sweep flown without a stop (the ``serial`` one)."""
+    sweep = make(tmp_path)
     out = tmp_path / "out"
     proc = quadsim_background("sweep", sweep, "--workers", "1", "--out", out)
     rows_file = out / "rows.csv"
@@ -154,9 +153,8 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path, signu
         rows = list(csv.DictReader(f))
     assert sorted((int(r["sample"]), r["controller"]) for r in rows) == [(i, c) for i in range(6)
                                                                         for c in ("model3", "mpc")]
-    fresh = run_sweep(load_sweep(sweep), tmp_path / "fresh", workers=2)
     resumed = {(int(r["sample"]), r["controller"]): float(r["rmse_position"]) for r in rows}
-    for r in fresh.rows:
+    for r in serial.rows:
         assert resumed[(r["sample"], r["controller"])] == pytest.approx(r["rmse_position"], rel=1e-9)
 
 
