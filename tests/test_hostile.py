@@ -289,16 +289,16 @@ def _stop(proc: subprocess.Popen, signum: int, target: str) -> None:
 
 
 def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
-    path = scenario_file(tmp_path, LONG)
+    path = scenario_file(tmp_path, LONG.replace("3000.0", "1000.0"))  # its first tenth flown in a few seconds
     out = tmp_path / "out"
     proc = _background("run", path, "--controller", "mpc", "--out", out)
     line = proc.stderr.readline()  # without a terminal, a long run says each tenth flown
-    assert line.startswith("quadsim: mpc on mujoco: 300 of 3000 s flown"), line
+    assert line.startswith("quadsim: mpc on mujoco: 100 of 1000 s flown"), line
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 143, stderr
     m = json.loads((out / "metrics.json").read_text())
-    assert m["status"] == "interrupted" and 0 < m["duration_s"] < 3000
+    assert m["status"] == "interrupted" and 0 < m["duration_s"] < 1000
     t, _ = series(read_recording(out / "recording.rrd"), "/state/position")
     assert len(t) == round(m["duration_s"] / 0.01)
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "recording.rrd", "tracking.png"]

@@ -114,19 +114,19 @@ def test_an_interrupted_run_stops_within_a_second_writes_and_loads(tmp_path):
     """Ctrl-C during a long run: the flight stops within a second of flight time (measured from the progress line
     read just before the signal, at the run's own real-time factor), exit 130, and what was flown is written."""
     path = scenario_file(tmp_path, """
-        duration = 3600.0
+        duration = 1200.0
         [reference]
         waypoints = [ { t = 0.0, x = 0.0, z = 0.0 }, { t = 10.0, z = 1.0 } ]
         """)
     proc = quadsim_background("run", path, "--out", tmp_path / "out")
     line = proc.stderr.readline()  # without a terminal, a long run says each tenth flown
-    assert line.startswith("quadsim: model3 on mujoco: 360 of 3600 s flown"), line
+    assert line.startswith("quadsim: model3 on mujoco: 120 of 1200 s flown"), line
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
-    assert m["status"] == "interrupted" and 360 <= m["duration_s"] < 3600
-    assert (m["duration_s"] - 360) / m["realtime_factor"] < 1.0  # s of wall time from the line to the stop
+    assert m["status"] == "interrupted" and 120 <= m["duration_s"] < 1200
+    assert (m["duration_s"] - 120) / m["realtime_factor"] < 1.0  # s of wall time from the line to the stop
     t, _ = series(read_recording(tmp_path / "out" / "recording.rrd"), "/state/position")
     assert t[-1] == pytest.approx(m["duration_s"] - 0.01, abs=0.02)
     assert not [p for p in os.listdir(tmp_path / "out") if p.endswith(".tmp")]

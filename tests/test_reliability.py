@@ -51,7 +51,7 @@ def test_mujoco_instability_is_a_divergence(vehicle_path):
 
 def test_interrupted_compare_keeps_the_runs_flown(tmp_path):
     path = scenario_file(tmp_path, """
-        duration = 1500.0
+        duration = 600.0
         [reference]
         waypoints = [ { t = 0.0, x = 0.0, z = 1.0 } ]
         """)

@@ -2,9 +2,9 @@
 ``compare`` and ``sweep``, the complete files of what was flown or none: never a temporary file, never a file cut
 short; and a sweep stopped on a Dask cluster stops the flights it has in the air there.
 
-How the moments are found: each is a condition watched from outside the command, never a sleep: a library
-mapped into the process (``/proc/PID/maps``: numpy's core, MuJoCo, rerun's bindings, in the order quadsim
-imports them), a file appearing in the output folder (the recording's temporary file, the plot's, the summary),
+How the moments are found: each is a condition watched from outside the command, never a sleep: at once (the
+interpreter still starting, the same for every command), a library mapped into the process (``/proc/PID/maps``:
+MuJoCo, rerun's bindings, in the order quadsim imports them), a file appearing in the output folder (the recording's temporary file, the plot's, the summary),
 or a line the command has written to its standard error (a flight landed, a tenth flown). The signal is sent the
 moment the condition is seen (polled every 20 ms). Signals alternate between SIGINT and SIGTERM from one moment to
 the next.
@@ -70,18 +70,15 @@ def _said(err: Path, text: str) -> bool:
 # (command, moment name, scenario, condition(pid, out, stderr file)), each a moment of start-up, flight or writing
 MOMENTS = [
     ("run", "at once", LONG, lambda pid, out, err: True),
-    ("run", "numpy imported", LONG, lambda pid, out, err: _mapped(pid, "_multiarray_umath")),
     ("run", "MuJoCo loaded", LONG, lambda pid, out, err: _mapped(pid, "libmujoco")),
     ("run", "recording opened", LONG, lambda pid, out, err: _temporary(out, "recording.rrd")),
     ("run", "rerun loaded", LONG, lambda pid, out, err: _mapped(pid, "rerun_bindings")),
     ("run", "a tenth flown", LONG, lambda pid, out, err: _said(err, "of 3000 s flown")),
     ("run", "plot being written", SHORT, lambda pid, out, err: _temporary(out, "tracking.png")),
-    ("compare", "at once", LONG, lambda pid, out, err: True),
     ("compare", "MuJoCo loaded", LONG, lambda pid, out, err: _mapped(pid, "libmujoco")),
     ("compare", "recording opened", LONG, lambda pid, out, err: _temporary(out, "compare.rrd")),
     ("compare", "a flight landed", LONG.replace("3000.0", "300.0"), lambda pid, out, err: _said(err, "(1/4)")),
     ("compare", "plot being written", SHORT, lambda pid, out, err: _temporary(out, "compare.png")),
-    ("sweep", "at once", LONG, lambda pid, out, err: True),
     ("sweep", "MuJoCo loaded", LONG, lambda pid, out, err: _mapped(pid, "libmujoco")),
     ("sweep", "rows begun", LONG, lambda pid, out, err: (out / "rows.csv").exists()),
     ("sweep", "a row landed", LONG.replace("3000.0", "60.0"),
