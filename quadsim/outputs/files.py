@@ -202,7 +202,6 @@ class RunOutputs:
         Raises:
             OutputError: a file could not be written (the others were; the error holds the metrics and paths).
         """
-
         written: list[Path] = []
         failed: list = []
         with held():  # written whole: a stop signal now takes effect once they are
