@@ -5,7 +5,8 @@
 
 Each revision is cloned fresh from this repository into a folder of its own (``--work``, default a temporary
 folder) and installed as ``.ci/run`` installs it (a new virtual environment, ``pip install -e ".[test]"``); then the
-README's test command, ``pytest``, is run in it, as CI runs it. AFTER defaults to HEAD.
+README's test command, ``pytest``, is run in it, as CI runs it, its output kept in ``--work`` (``round1-after.log``,
+``run1-copy2.log``, ...). AFTER defaults to HEAD.
 
 The first form alternates the revisions for ``--rounds`` rounds (this host's speed drifts by half within minutes:
 a single before/after pair can mislead) and prints each run's wall time, its outcome line, the best of each
@@ -29,7 +30,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def checkout(rev: str, into: Path) -> Path:
-    """A fresh clone of this repository at ``rev``, installed into its own ``.ci/venv`` as ``.ci/run`` does."""
+    """A fresh clone of this repository at ``rev``, installed into its own ``.ci/venv`` as ``.ci/run`` does (one
+    that a previous run of this script left in ``into``, at the same commit, is used as it is)."""
+    if (into / ".ci" / "venv").is_dir() and _commit(into) == _commit(ROOT, rev):
+        return into
     subprocess.run(["git", "clone", "-q", str(ROOT), str(into)], check=True)
     subprocess.run(["git", "-C", str(into), "checkout", "-q", rev], check=True)
     venv = into / ".ci" / "venv"
@@ -40,21 +44,29 @@ def checkout(rev: str, into: Path) -> Path:
     return into
 
 
-def start_suite(tree: Path) -> tuple[subprocess.Popen, float]:
-    """``pytest`` in ``tree`` with its own environment (as CI runs it), started now; (process, start time)."""
+def _commit(tree: Path, rev: str = "HEAD") -> str:
+    return subprocess.run(["git", "-C", str(tree), "rev-parse", rev], capture_output=True, text=True).stdout.strip()
+
+
+def start_suite(tree: Path, log: Path) -> tuple[subprocess.Popen, float, Path]:
+    """``pytest`` in ``tree`` with its own environment (as CI runs it), started now, its output into ``log``;
+    (process, start time, log)."""
     env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH")}
     env["PATH"] = f"{tree / '.ci' / 'venv' / 'bin'}{os.pathsep}{env.get('PATH', '')}"
-    proc = subprocess.Popen(["pytest", "-q", "-p", "no:cacheprovider"], cwd=tree, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    return proc, time.perf_counter()
+    with log.open("w") as out:
+        proc = subprocess.Popen(["pytest", "-q", "-p", "no:cacheprovider"], cwd=tree, env=env, stdout=out,
+                                stderr=subprocess.STDOUT, text=True)
+    return proc, time.perf_counter(), log
 
 
-def finish_suite(proc: subprocess.Popen, started: float) -> tuple[float, str, int]:
-    """(wall time in s, pytest's closing line, exit status) of a suite started by ``start_suite``."""
-    out, _ = proc.communicate()
+def finish_suite(proc: subprocess.Popen, started: float, log: Path) -> tuple[float, str, int]:
+    """(wall time in s, pytest's closing line and the tests that failed, exit status) of a suite started by
+    ``start_suite``."""
+    proc.wait()
     wall = time.perf_counter() - started
-    lines = [line for line in out.splitlines() if line.strip()]
-    return wall, (lines[-1] if lines else "(no output)"), proc.returncode
+    lines = [line for line in log.read_text().splitlines() if line.strip()]
+    failed = "".join(f"\n    {line}" for line in lines if line.startswith(("FAILED", "ERROR")))
+    return wall, (lines[-1] if lines else "(no output)") + failed, proc.returncode
 
 
 def left_running(tree: Path) -> list[str]:
@@ -76,7 +88,7 @@ def side_by_side(before: str, after: str, rounds: int, work: Path) -> None:
     best: dict[str, float] = {}
     for round_ in range(1, rounds + 1):
         for rev, tree in trees.items():
-            wall, outcome, code = finish_suite(*start_suite(tree))
+            wall, outcome, code = finish_suite(*start_suite(tree, work / f"round{round_}-{tree.name}.log"))
             best[rev] = min(best.get(rev, wall), wall)
             print(f"round {round_}  {rev:>12}  {wall:7.1f} s  exit {code}  {outcome}", flush=True)
     print(f"best: {before} {best[before]:.1f} s, {after} {best[after]:.1f} s; "
@@ -87,7 +99,7 @@ def beside(rev: str, runs: int, work: Path) -> None:
     trees = [checkout(rev, work / "one"), checkout(rev, work / "two")]
     green = 0
     for run in range(1, runs + 1):
-        started = [start_suite(tree) for tree in trees]
+        started = [start_suite(tree, work / f"run{run}-copy{copy}.log") for copy, tree in enumerate(trees, 1)]
         results = [finish_suite(*s) for s in started]
         left = [p for tree in trees for p in left_running(tree)]
         for copy, (wall, outcome, code) in enumerate(results, 1):
