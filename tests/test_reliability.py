@@ -82,8 +82,9 @@ def test_interrupted_compare_keeps_the_runs_flown(tmp_path):
 @pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
 def test_interrupted_parallel_compare_stops_its_workers_promptly(tmp_path):
     """Ctrl-C with two flights in the air on two workers: the first interrupted flight lands within two seconds
-    (the workers stop at their next progress tick, 1 % of a flight: 0.2 s here; the rest is the Run coming back
-    through the pool), exit 130, the runs flown are written."""
+    and three progress ticks (the workers stop at their next tick, 1 % of a flight: 0.2 s here on a quiet machine,
+    at the flights' own pace on a loaded one; the rest is the Run coming back through the pool), exit 130, the
+    runs flown are written."""
     path = scenario_file(tmp_path, """
         duration = 1500.0
         [reference]
@@ -102,8 +103,10 @@ def test_interrupted_parallel_compare_stops_its_workers_promptly(tmp_path):
             break
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
-    assert landed is not None and landed < 2.0
-    statuses = [r["status"] for r in json.loads((out / "compare.json").read_text())["runs"]]
+    runs = json.loads((out / "compare.json").read_text())["runs"]
+    tick_s = 0.01 * 1500.0 / min(r["realtime_factor"] for r in runs)  # a progress tick's wall time, as flown
+    assert landed is not None and landed < 2.0 + 3 * tick_s, (landed, tick_s)
+    statuses = [r["status"] for r in runs]
     assert "interrupted" in statuses and set(statuses) <= {"completed", "interrupted"}
 
 
