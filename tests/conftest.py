@@ -16,7 +16,7 @@ import pytest
 from quadsim.sim.world import build_world, resolve_model
 from quadsim.vehicle.params import VehicleParams
 
-SLOW_MODULES = {"test_hostile.py", "test_packaging.py", "test_parallel.py", "test_plugins.py",
+SLOW_MODULES = {"test_cli_run.py", "test_hostile.py", "test_packaging.py", "test_parallel.py", "test_plugins.py",
                 "test_reliability.py", "test_sweep.py", "test_cli_linearize.py", "test_record.py",
                 "test_export.py"}
 """Test modules whose every test runs quadsim as a command or flies many flights."""
