@@ -37,12 +37,17 @@ class RowLog:
         return [r for r in rows if r.get("row_end") == "1"]
 
     def start(self, keep: list[dict[str, str]]) -> None:
-        """Begin the file with its header and the rows kept (rewritten, so a torn line is gone)."""
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        with self.path.open("w", newline="", encoding="utf-8") as f:
-            writer = csv.DictWriter(f, fieldnames=self.columns)
-            writer.writeheader()
-            writer.writerows(keep)
+        """Begin the file with its header and the rows kept (rewritten, so a torn line is gone), renamed into place
+        whole: a stop meanwhile leaves the file as it was, never empty."""
+        from quadsim.outputs.artifacts import atomic_write
+
+        def write(tmp: Path) -> None:
+            with tmp.open("w", newline="", encoding="utf-8") as f:
+                writer = csv.DictWriter(f, fieldnames=self.columns)
+                writer.writeheader()
+                writer.writerows(keep)
+
+        atomic_write(self.path, write)
 
     def append(self, row: dict[str, Any]) -> None:
         with self.path.open("a", newline="", encoding="utf-8") as f:
