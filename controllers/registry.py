@@ -22,16 +22,11 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib
-import importlib.util
 import math
-import os
-import sys
 import typing
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,6 +36,7 @@ from quadsim.controllers import cascade, kalman, lqr, mpc, rhc
 from quadsim.controllers.base import Controller, DesignContext
 from quadsim.controllers.design import DesignOptions
 from quadsim.errors import DesignError, UserError
+from quadsim.import_path import import_target
 from quadsim.validation import describe_error, did_you_mean
 from quadsim.vehicle.state import ALL_CHANNELS
 
@@ -199,56 +195,12 @@ def _import_path(path: str) -> ControllerEntry:
     if not module_name or not attribute:
         raise UserError(f"controller {path!r}: an import path is module:factory, e.g. mypkg.ctrl:make_pd, or "
                         "path/to/file.py:factory")
-    target: Any = _import_file(path, module_name) if module_name.endswith(".py") else _import_module(path,
-                                                                                                     module_name)
+    target: Any = import_target(path, module_name, "controller")
     for part in attribute.split("."):
         if not hasattr(target, part):
             raise UserError(f"controller {path!r}: {module_name} has no attribute {attribute!r}")
         target = getattr(target, part)
     return entry_for(target, path, "import path")
-
-
-def _import_module(path: str, module_name: str):
-    """The module, imported as ``python -m`` would find it: on ``sys.path``, else from the current folder."""
-    try:
-        return importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        top, here = module_name.split(".")[0], os.getcwd()
-        local = Path(here, top + ".py").is_file() or Path(here, top).is_dir()
-        if exc.name != top or not local or here in sys.path:
-            hint = f"; a file flies as path/to/{top}.py:factory" if exc.name == top else ""
-            raise UserError(f"controller {path!r}: cannot import {module_name!r} ({type(exc).__name__}: {exc}; "
-                            f"looked on sys.path and in the current folder {here}){hint}") from exc
-        sys.path.insert(0, here)  # as ``python -m`` does: the current folder first
-        return _import_module(path, module_name)
-    except Exception as exc:
-        raise UserError(f"controller {path!r}: cannot import {module_name!r} ({type(exc).__name__}: {exc})") from exc
-
-
-def _import_file(path: str, file: str):
-    """The module of a Python file, named after it (``alt.py`` is ``alt``), loaded once per process."""
-    source = Path(file).expanduser().resolve()
-    if not source.is_file():
-        raise UserError(f"controller {path!r}: {file}: no such file")
-    name = source.stem
-    loaded = sys.modules.get(name)
-    known = getattr(loaded, "__file__", None)
-    if loaded is not None and known and Path(known).resolve() == source:
-        return loaded
-    if loaded is not None:
-        raise UserError(f"controller {path!r}: a module named {name!r} is already imported from elsewhere "
-                        f"({getattr(loaded, '__file__', 'built in')}); rename {source.name}")
-    spec = importlib.util.spec_from_file_location(name, source)
-    if spec is None or spec.loader is None:
-        raise UserError(f"controller {path!r}: {file}: not a Python module")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # so that its classes pickle by name, as a pool's workers need
-    try:
-        spec.loader.exec_module(module)
-    except Exception as exc:
-        del sys.modules[name]
-        raise UserError(f"controller {path!r}: importing {file} raised {type(exc).__name__}: {exc}") from exc
-    return module
 
 
 def option_names(entry: ControllerEntry) -> list[str]:

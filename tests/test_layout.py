@@ -16,7 +16,7 @@ LAYERS = [
     ["quadsim.controllers"],
     ["quadsim.scenario", "quadsim.validation"],
     ["quadsim.vehicle"],
-    ["quadsim.errors", "quadsim.resources", "quadsim.interrupts"],
+    ["quadsim.errors", "quadsim.resources", "quadsim.interrupts", "quadsim.import_path"],
 ]
 
 

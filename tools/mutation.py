@@ -64,6 +64,7 @@ GROUPS = [
     Group("export", ("quadsim/export/law.py", "quadsim/export/csource.py", "quadsim/export/toolchain.py",
                      "quadsim/export/flown.py", "quadsim/export/folder.py", "quadsim/export/daqp_source.py"),
           ("tests/test_export.py",)),
+    Group("import_path", ("quadsim/import_path.py",), ("tests/test_api.py", "tests/test_messages.py")),
     Group("build_cache", ("quadsim/sim/build_cache.py",), ("tests/test_build_cache.py",)),
     Group("assembly", ("quadsim/sim/plan.py", "quadsim/sim/preflight.py"),
           ("tests/test_plan.py", "tests/test_timing.py", "tests/test_api.py", "tests/test_messages.py",
