@@ -129,7 +129,7 @@ class DesignOptions(BrysonWeights):
     reference's"""
     compensate_latency: bool = False
     """fly the law on the state predicted over the sensors' latency and the controller's delay with the hover
-    model and the commands already sent (quadsim.controllers.latency); needs every channel, equally late"""
+    model and the commands already sent (quadsim.estimators.predicted); needs every channel, equally late"""
 
 
 def _check_weights(Q: np.ndarray, R: np.ndarray) -> None:

@@ -276,7 +276,7 @@ def build(entry: ControllerEntry, ctx: DesignContext, where: str = "controller")
         raise UserError(f"{where}: controller {entry.name}: its factory returned {controller!r}, which has no "
                         "update(j, t, y)")
     if entry.source == "built-in":  # the built-in designs' shared option (a plugin's options are its own)
-        from quadsim.controllers.latency import compensated
+        from quadsim.estimators.predicted import compensated
 
         try:
             return compensated(controller, ctx)

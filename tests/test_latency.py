@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quadsim.controllers.latency import Compensated
 from quadsim.errors import UserError
+from quadsim.estimators.predicted import Compensated
 from quadsim.scenario import load_scenario
 from quadsim.sim.flight import prepare_flight
 from quadsim.sim.loop import fly

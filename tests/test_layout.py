@@ -13,6 +13,7 @@ LAYERS = [
     ["quadsim.export"],
     ["quadsim.outputs"],
     ["quadsim.sim"],
+    ["quadsim.estimators"],
     ["quadsim.controllers"],
     ["quadsim.scenario", "quadsim.validation"],
     ["quadsim.vehicle"],

@@ -54,7 +54,7 @@ GROUPS = [
     Group("interrupts", ("quadsim/interrupts.py",), ("tests/test_interrupts.py",)),
     Group("endings", ("quadsim/sim/endings.py",), ("tests/test_endings.py", "tests/test_sim.py", "tests/test_api.py")),
     Group("sensing", ("quadsim/sim/sensing.py",), ("tests/test_timing.py",)),
-    Group("latency", ("controllers/latency.py",), ("tests/test_latency.py",)),
+    Group("latency", ("quadsim/estimators/predicted.py",), ("tests/test_latency.py",)),
     Group("rotors", ("quadsim/sim/faults.py", "quadsim/sim/supply.py", "quadsim/vehicle/battery.py",
                      "quadsim/vehicle/motors.py"),
           ("tests/test_faults.py", "tests/test_battery.py", "tests/test_aero.py")),

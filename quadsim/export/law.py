@@ -30,13 +30,13 @@ import numpy as np
 
 from quadsim.controllers.base import Controller
 from quadsim.controllers.kalman import KalmanFilter, KalmanLQR
-from quadsim.controllers.latency import Compensated
 from quadsim.controllers.lqr import StateFeedback
 from quadsim.controllers.mpc import ConstrainedMPC
 from quadsim.controllers.mpc_fold import FORCE_PAIR
 from quadsim.controllers.mpc_qp import INF, CondensedQP
 from quadsim.controllers.rhc import RecedingHorizon
 from quadsim.errors import UserError
+from quadsim.estimators.predicted import Compensated
 from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import WORLD_PAIRS
 
