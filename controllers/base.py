@@ -14,11 +14,11 @@ only the derived models of ``quadsim.vehicle``.
 
 When it is called: ``reset(x0, reference)`` once, before the first update, with the believed initial state and the
 whole reference sampled at the control period (``ReferenceSamples``; row j is update j, plus ``preview`` rows
-beyond the end). Then at every control update j (time t = j / rate_hz, s) ``update(j, t, y)`` with the measured
-12-state y: what the sensors have delivered by t (noise included; with ``[sensors] latency`` or a channel's own
-rate, an older reading, ``quadsim.sim.sensing``; the entries of channels the scenario's sensors do not provide are
-NaN). y is read-only: in a noiseless flight it is the recorded state itself, and writing into it is the controller
-raising.
+beyond the end). Then at every control update j (time t = j / rate_hz, s) ``update(j, t, y)`` with the 12-state
+y that the flight's estimator hands on (``quadsim.estimators``). By default that is the measurement: what the
+sensors have delivered by t (noise included; with ``[sensors] latency`` or a channel's own rate, an older reading,
+``quadsim.sim.sensing``; the entries of channels the scenario's sensors do not provide are NaN). y is read-only:
+in a noiseless flight it is the recorded state itself, and writing into it is the controller raising.
 
 What it returns: a body wrench ``[T, tau_x, tau_y, tau_z]`` (N, N m: thrust along body z, torques about the body
 axes), which the mixer turns into rotor thrusts, or with ``command = "thrusts"`` the four rotor thrusts (N),

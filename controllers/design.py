@@ -129,7 +129,8 @@ class DesignOptions(BrysonWeights):
     reference's"""
     compensate_latency: bool = False
     """fly the law on the state predicted over the sensors' latency and the controller's delay with the hover
-    model and the commands already sent (quadsim.estimators.predicted); needs every channel, equally late"""
+    model and the commands already sent: shorthand for [estimator] kind = "predicted" (quadsim.estimators.predicted)
+    when anything is late; needs every channel, equally late"""
 
 
 def _check_weights(Q: np.ndarray, R: np.ndarray) -> None:

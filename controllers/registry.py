@@ -205,19 +205,27 @@ def _import_path(path: str) -> ControllerEntry:
 
 def option_names(entry: ControllerEntry) -> list[str]:
     """The option keys a controller takes (none when it has no options type)."""
-    if entry.options is None:
-        return []
-    return list(_schema(entry.options).model_fields)
+    return option_schema_names(entry.options)
+
+
+def option_schema_names(options: type | None) -> list[str]:
+    """The keys of an options type (a pydantic model or a dataclass; None: no options)."""
+    return [] if options is None else list(_schema(options).model_fields)
 
 
 def parse_options(entry: ControllerEntry, options: Mapping[str, Any], where: str, prefix: str) -> Any:
     """Validate a controller's options; errors name ``where`` (the file, or --option) and ``prefix`` + the key."""
+    return validate_options(entry.name, entry.options, options, where, prefix)
+
+
+def validate_options(name: str, model: type | None, options: Mapping[str, Any], where: str, prefix: str) -> Any:
+    """Options for what ``name`` names (a controller, an estimator), validated by its options type ``model``
+    strictly; errors name ``where`` and ``prefix`` + the key."""
     options = dict(options)
-    model = entry.options
     if model is None:
         if options:
             key = next(iter(options))
-            raise UserError(f"{where}: {prefix}{key}: unknown key ({entry.name} takes no options)")
+            raise UserError(f"{where}: {prefix}{key}: unknown key ({name} takes no options)")
         return None
     schema = _schema(model)
     try:
@@ -275,13 +283,6 @@ def build(entry: ControllerEntry, ctx: DesignContext, where: str = "controller")
     if not callable(getattr(controller, "update", None)):
         raise UserError(f"{where}: controller {entry.name}: its factory returned {controller!r}, which has no "
                         "update(j, t, y)")
-    if entry.source == "built-in":  # the built-in designs' shared option (a plugin's options are its own)
-        from quadsim.estimators.predicted import compensated
-
-        try:
-            return compensated(controller, ctx)
-        except DesignError as exc:
-            raise UserError(f"{where}: controller {entry.name}: {exc}") from exc
     return controller
 
 

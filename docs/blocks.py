@@ -466,6 +466,33 @@ def controller_contract() -> str:
         "the class):\n\n" + "\n".join(parts)
 
 
+def estimator_contract() -> str:
+    """The estimator contract as ``quadsim/estimators/__init__.py`` states it (its one home): each paragraph, its
+    list kept a list."""
+    import inspect
+
+    import quadsim.estimators as estimators
+
+    out = []
+    for paragraph in inspect.cleandoc(estimators.__doc__ or "").split("\n\n"):
+        text = paragraph.replace("``", "`")
+        if text.lstrip().startswith("* "):  # the calls, one item each
+            items = [" ".join(item.split()) for item in text.split("\n* ")]
+            out.append("\n".join("* " + item.removeprefix("* ") for item in items))
+        else:
+            out.append(" ".join(text.split()))
+    return "\n\n".join(out)
+
+
+def estimators_table() -> str:
+    """The built-in estimators: name, what each hands the controller."""
+    from quadsim.estimators import registry
+
+    rows = [[f"`{e.name}`" + (" (default)" if e.name == registry.DEFAULT else ""), e.summary,
+             ", ".join(f"`{o}`" for o in registry.option_names(e)) or "none"] for e in registry.BUILT_IN]
+    return markdown_table(["name", "what the controller is handed", "options"], rows, "lll")
+
+
 def controller_options() -> str:
     """The built-in controllers' options, from their schemas: those every design takes, then each one's own."""
     from quadsim.controllers import registry

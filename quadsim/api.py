@@ -47,7 +47,7 @@ def _scenario(scenario: str | Path | Scenario) -> Scenario:
 def fly(scenario: str | Path | Scenario, controller: ControllerSpec = None, plant: str | None = None, *,
         rate_hz: float | None = None, seed: int | None = None, options: dict[str, Any] | None = None,
         out: str | Path | None = None, record: bool = True, progress: Progress | None = None,
-        viewer: bool = False, sources: Sources = Sources()) -> Run:
+        viewer: bool = False, sources: Sources = Sources(), estimator: Any = None) -> Run:
     """Fly one scenario with one controller on one plant and return its Run.
 
     Args:
@@ -62,6 +62,9 @@ def fly(scenario: str | Path | Scenario, controller: ControllerSpec = None, plan
         progress: called as ``progress(samples_done, samples_total)`` about every 1% of the flight.
         viewer: watch the flight live in MuJoCo's viewer, paced to real time (the mujoco plant; needs a display).
         sources: what errors call each argument (a front end names its own flags: ``quadsim run`` its options).
+        estimator: what stands between the sensors and the controller (``quadsim.estimators``): a built-in's name
+            (``measured``, ``predicted``), a plugin's, an import path, or a factory (an ``Estimator`` subclass);
+            default the scenario's ``[estimator]``.
     Warns:
         FlightWarning: a setting that is legal but physically doubtful (said before take-off; the flight flies).
     Raises:
@@ -69,7 +72,7 @@ def fly(scenario: str | Path | Scenario, controller: ControllerSpec = None, plan
         OutputError: a file of ``out`` could not be written (the others were; the error holds what was).
     """
     flight = prepare_flight(_scenario(scenario), controller=controller, plant=plant, rate_hz=rate_hz, seed=seed,
-                            options=options, sources=sources)
+                            options=options, sources=sources, estimator=estimator)
     if viewer:
         _check_viewer(flight, sources)
     for warning in flight.warnings:
@@ -148,7 +151,7 @@ def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpe
             plants: Sequence[str] | None = None, *, rate_hz: float | None = None, seed: int | None = None,
             options: dict[str, Any] | None = None, workers: int = 1, out: str | Path | None = None,
             record: bool = True, on_run: Callable[[Run], None] | None = None,
-            sources: Sources = Sources()) -> Comparison:
+            sources: Sources = Sources(), estimator: Any = None) -> Comparison:
     """Fly every controller on every plant (``fly``'s arguments); ``workers`` > 1 flies them on a process pool.
 
     ``out`` writes compare.json, compare.png and (with ``record``) compare.rrd there (the Comparison's ``files``).
@@ -168,7 +171,8 @@ def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpe
     sc = _scenario(scenario)
     chosen = list(controllers) if controllers is not None else registry.names()
     kinds = list(plants) if plants is not None else list(PLANTS)
-    specs = comparison(sc, chosen, kinds, rate_hz=rate_hz, seed=seed, options=options, sources=sources)
+    specs = comparison(sc, chosen, kinds, rate_hz=rate_hz, seed=seed, options=options, sources=sources,
+                       estimator=estimator)
     outputs = None
     if out is not None:
         from quadsim.outputs.files import CompareOutputs

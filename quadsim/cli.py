@@ -197,7 +197,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = _with_vehicle(load_scenario(args.scenario), args.vehicle)
     given = dict(controller=args.controller, plant=args.plant, rate_hz=args.rate, seed=args.seed,
-                 options=_options(args.option), sources=COMMAND_LINE)
+                 options=_options(args.option), sources=COMMAND_LINE, estimator=args.estimator)
     plan = plan_flight(scenario, **given)  # the names the default folder is made of (bad input refused here)
     out = _out_dir(args, f"{scenario.title}-{plan.controller_name}-{plan.scenario.plant.kind}"
                          f"{_vehicle_suffix(args.vehicle)}")
@@ -308,7 +308,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                              options=_options(args.option), workers=workers,
                              out=_out_dir(args, f"compare-{scenario.title}{_vehicle_suffix(args.vehicle)}"),
                              record=not args.no_recording,
-                             on_run=on_run, sources=COMPARE_COMMAND_LINE)
+                             on_run=on_run, sources=COMPARE_COMMAND_LINE, estimator=args.estimator)
     except OutputError as exc:
         if exc.document is not None:
             rows = exc.document["runs"]
@@ -576,6 +576,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "vehicles') or an MJCF file")
     common.add_argument("--option", action="append", metavar="KEY=VALUE",
                         help="controller option, e.g. max_position=0.05 or model3.max_position=0.05 (repeatable)")
+    common.add_argument("--estimator", help="what the controller is handed: measured (the readings as delivered), "
+                        "predicted, a plugin's name or an import path module:factory (default: the scenario's "
+                        "[estimator])")
 
     run = sub.add_parser("run", parents=[common], help="fly one scenario with one controller")
     run.add_argument("--out", help="output folder (default: runs/<scenario>-<controller>-<plant>[-<vehicle>]/)")

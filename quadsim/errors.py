@@ -35,6 +35,11 @@ class ControllerError(UserError):
     than four finite numbers at its first update. The message names the controller and the update."""
 
 
+class EstimatorError(UserError):
+    """An estimator that broke its contract (``quadsim.estimators``): it raised, or its first estimate is not a
+    12-state. The message names the estimator, the call and the time."""
+
+
 class OutputError(Exception):
     """Output files that could not be written (a full disk, a folder without write permission). What could be
     written was; the message is one line naming the first file that failed and its OS error, and the command line

@@ -342,6 +342,21 @@ class SensorsSpec(BaseModel):
         return self
 
 
+class EstimatorSpec(BaseModel):
+    """``[estimator]``: what stands between the sensors and the controller (``quadsim.estimators``): ``kind``, a
+    built-in estimator's name, a plugin's, or an import path (``mine.py:Filter``), and its options beside it."""
+
+    model_config = ConfigDict(strict=True, extra="allow", frozen=True, allow_inf_nan=False)
+    kind: Annotated[str, Field(min_length=1)] = "measured"
+    """the estimator: ``measured`` (each channel's latest reading, the default), ``predicted``, a plugin's or an
+    import path"""
+
+    @property
+    def options(self) -> dict[str, Any]:
+        """The estimator's options, as written beside ``kind``."""
+        return dict(self.model_extra or {})
+
+
 class LimitsSpec(BaseModel):
     """``[limits]``: the flight envelope. A flight that leaves it ends ``lost`` (a failure, like a crash), checked
     every ``quadsim.sim.endings.RUNAWAY_CHECK_EVERY`` samples: a vehicle hundreds of metres from its reference is
@@ -420,6 +435,7 @@ class Scenario(BaseModel):
     wind: WindSpec = WindSpec()
     noise: NoiseSpec = NoiseSpec()
     sensors: SensorsSpec = SensorsSpec()
+    estimator: EstimatorSpec = EstimatorSpec()
     initial: InitialSpec = InitialSpec()
     limits: LimitsSpec = LimitsSpec()
     aero: AeroSpec | None = None

@@ -52,3 +52,12 @@ _.max_yaw_torque
 
 # pytest reads a test module's marks from this name (tests/test_export.py: skipped without a C compiler)
 pytestmark
+
+# the estimator contract's figures and calls for users' estimators (quadsim.estimators), and the tests' estimators
+# flown by import path (tests/test_estimators.py)
+_.noise_std
+_.imu
+gyro
+Recorder
+Stale
+Short

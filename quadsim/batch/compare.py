@@ -17,14 +17,14 @@ from quadsim.sim.status import Status
 
 def comparison(scenario: Scenario, controllers: Sequence[Any], plants: Sequence[str], rate_hz: float | None = None,
                seed: int | None = None, options: dict[str, Any] | None = None,
-               sources: Sources = Sources()) -> list[FlightSpec]:
+               sources: Sources = Sources(), estimator: Any = None) -> list[FlightSpec]:
     """Every controller x plant flight of a comparison, in that order, each one's input checked
     (``validate_flight``): bad input is refused here, before any flight or file, naming its ``sources``."""
     options = dict(options or {})
-    specs = [FlightSpec(scenario, c, p, rate_hz, seed, options) for c in controllers for p in plants]
+    specs = [FlightSpec(scenario, c, p, rate_hz, seed, options, estimator) for c in controllers for p in plants]
     for s in specs:
         validate_flight(s.scenario, controller=s.controller, plant=s.plant, rate_hz=s.rate_hz, seed=s.seed,
-                        options=s.options, sources=sources)
+                        options=s.options, sources=sources, estimator=s.estimator)
     return specs
 
 
@@ -56,7 +56,7 @@ def compare(
     try:
         for s in specs:
             flight = prepare_flight(s.scenario, controller=s.controller, plant=s.plant, rate_hz=s.rate_hz,
-                                    seed=s.seed, options=s.options, cache=cache)
+                                    seed=s.seed, options=s.options, cache=cache, estimator=s.estimator)
             run = fly(flight, on_block=sink)
             runs.append(run)
             if on_run is not None:

@@ -53,6 +53,7 @@ class FlightSpec:
     rate_hz: float | None = None
     seed: int | None = None
     options: dict[str, Any] = field(default_factory=dict)
+    estimator: Any = None
 
 
 _stop = None
@@ -183,7 +184,7 @@ def fly_spec(spec: FlightSpec):
 
     one_blas_thread()  # on a Dask worker too, which has no initializer of ours
     return fly(prepare_flight(spec.scenario, controller=spec.controller, plant=spec.plant, rate_hz=spec.rate_hz,
-                              seed=spec.seed, options=spec.options, cache=worker_cache()),
+                              seed=spec.seed, options=spec.options, cache=worker_cache(), estimator=spec.estimator),
                progress=stop_if_requested)
 
 

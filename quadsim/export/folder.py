@@ -74,6 +74,9 @@ def export(scenario, controller: str, out: str | Path, rate_hz: float | None = N
     _check_folder(folder)
     if flight.controller is None:
         raise UserError("export: an open-loop flight has no controller to export")
+    if flight.estimator_name != "measured":
+        raise UserError(f"controller {flight.controller_name}: the estimator {flight.estimator_name} (a stage of the "
+                        "flight, before the law) has no C form yet; export with the default, measured")
     law = exported_law(flight.controller, flight.controller_name, flight.rate_hz)
     folder.mkdir(parents=True, exist_ok=True)
     for stale in (folder / "daqp", folder / ".build"):

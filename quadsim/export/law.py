@@ -36,7 +36,6 @@ from quadsim.controllers.mpc_fold import FORCE_PAIR
 from quadsim.controllers.mpc_qp import INF, CondensedQP
 from quadsim.controllers.rhc import RecedingHorizon
 from quadsim.errors import UserError
-from quadsim.estimators.predicted import Compensated
 from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import WORLD_PAIRS
 
@@ -166,8 +165,6 @@ def multiply_adds(law: ExportedLaw) -> tuple[int, int]:
 
 def exported_law(controller: Controller, design: str, rate_hz: float) -> ExportedLaw:
     """The ``ExportedLaw`` of a designed built-in controller; ``UserError`` (one line) for one with no C form."""
-    if isinstance(controller, Compensated):
-        raise UserError(f"controller {design}: compensate_latency has no C form yet; export it without that option")
     if isinstance(controller, KalmanLQR):
         base = _common(controller.law, design, rate_hz, controller.preview)
         return replace(base, law=_preview_law(controller.law), filter=_filter(controller.kf, WORLD_PAIRS))

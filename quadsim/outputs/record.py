@@ -69,6 +69,7 @@ os.environ.setdefault("RUST_LOG", "warn,re_log_encoding=off,re_sdk=off")
 import rerun as rr  # noqa: E402
 import rerun.blueprint as rrb  # noqa: E402
 
+from quadsim.interrupts import held
 from quadsim.sim.run import Run
 from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import follow
@@ -144,7 +145,8 @@ class Recording:
     """
 
     def __init__(self, path: Path, name: str, blueprint: rrb.Blueprint, details: bool = True):
-        self._rec = rr.RecordingStream("quadsim", recording_id=str(uuid.uuid4()))
+        with held():  # a stop inside rerun's constructor leaves a half-made stream whose finalizer prints a traceback
+            self._rec = rr.RecordingStream("quadsim", recording_id=str(uuid.uuid4()))
         self._path = Path(path)
         self._rec.save(str(path), default_blueprint=blueprint)
         self._rec.send_recording_name(name)

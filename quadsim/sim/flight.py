@@ -19,13 +19,15 @@ import numpy as np
 from quadsim.controllers import registry
 from quadsim.controllers.base import Controller, DesignContext, NoiseLevels, ReferenceSamples
 from quadsim.errors import UserError, VehicleModelError
+from quadsim.estimators import registry as estimator_registry
+from quadsim.estimators.base import ChannelFigures, Estimator, EstimatorContext
 from quadsim.scenario import Scenario
 from quadsim.sim.build_cache import BuildCache, VehicleFile
 from quadsim.sim.plan import ControllerSpec, FlightPlan, Sources, plan_flight, plan_open_loop
 from quadsim.sim.plant import Plant, make_plant
 from quadsim.sim.preflight import check_sensors, feasibility_warnings, rate_warnings
 from quadsim.sim.reference import Trajectory, build_reference
-from quadsim.sim.sensing import Sensing, schedules
+from quadsim.sim.sensing import ChannelClock, Sensing, schedules
 from quadsim.sim.vehicle_file import load_vehicle
 from quadsim.sim.wind import air_samples, force_samples
 from quadsim.sim.world import Mismatch, ground_height, resolve_model, vehicle_name
@@ -51,9 +53,10 @@ class Flight:
         air: (n_samples, 3) velocity of the air, world frame, m/s, or None when the scenario has no aerodynamics.
         floor_height: world z of the ground, m.
         warnings: physically doubtful settings, to be said before the flight.
-        sensing: when each sensor channel is read and delivered (None: every one at each update, at once; the
-            measurement is then the state plus ``noise``); delay: samples from a measurement to its command's
-            effect (``controller.delay``).
+        sensing: when each sensor channel is read and delivered, and its readings' noise; estimator: what the
+            controller is handed (``quadsim.estimators``), built for this flight; estimator_name: its name
+            (``measured`` by default); estimator_source: ``built-in``, ``plugin <distribution>`` or ``import
+            path``; delay: samples from a measurement to its command's effect (``controller.delay``).
     """
 
     scenario: Scenario
@@ -72,10 +75,13 @@ class Flight:
     noise: np.ndarray
     wind: np.ndarray
     floor_height: float
+    sensing: Sensing
+    estimator: Estimator
+    estimator_name: str = "measured"
+    estimator_source: str = "built-in"
     warnings: tuple[str, ...] = field(default=())
     controller_source: str = "built-in"
     air: np.ndarray | None = None
-    sensing: Sensing | None = None
     delay: int = 0
 
     def reference_samples(self) -> ReferenceSamples:
@@ -166,10 +172,11 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
     noise = rng.standard_normal((n_updates, S.NX)) * noise_levels.per_state()
     unmeasured = np.setdiff1d(np.arange(S.NX), S.measured_states(sensors))
     noise[:, unmeasured] = np.nan  # what the sensors do not provide, the controller does not see
-    sensing = None
-    if clock.channels:
-        sensing = Sensing(schedules(clock.channels, updates_every, n_samples, noise, noise_levels.per_state(),
-                                    scenario.seed))
+    clocks = clock.channels or tuple(ChannelClock(c, 0) for c in S.ALL_CHANNELS if c in sensors)
+    sensing = Sensing(schedules(clocks, updates_every, n_samples, noise, noise_levels.per_state(), scenario.seed),
+                      updates_every, clock.sample_dt, noisy=bool(clock.channels) or bool(np.any(noise)))
+    estimator = estimator_registry.build(plan.estimator, _estimator_context(plan, params, noise_levels),
+                                         plan.estimator_where)
     wind = force_samples(scenario.wind, trajectory.t[:n_samples], _wind_scale(scenario, params, load))
     air = None if aero is None else air_samples(scenario.wind, n_samples, clock.sample_dt, scenario.seed)
 
@@ -181,8 +188,9 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
         mixer=Mixer.from_params(params), params=params, rate_hz=plan.rate_hz, sample_dt=clock.sample_dt,
         updates_every=updates_every, physics_steps=clock.physics_steps, n_samples=n_samples,
         trajectory=trajectory, x0=x0, noise=noise, wind=wind, floor_height=vehicle.floor_height,
-        warnings=tuple(warnings), controller_source=plan.controller_source, air=air, sensing=sensing,
-        delay=clock.delay,
+        sensing=sensing, estimator=estimator, estimator_name=plan.estimator.name,
+        estimator_source=plan.estimator.source, warnings=tuple(warnings), controller_source=plan.controller_source,
+        air=air, delay=clock.delay,
     )
 
 
@@ -193,6 +201,16 @@ def _latency(scenario: Scenario) -> float | None:
         return None
     ((latency, rate),) = timings
     return latency if rate is None else None
+
+
+def _estimator_context(plan: FlightPlan, params: VehicleParams, noise: NoiseLevels) -> EstimatorContext:
+    """What the plan's estimator is built from: the nominal vehicle, the control rate, each channel provided with
+    its latency, rate and noise, the controller's delay and the estimator's options."""
+    sensors = plan.scenario.sensors
+    channels = tuple(ChannelFigures(c, *sensors.timing(c), getattr(noise, c)) for c in S.ALL_CHANNELS
+                     if c in sensors.channels)
+    return EstimatorContext(params=params, rate_hz=plan.rate_hz, channels=channels,
+                            delay=plan.scenario.controller.delay, options=plan.estimator_options)
 
 
 def _design(plan: FlightPlan, cache: BuildCache | None, ctx: DesignContext) -> Controller | None:
@@ -217,22 +235,24 @@ def prepare_flight(
     options: Mapping[str, Any] | None = None,
     sources: Sources = Sources(),
     cache: BuildCache | None = None,
+    estimator: Any = None,
 ) -> Flight:
     """Everything a flight needs, from a scenario and optional overrides: ``build_flight(plan_flight(...),
     cache)`` (arguments as ``quadsim.sim.plan.plan_flight``)."""
-    return build_flight(plan_flight(scenario, controller, plant, rate_hz, seed, options, sources), cache)
+    return build_flight(plan_flight(scenario, controller, plant, rate_hz, seed, options, sources, estimator), cache)
 
 
 def validate_flight(scenario: Scenario, controller: ControllerSpec = None, plant: str | None = None,
                     rate_hz: float | None = None, seed: int | None = None,
-                    options: Mapping[str, Any] | None = None, sources: Sources = Sources()) -> None:
+                    options: Mapping[str, Any] | None = None, sources: Sources = Sources(),
+                    estimator: Any = None) -> None:
     """Refuse (UserError) what is wrong with a flight's input, building nothing (``plan_flight``, its plan
     discarded)."""
-    plan_flight(scenario, controller, plant, rate_hz, seed, options, sources)
+    plan_flight(scenario, controller, plant, rate_hz, seed, options, sources, estimator)
 
 
 def prepare_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float | None = None,
-                      seed: int | None = None, sources: Sources = Sources()) -> Flight:
+                      seed: int | None = None, sources: Sources = Sources(), estimator: Any = None) -> Flight:
     """A flight with no controller, for a loop the caller writes (``quadsim.Simulator``): ``build_flight`` of
     ``plan_open_loop`` (the control rate is ``rate_hz``, else the scenario's, else 100 Hz)."""
-    return build_flight(plan_open_loop(scenario, plant, rate_hz, seed, sources))
+    return build_flight(plan_open_loop(scenario, plant, rate_hz, seed, sources, estimator))

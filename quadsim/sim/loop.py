@@ -1,11 +1,12 @@
 """The closed loop: one fixed-step loop for every controller and plant.
 
 Time is an integer sample counter (``t = k * sample_dt``, never accumulated). At every sample the true state is
-read and checked; at every ``updates_every``-th sample the controller (which was given the whole reference at
-its own period before take-off) sees the state plus its precomputed noise, its wrench goes through the mixer, and
-the rotor thrusts are held (zero-order hold) while the plant advances ``physics_steps`` physics steps with the
-sample's wind. Everything is written into arrays
-allocated before take-off; the reference, the noise and the wind were computed before take-off too.
+read and checked; every sensor reading that arrives is handed to the flight's estimator (``quadsim.sim.sensing``);
+at every ``updates_every``-th sample the controller (which was given the whole reference at its own period before
+take-off) is handed the estimator's estimate (by default the readings as delivered), its wrench goes through the
+mixer, and the rotor thrusts are held (zero-order hold) while the plant advances ``physics_steps`` physics steps
+with the sample's wind. Everything is written into arrays allocated before take-off; the reference, the noise and
+the wind were computed before take-off too.
 
 A flight that fails is a result: a crash, a divergence or a Ctrl-C ends the loop early and the Run holds every
 complete sample up to then. Consumers that stream (the recording) get the Run so far every ``block_samples``.
@@ -22,7 +23,9 @@ from typing import Any
 import numpy as np
 
 from quadsim.controllers.base import Controller
-from quadsim.errors import ControllerError, PlantFault
+from quadsim.errors import ControllerError, EstimatorError, PlantFault
+from quadsim.estimators.base import Pending
+from quadsim.estimators.measured import Measured
 from quadsim.interrupts import held
 from quadsim.sim.endings import (
     COMPLETED,
@@ -41,6 +44,7 @@ from quadsim.sim.faults import RotorFaults
 from quadsim.sim.flight import Flight
 from quadsim.sim.plant import Plant
 from quadsim.sim.run import Run
+from quadsim.sim.sensing import Fix
 from quadsim.sim.status import Status
 from quadsim.sim.supply import Supply
 from quadsim.sim.world import vehicle_name
@@ -59,7 +63,7 @@ class _Buffers:
     def __init__(self, flight: Flight, measurement_is_state: bool):
         n, n_updates = flight.n_samples, flight.noise.shape[0]
         self.x = np.empty((n, S.NX))
-        # no noise and no sensor timing: the measurement is the state; else the unmeasured entries read NaN
+        # every channel on time, without noise, handed on as delivered: what the controller sees is the state
         self.y = self.x if measurement_is_state else np.full((n, S.NX), np.nan)
         self.u = np.empty((n, S.NU))
         self.thrust = np.empty((n, 4))
@@ -208,29 +212,35 @@ def flight_loop(
     (``quadsim.Simulator``) yields a ``Request`` at every control update and is sent a ``Command``; a
     KeyboardInterrupt or ``StopFlight`` thrown in ends the flight as interrupted. Arguments as ``fly_unlimited``.
 
-    Each sample, in order: read the state (and check it, ``quadsim.sim.endings``); tell the plant of a change of
-    wind or air; at a control update, measure, ask for a command and actuate it (``_Actuators``), else hold the
-    thrusts; record; advance the physics; report (``_Events``).
+    Each sample, in order: read the state (and check it, ``quadsim.sim.endings``); hand the estimator the readings
+    that arrive (``quadsim.sim.sensing``); tell the plant of a change of wind or air; at a control update, ask the
+    estimator for the state to hand on, ask for a command and actuate it (``_Actuators``), else hold the thrusts;
+    record; advance the physics; report (``_Events``).
     """
     n, every, steps = flight.n_samples, flight.updates_every, flight.physics_steps
     plant, controller = flight.plant, flight.controller
     read_into, advance = plant.read_into, plant.advance
-    sensing = flight.sensing  # None: every channel read at each update and delivered at once
-    has_noise = bool(np.any(flight.noise)) and sensing is None
-    apart = has_noise or sensing is not None  # the measurement is recorded apart from the state
+    sensing, estimator = flight.sensing, flight.estimator
+    # the handed-on state is recorded apart from the true one, unless it is the true one by construction
+    apart = not (sensing.exact and type(estimator) is Measured and len(sensing.schedules) == len(S.CHANNELS))
     b = _Buffers(flight, measurement_is_state=not apart)
     X, Y, U = b.x, b.y, b.u
     seen = Y.view()  # what the controller is handed: the recorded measurement, read-only (the state, if noiseless)
     seen.flags.writeable = False
     X_bytes = byte_view(X)  # the plant packs each sample's state straight into X
     row_bytes = X.itemsize * S.NX
-    wind, noise, dt = flight.wind, flight.noise, flight.sample_dt
+    wind, dt = flight.wind, flight.sample_dt
     air = flight.air if flight.air is not None else np.empty((0, 3))  # no rows: no air to tell the plant of
     wind_changes = _changes(wind)  # rows at which the wind (and the air) change: the plant is told only then
     air_changes = _changes(air)
 
     hover = np.full(4, flight.params.hover_rotor_thrust)
     plant.reset(flight.x0, hover)
+    sensing.start()
+    fix, estimate = _estimator_calls(flight)
+    estimate_checked = False
+    deliver = sensing.deliver
+    pending: deque[tuple[float, np.ndarray]] = deque(maxlen=-(-(sensing.horizon + flight.delay) // every) + 2)
     reset = getattr(controller, "reset", None)  # optional for an object that is not a quadsim.Controller
     if reset is not None:
         reset(flight.x0.copy(), flight.reference_samples())
@@ -242,7 +252,7 @@ def flight_loop(
             plant.set_air(air[0])
     observe = b.observe if b.rotor_speed is not None else None
     supply = _supply(flight)
-    deliver = supply.deliver if supply is not None else None
+    supplied = supply.deliver if supply is not None else None
     b.supplied(supply)
     act = _Actuators(flight, b, hover) if not flight.delay else _DelayedActuators(flight, b, hover, flight.delay)
     events = _Events(flight, b, progress, progress_every, on_block, block_samples)
@@ -275,16 +285,20 @@ def flight_loop(
                         E[k] = reader.estimate
                     rows = k + 1
                 break
+            if k == sensing.next:
+                deliver(X, k, fix)
             if k in wind_changes:
                 plant.set_wind(wind[k])
             if k in air_changes:
                 plant.set_air(air[k])
             if k % every == 0:  # a control update: measure, ask, actuate
                 j = k // every
-                if sensing is not None:
-                    sensing.measure(X, k, Y[k])
-                elif has_noise:
-                    np.add(x, noise[j], out=Y[k])
+                handed = estimate(j, k * dt, pending)
+                if not estimate_checked:
+                    _check_estimate(handed, flight, j, k * dt)
+                    estimate_checked = True
+                if apart:
+                    Y[k] = handed
                 y = seen[k]
                 asked = clock()
                 if ask is not None:
@@ -300,6 +314,7 @@ def flight_loop(
                 if not act.apply(command, as_thrusts, k, j, name):
                     ending = non_finite_command(k * dt)
                     break
+                pending.append((k * dt, act.commanded))
             else:
                 act.hold(k)
                 if apart:
@@ -308,7 +323,7 @@ def flight_loop(
             if E is not None:
                 E[k] = reader.estimate
             rows = k + 1
-            advance(act.thrusts if deliver is None else deliver(k, act.thrusts), steps)
+            advance(act.thrusts if supplied is None else supplied(k, act.thrusts), steps)
             if observe is not None:
                 observe(k, plant)
             if on_sample is not None:
@@ -359,11 +374,53 @@ def _asker(controller: Controller | None, name: str,
     return ask
 
 
+def _estimator_calls(flight: Flight) -> tuple[Fix, Callable[[int, float, Pending], np.ndarray]]:
+    """The estimator reset at the flight's start, and its ``fix`` and ``estimate``; a user's estimator that raises
+    is reported as an ``EstimatorError`` naming it and the time (a built-in one's exception keeps its traceback)."""
+    estimator, name = flight.estimator, flight.estimator_name
+    builtin = flight.estimator_source == "built-in"
+    if builtin:
+        estimator.reset(flight.x0.copy())
+        return estimator.fix, estimator.estimate
+
+    def guarded(call: Callable[..., Any], what: str, t: float, *args: Any) -> Any:
+        try:
+            return call(*args)
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:
+            raise EstimatorError(f"estimator {name} raised {type(exc).__name__} in {what} (t = {t:.3f} s): "
+                                 f"{exc}") from exc
+
+    reset = getattr(estimator, "reset", None)
+    if reset is not None:
+        guarded(reset, "reset", 0.0, flight.x0.copy())
+    fix_, estimate_ = estimator.fix, estimator.estimate
+
+    def fix(t: float, channel: str, value: np.ndarray) -> None:
+        value.flags.writeable = False
+        guarded(fix_, f"fix of {channel}", t, t, channel, value)
+
+    def estimate(j: int, t: float, pending: Pending) -> np.ndarray:
+        return guarded(estimate_, f"estimate at update {j}", t, j, t, pending)
+
+    return fix, estimate
+
+
+def _check_estimate(value: object, flight: Flight, j: int, t: float) -> None:
+    """The first estimate handed on: 12 numbers, or an ``EstimatorError`` naming the estimator."""
+    shape = np.shape(value) if isinstance(value, np.ndarray) else None
+    if shape != (S.NX,):
+        got = f"an array of shape {shape}" if shape is not None else repr(value)
+        raise EstimatorError(f"estimator {flight.estimator_name} returned {got} at update {j} (t = {t:.3f} s); "
+                             "expected the 12-state, a float array of shape (12,)")
+
+
 class _Actuators:
     """The mixer and the rotors: a command becomes the thrusts held until the next update.
 
     ``u`` is the wrench in force [T, tau_x, tau_y, tau_z] (N, N m) and ``thrusts`` the rotor thrusts (N), a row of
-    the recorded thrusts; both start at hover.
+    the recorded thrusts; both start at hover. ``commanded`` is the last command's thrusts, as clipped.
     """
 
     def __init__(self, flight: Flight, b: _Buffers, hover: np.ndarray):
@@ -373,6 +430,7 @@ class _Actuators:
         self.TH_bytes = byte_view(b.thrust)  # the mixer writes each update's thrusts straight into TH
         self.thrust_bytes = b.thrust.itemsize * 4
         self.thrusts = hover.copy()
+        self.commanded = self.thrusts  # the thrusts of the last command (clipped), whenever it takes effect
         self.u: Any = np.array([flight.params.hover_thrust, 0.0, 0.0, 0.0])  # or the controller's own 4 numbers
 
     def apply(self, command: object, as_thrusts: bool, k: int, j: int, name: str) -> bool:
@@ -394,6 +452,7 @@ class _Actuators:
             np.clip(command, self.lo, self.hi, out=row)
             self.saturated[j] = bool(np.any(row != command))
             self.u = self.mixer.wrench(command)
+            self.commanded = row
             return True
         try:
             self.saturated[j] = self.allocate(command, buffer, offset)
@@ -401,6 +460,7 @@ class _Actuators:
             _checked(command, j, name, False)  # raises ControllerError for the wrong shape
             return False
         self.u = command
+        self.commanded = row
         return True
 
     def hold(self, k: int) -> None:

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from quadsim.controllers import registry
 from quadsim.errors import UserError
+from quadsim.estimators import registry as estimator_registry
+from quadsim.estimators.registry import EstimatorEntry
 from quadsim.scenario import Scenario
 from quadsim.sim.plant import PLANT_KINDS
 from quadsim.sim.preflight import check_sensors
@@ -41,17 +43,18 @@ class Sources:
     plant: str = "plant"
     seed: str = "seed"
     viewer: str = "viewer"
+    estimator: str = "estimator"
 
 
 COMMAND_LINE = Sources(controller="--controller", rate="--rate", options="--option", plant="--plant", seed="--seed",
-                       viewer="--viewer")
+                       viewer="--viewer", estimator="--estimator")
 """The flags of ``quadsim run``."""
 
 EXPORT_COMMAND_LINE = Sources(controller="the controller argument", rate="--rate", options="--option")
 """The arguments of ``quadsim export``."""
 
 COMPARE_COMMAND_LINE = Sources(controller="--controllers", rate="--rate", options="--option", plant="--plants",
-                               seed="--seed")
+                               seed="--seed", estimator="--estimator")
 """The flags of ``quadsim compare``."""
 
 
@@ -221,6 +224,8 @@ class FlightPlan:
         rate_hz: the control rate, Hz; rate_from: where it came from (a flag, a key, the controller's default).
         timing: the flight's clock at that rate.
         vehicle_path: the vehicle's MJCF file.
+        estimator: the registry's entry of the flight's estimator; estimator_options: its parsed options;
+        estimator_where: what its refusals while it is built begin with (the key or flag that chose it).
     """
 
     scenario: Scenario
@@ -232,6 +237,9 @@ class FlightPlan:
     rate_from: str
     timing: Timing
     vehicle_path: Path
+    estimator: EstimatorEntry = field(default_factory=lambda: estimator_registry.lookup(estimator_registry.DEFAULT))
+    estimator_options: Any = None
+    estimator_where: str = "estimator measured"
 
     @property
     def continuous(self) -> bool:
@@ -254,9 +262,11 @@ def plan_flight(
     seed: int | None = None,
     options: Mapping[str, Any] | None = None,
     sources: Sources = Sources(),
+    estimator: Any = None,
 ) -> FlightPlan:
     """A flight's plan, refusing (``UserError``) what is wrong with the input: the plant, the seed, the controller's
-    name and options, the sensors it reads (when known before its design), the rate, the vehicle file.
+    name and options, the sensors it reads (when known before its design), the rate, the estimator, the vehicle
+    file.
 
     Args:
         scenario: the validated scenario.
@@ -266,6 +276,8 @@ def plan_flight(
         seed: random seed; default the scenario's.
         options: controller options, ``key`` or ``controller.key`` -> value (over the scenario's tables).
         sources: where the overrides came from, for the errors.
+        estimator: the estimator's name or import path, or its factory (``quadsim.estimators``); default the
+            scenario's ``estimator.kind``.
     """
     scenario = overridden(scenario, plant, seed, sources)
     choice = choose(scenario, controller, rate_hz, options, sources)
@@ -274,12 +286,52 @@ def plan_flight(
         parsed = controller_options(scenario, choice.entry, options or {}, sources)
         if choice.entry.measures is not None:
             check_sensors(scenario, choice.name, choice.entry.measures)
+    shorthand = f"controller {choice.name}" if getattr(parsed, "compensate_latency", False) else None
     return FlightPlan(scenario, choice.name, choice.entry, choice.built, parsed, choice.rate, choice.rate_from,
-                      timing(scenario, choice.rate, choice.rate_from), _vehicle_path(scenario))
+                      timing(scenario, choice.rate, choice.rate_from), _vehicle_path(scenario),
+                      *choose_estimator(scenario, estimator, sources, shorthand))
+
+
+def choose_estimator(scenario: Scenario, estimator: Any, sources: Sources,
+                     shorthand: str | None = None) -> tuple[EstimatorEntry, Any, str]:
+    """The flight's estimator, its parsed options and the prefix of its refusals: ``estimator`` (a name, an
+    import path or a factory), else the scenario's ``[estimator]``; ``shorthand`` names the controller whose
+    ``compensate_latency`` asks for the predicted estimator (taken when anything is late: a channel's latency or
+    rate, or a command delay)."""
+    where, spec = scenario.where, scenario.estimator
+    if estimator is not None and not isinstance(estimator, str):  # a factory given as an object
+        name = str(getattr(estimator, "__name__", None) or type(estimator).__name__)
+        entry = estimator_registry.entry_for(estimator, name, "object")
+    else:
+        try:
+            entry = estimator_registry.lookup(estimator or spec.kind)
+        except UserError as exc:
+            raise UserError(f"{sources.estimator}: {exc}" if estimator else f"{where}: estimator.kind: {exc}") \
+                from None
+    from_file = spec.options if estimator is None or _same(entry, spec.kind) else {}
+    parsed = estimator_registry.parse_options(entry, from_file, where, "estimator.")
+    late = scenario.sensors.timed or scenario.controller.delay > 0.0
+    if shorthand is None or not late:
+        return entry, parsed, f"{where}: estimator {entry.name}" if estimator is None else \
+            f"{sources.estimator}: estimator {entry.name}"
+    if entry.name != estimator_registry.DEFAULT:
+        chosen = sources.estimator if estimator else f"{where}: estimator.kind"
+        raise UserError(f"{sources.options}: compensate_latency flies the predicted estimator, and {chosen} asks "
+                        f"for {entry.name}: give one of the two")
+    predicted = estimator_registry.lookup("predicted")
+    return predicted, None, f"{where}: {shorthand}: compensate_latency (the predicted estimator)"
+
+
+def _same(entry: EstimatorEntry, name: str) -> bool:
+    """Whether the scenario's ``estimator.kind`` names ``entry`` (its options then apply)."""
+    try:
+        return estimator_registry.lookup(name) == entry
+    except UserError:
+        return False
 
 
 def plan_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float | None = None,
-                   seed: int | None = None, sources: Sources = Sources()) -> FlightPlan:
+                   seed: int | None = None, sources: Sources = Sources(), estimator: Any = None) -> FlightPlan:
     """The plan of a flight with no controller, for a loop the caller writes (``quadsim.Simulator``): the control
     rate is ``rate_hz``, else the scenario's, else 100 Hz."""
     scenario = overridden(scenario, plant, seed, sources)
@@ -290,7 +342,7 @@ def plan_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float 
     else:
         rate, rate_from = 100.0, "the default rate of a Simulator"
     return FlightPlan(scenario, "", None, None, None, rate, rate_from, timing(scenario, rate, rate_from),
-                      _vehicle_path(scenario))
+                      _vehicle_path(scenario), *choose_estimator(scenario, estimator, sources))
 
 
 def _vehicle_path(scenario: Scenario) -> Path:

@@ -1,32 +1,35 @@
-"""What the controller sees, and when: each sensor channel read at its own rate, its reading delivered late.
+"""What the sensors deliver, and when: each sensor channel read at its own rate, its reading delivered late, every
+reading handed to the flight's estimator (``quadsim.estimators``) as it arrives. The one measurement path of a
+flight: the loop calls ``Sensing.deliver`` at each sample at which a reading arrives.
 
-A channel (``quadsim.vehicle.state.CHANNELS``: position, velocity, attitude, rate) without a rate of its own is a
-sensor read continuously: the measurement delivered at time t is its reading of the vehicle at t - latency. One
-with a rate is read every ``period`` samples (at t = 0, period, 2 period, ...) and the controller sees the latest
-reading delivered by then (``latency`` after it was taken). Before the first reading is delivered, the controller
-sees the one taken at t = 0: the initial state. Each reading carries its own noise: a continuous channel's reading
+A channel (``quadsim.vehicle.state.CHANNELS``: position, velocity, attitude, rate) without a rate of its own is read
+once per control update: the reading delivered at update time t is of the vehicle at t - latency. One with a rate is
+read every ``period`` samples (at t = 0, period, 2 period, ...) and each reading is delivered ``latency`` after it
+was taken. At t = 0 every channel's first reading (the initial state, with its noise) is delivered at once, so that
+an estimator starts from a measurement. Each reading carries its own noise: a reading of a channel without a rate
 taken at sample r the noise of the control update at or before r (so a latency of whole updates hands the
 controller exactly the measurement it would have had that many updates earlier), a channel with its own rate a
 draw of its own. Latencies and periods are whole numbers of samples: the flight's sample grid is refined until
 they are (``quadsim.sim.plan.timing``), so the delay line is exact to the physics step.
-
-With every channel continuous and delivered at once (the default) there is nothing to schedule, and the loop adds
-each update's noise to the state it has just read, as it always has.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from quadsim.vehicle import state as S
 
+Fix = Callable[[float, str, np.ndarray], None]
+"""An estimator's ``fix(t, channel, value)``."""
+
 
 @dataclass(frozen=True)
 class ChannelClock:
-    """When one channel is read: every ``period`` samples (None: continuously), delivered ``latency`` samples
-    later."""
+    """When one channel is read: every ``period`` samples (None: once per control update), delivered ``latency``
+    samples later."""
 
     name: str
     latency: int
@@ -35,7 +38,7 @@ class ChannelClock:
 
 @dataclass(frozen=True, eq=False)
 class ChannelSchedule:
-    """A channel's clock, its state indices and its readings' noise: a reading taken at sample r carries row
+    """A channel's clock, its state entries and its readings' noise: a reading taken at sample r carries row
     ``r // noise_every`` of ``noise`` (same units as the state entries)."""
 
     clock: ChannelClock
@@ -51,28 +54,61 @@ class ChannelSchedule:
         period = self.clock.period
         return taken if period is None else taken // period * period
 
+    def next_delivery(self, k: int, updates_every: int) -> int:
+        """The first sample after k at which a new reading of this channel arrives."""
+        latency, period = self.clock.latency, self.clock.period
+        if period is None:  # at the updates whose reading is taken after t = 0
+            after = max(k, latency)
+            return (after // updates_every + 1) * updates_every
+        first = max(period, -(-(k + 1 - latency) // period) * period)  # the first reading taken after 0 that arrives
+        return first + latency                                          # after k
+
 
 class Sensing:
-    """The measurement the controller is handed at each update, from the recorded true states.
+    """A flight's sensors: the readings of each channel, taken from the recorded true states and delivered to the
+    estimator when they arrive.
 
     Args:
-        schedules: one per channel the scenario provides; the state entries of the others read NaN.
+        schedules: one per channel the scenario provides (an estimator never hears of the others).
+        updates_every: samples per control update; sample_dt: s per sample.
+        noisy: whether readings carry their noise (False: a flight without noise or timing, whose readings are the
+            state's entries exactly).
     """
 
-    def __init__(self, schedules: tuple[ChannelSchedule, ...]):
-        self.schedules = schedules
+    def __init__(self, schedules: tuple[ChannelSchedule, ...], updates_every: int, sample_dt: float, noisy: bool):
+        self.schedules, self.updates_every, self.sample_dt, self.noisy = schedules, updates_every, sample_dt, noisy
+        self.exact = not noisy and all(s.clock == ChannelClock(s.clock.name, 0) for s in schedules)
+        """every channel provided is read at each update, on time and without noise"""
+        self.horizon = max((s.clock.latency for s in schedules), default=0)
+        """samples: the largest latency"""
+        self._next = [0] * len(schedules)
+        self.next = 0
+        """the sample at which the next reading arrives"""
 
-    def measure(self, X: np.ndarray, k: int, out: np.ndarray) -> None:
-        """Write into ``out`` (12,) the measurement delivered by sample k, from the true states ``X`` (rows 0..k
-        recorded)."""
-        for s in self.schedules:
+    def start(self) -> None:
+        """Before the first sample of a flight: every channel's first reading arrives at sample 0."""
+        self._next = [0] * len(self.schedules)
+        self.next = 0
+
+    def deliver(self, X: np.ndarray, k: int, fix: Fix) -> None:
+        """Hand ``fix`` every reading that arrives at sample k, read from the true states ``X`` (rows 0..k
+        recorded), in channel order."""
+        nexts = self._next
+        for i, s in enumerate(self.schedules):
+            if nexts[i] != k:
+                continue
             r = s.reading(k)
-            out[s.states] = X[r, s.states] + s.noise[r // s.noise_every]
+            value = X[r, s.states]
+            if self.noisy:
+                value += s.noise[r // s.noise_every]
+            fix(r * self.sample_dt, s.clock.name, value)
+            nexts[i] = s.next_delivery(k, self.updates_every)
+        self.next = min(nexts, default=-1)
 
 
 def schedules(clocks: tuple[ChannelClock, ...], updates_every: int, n_samples: int, update_noise: np.ndarray,
               std: np.ndarray, seed: int) -> tuple[ChannelSchedule, ...]:
-    """The schedule of each channel: a continuous channel's noise is the update noise's columns, a channel with
+    """The schedule of each channel: one without a rate of its own carries the update noise's columns, one with
     its own rate draws one per reading from a stream of its own (``default_rng([seed, 1, channel number])``).
 
     Args:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Generator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -39,19 +40,22 @@ class Simulator:
             100 Hz. It must be a whole number of physics steps.
         seed: the sensor-noise seed; default the scenario's (``reset(seed=...)`` changes it).
         name: how the caller's controller is named in the Run and its outputs.
+        estimator: what each step returns as the next 12-state (``quadsim.estimators``): a built-in's name, a
+            plugin's, an import path or a factory; default the scenario's ``[estimator]`` (``measured``: the readings).
     """
 
     def __init__(self, scenario: str | Path | Scenario, plant: str | None = None, rate_hz: float | None = None,
-                 seed: int | None = None, name: str = "own"):
+                 seed: int | None = None, name: str = "own", estimator: Any = None):
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-        self._plant, self._rate, self._name = plant, rate_hz, name
+        self._plant, self._rate, self._name, self._estimator = plant, rate_hz, name, estimator
         self._flight = self._prepare(seed)
         self._loop: Generator[Request, Command, Run] | None = None
         self._request: tuple[int, float, np.ndarray] | None = None
         self._run: Run | None = None
 
     def _prepare(self, seed: int | None) -> Flight:
-        flight = prepare_open_loop(self.scenario, plant=self._plant, rate_hz=self._rate, seed=seed)
+        flight = prepare_open_loop(self.scenario, plant=self._plant, rate_hz=self._rate, seed=seed,
+                                   estimator=self._estimator)
         return dataclasses.replace(flight, controller_name=self._name, controller_source="caller")
 
     @property
