@@ -305,6 +305,22 @@ class ChannelTiming(BaseModel):
     """s from reading to delivery; default ``sensors.latency``"""
     rate: Annotated[float, Field(gt=0.0, le=100000.0)] | None = None
     """Hz: readings per second (the controller sees the latest one delivered); default one per control update"""
+    dropouts: list[Annotated[list[Time], Field(min_length=2, max_length=2)]] = []
+    """intervals [t0, t1] (s) in which this channel's readings are lost: those taken at t0 <= t < t1"""
+    dropout_probability: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
+    """each reading lost with this probability, independently (a stream of its own, from the seed)"""
+
+    @model_validator(mode="after")
+    def _intervals(self) -> ChannelTiming:
+        for t0, t1 in self.dropouts:
+            if not t0 < t1:
+                raise ValueError(f"dropouts: an interval is [t0, t1] with t0 < t1, got [{t0:g}, {t1:g}]")
+        return self
+
+    @property
+    def drops(self) -> bool:
+        """Whether any of this channel's readings are lost."""
+        return bool(self.dropouts) or self.dropout_probability > 0.0
 
 
 class SensorsSpec(BaseModel):

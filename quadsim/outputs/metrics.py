@@ -113,7 +113,8 @@ def estimate_rmse(run: Run) -> dict[str, float] | None:
 
 
 def measurement_rmse(run: Run) -> dict[str, float]:
-    """RMS of the 3-D position and attitude measurement errors at the control updates (m, rad): the sensor noise."""
+    """RMS of the 3-D position and attitude errors of what the controller was handed at the control updates (m,
+    rad): with the default estimator, the sensor noise."""
     if not run.samples:
         return {"position": float("nan"), "attitude": float("nan")}
     dp, da = _update_errors(run, run.y)
@@ -153,6 +154,7 @@ def metrics(run: Run) -> dict[str, Any]:
         "thrust_variation_N": thrust_variation(run),
         "estimate_rmse": estimate_rmse(run),
         "measurement_rmse": measurement_rmse(run),
+        **({"lost_readings": {c: int(t.size) for c, t in run.lost_readings.items()}} if run.lost_readings else {}),
         "energy_J": energy(run),
         "battery": battery(run),
         "solve_time_ms": solve_time_ms(run),

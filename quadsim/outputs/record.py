@@ -34,6 +34,8 @@ interface; ``{run}`` is empty for ``quadsim run`` and ``/runs/<controller>/<plan
                                           ground effect), body frame, N: x, y, z (with [aero]; every sample)
     {run}/rotor/speed                     rotor speeds, rad/s: 1, 2, 3, 4 (with [aero] or plant.motor_model =
                                           "speed"; every sample)
+    {run}/sensors/<channel>/lost          1 at the time each lost reading of that channel was taken (with
+                                          dropouts; at the end)
     {run}/outcome                         how the flight ended (text, at its end)
 
 The body pose and the thrust arrows are logged at up to ``POSE_HZ`` (the eye needs no more), series that only
@@ -299,6 +301,9 @@ class Recording:
             self._rec.log(f"{prefix}/world/path", rr.LineStrips3D([_thin(run.x[:, S.POSITION])],
                                                                   colors=[self._color(prefix)], radii=[0.006]),
                           static=True)
+        for channel, taken in run.lost_readings.items():
+            if taken.size:
+                self._series(f"{prefix}/sensors/{channel}/lost", taken, None, np.ones(taken.size))
         self._rec.log(f"{prefix}/outcome", rr.TextDocument(f"{run.label}: {run.status}"
                                                            + (f" ({run.reason})" if run.reason else "")), static=True)
         self._flush()

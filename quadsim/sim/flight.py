@@ -173,7 +173,11 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
     unmeasured = np.setdiff1d(np.arange(S.NX), S.measured_states(sensors))
     noise[:, unmeasured] = np.nan  # what the sensors do not provide, the controller does not see
     clocks = clock.channels or tuple(ChannelClock(c, 0) for c in S.ALL_CHANNELS if c in sensors)
-    sensing = Sensing(schedules(clocks, updates_every, n_samples, noise, noise_levels.per_state(), scenario.seed),
+    drops: dict[str, tuple[list[list[float]], float]] = {
+        c: (getattr(scenario.sensors, c).dropouts, getattr(scenario.sensors, c).dropout_probability)
+        for c in sensors if getattr(scenario.sensors, c).drops}
+    sensing = Sensing(schedules(clocks, updates_every, n_samples, noise, noise_levels.per_state(), scenario.seed,
+                                drops, clock.sample_dt),
                       updates_every, clock.sample_dt, noisy=bool(clock.channels) or bool(np.any(noise)))
     estimator = estimator_registry.build(plan.estimator, _estimator_context(plan, params, noise_levels),
                                          plan.estimator_where)

@@ -123,7 +123,7 @@ class _Buffers:
             rotor_aero=None if self.rotor_aero is None else self.rotor_aero[:rows],
             delivered=None if self.delivered is None else self.delivered[:rows],
             battery=None if self.battery is None else np.column_stack([a[:rows] for a in self.battery]),
-            warnings=tuple(flight.warnings),
+            warnings=tuple(flight.warnings), lost_readings=flight.sensing.lost_readings(rows),
         )
 
 

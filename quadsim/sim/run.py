@@ -30,7 +30,8 @@ class Run:
         t: (K,) s.
         x: (K, 12) true state (thesis order).
         x_ref: (K, 12) reference state; referenced: the axes the scenario names; free: unregulated state indices.
-        y: (K, 12) the measurement the controller last saw (noise included).
+        y: (K, 12) what the controller was last handed: its estimator's estimate (``quadsim.estimators``; by
+            default the measurement, noise included).
         estimate: (K, 12) the controller's state estimate, or None.
         u: (K, 4) wrench the controller asked for [T, tau_x, tau_y, tau_z] (N, N m).
         thrust: (K, 4) rotor thrust commands after the mixer (N).
@@ -57,6 +58,8 @@ class Run:
         battery: (K, 3) the battery's state of charge (0..1), terminal voltage (V) and electrical power (W) over
             each sample; None without a ``[battery]``.
         warnings: what was said before take-off of a setting legal but physically doubtful (``FlightWarning``).
+        lost_readings: s, when each sensor reading lost on its way was taken (``dropouts``,
+            ``dropout_probability``), per channel that loses readings.
     """
 
     scenario: str
@@ -96,6 +99,7 @@ class Run:
     delivered: np.ndarray | None = None
     battery: np.ndarray | None = None
     warnings: tuple[str, ...] = ()
+    lost_readings: dict[str, np.ndarray] = field(default_factory=dict)
 
     def with_files(self, files: Sequence[Path]) -> Run:
         """This Run with the files it was written to (``quadsim.fly(out=...)``); its metrics, once computed, are

@@ -10,13 +10,15 @@ an estimator starts from a measurement. Each reading carries its own noise: a re
 taken at sample r the noise of the control update at or before r (so a latency of whole updates hands the
 controller exactly the measurement it would have had that many updates earlier), a channel with its own rate a
 draw of its own. Latencies and periods are whole numbers of samples: the flight's sample grid is refined until
-they are (``quadsim.sim.plan.timing``), so the delay line is exact to the physics step.
+they are (``quadsim.sim.plan.timing``), so the delay line is exact to the physics step. A reading may be lost (a
+channel's ``dropouts`` and ``dropout_probability``): it is never delivered, and the estimator goes on with what it
+had; the reading at t = 0 always arrives.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -39,12 +41,30 @@ class ChannelClock:
 @dataclass(frozen=True, eq=False)
 class ChannelSchedule:
     """A channel's clock, its state entries and its readings' noise: a reading taken at sample r carries row
-    ``r // noise_every`` of ``noise`` (same units as the state entries)."""
+    ``r // noise_every`` of ``noise`` (same units as the state entries). ``lost[i]`` says whether reading i is
+    lost (empty: none is); a channel with a rate numbers its readings by when they are taken (r // period), one
+    without by the control update that delivers them."""
 
     clock: ChannelClock
     states: np.ndarray
     noise: np.ndarray
     noise_every: int
+    lost: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+    def number(self, k: int, updates_every: int) -> int:
+        """The number of the reading that arrives at sample k."""
+        period = self.clock.period
+        return k // updates_every if period is None else self.reading(k) // period
+
+    def delivery(self, i: np.ndarray, updates_every: int) -> np.ndarray:
+        """The samples at which readings ``i`` (numbers > 0) arrive (``number``'s inverse)."""
+        period = self.clock.period
+        return i * updates_every if period is None else i * period + self.clock.latency
+
+    def taken(self, i: np.ndarray, updates_every: int) -> np.ndarray:
+        """The samples at which readings ``i`` are taken."""
+        period = self.clock.period
+        return np.maximum(i * updates_every - self.clock.latency, 0) if period is None else i * period
 
     def reading(self, k: int) -> int:
         """The sample at which the latest reading delivered by sample k was taken (0 before the first is)."""
@@ -77,13 +97,21 @@ class Sensing:
 
     def __init__(self, schedules: tuple[ChannelSchedule, ...], updates_every: int, sample_dt: float, noisy: bool):
         self.schedules, self.updates_every, self.sample_dt, self.noisy = schedules, updates_every, sample_dt, noisy
-        self.exact = not noisy and all(s.clock == ChannelClock(s.clock.name, 0) for s in schedules)
-        """every channel provided is read at each update, on time and without noise"""
+        self.exact = not noisy and all(s.clock == ChannelClock(s.clock.name, 0) and not s.lost.any()
+                                       for s in schedules)
+        """every channel provided is read at each update, on time, without noise and without a loss"""
         self.horizon = max((s.clock.latency for s in schedules), default=0)
         """samples: the largest latency"""
         self._next = [0] * len(schedules)
         self.next = 0
         """the sample at which the next reading arrives"""
+        self._lost: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # channel -> (taken at, arrives at), samples
+        for s in schedules:
+            if s.lost.size:
+                numbers = np.flatnonzero(s.lost)
+                taken = s.taken(numbers, updates_every)
+                keep = taken > 0  # a channel read at each update re-delivers nothing while its latency runs
+                self._lost[s.clock.name] = taken[keep], s.delivery(numbers[keep], updates_every)
 
     def start(self) -> None:
         """Before the first sample of a flight: every channel's first reading arrives at sample 0."""
@@ -97,33 +125,58 @@ class Sensing:
         for i, s in enumerate(self.schedules):
             if nexts[i] != k:
                 continue
+            nexts[i] = s.next_delivery(k, self.updates_every)
+            if s.lost.size and s.lost[s.number(k, self.updates_every)]:
+                continue
             r = s.reading(k)
             value = X[r, s.states]
             if self.noisy:
                 value += s.noise[r // s.noise_every]
             fix(r * self.sample_dt, s.clock.name, value)
-            nexts[i] = s.next_delivery(k, self.updates_every)
         self.next = min(nexts, default=-1)
+
+    def lost_readings(self, rows: int) -> dict[str, np.ndarray]:
+        """s: when each lost reading that would have arrived within the first ``rows`` samples was taken, per
+        channel that loses any."""
+        return {name: taken[arrives < rows] * self.sample_dt for name, (taken, arrives) in self._lost.items()}
+
+
+Drops = Mapping[str, tuple[list[list[float]], float]]
+"""Per channel that loses readings: (its dropout intervals [t0, t1] in s, its dropout probability)."""
 
 
 def schedules(clocks: tuple[ChannelClock, ...], updates_every: int, n_samples: int, update_noise: np.ndarray,
-              std: np.ndarray, seed: int) -> tuple[ChannelSchedule, ...]:
+              std: np.ndarray, seed: int, drops: Drops | None = None,
+              sample_dt: float = 0.0) -> tuple[ChannelSchedule, ...]:
     """The schedule of each channel: one without a rate of its own carries the update noise's columns, one with
-    its own rate draws one per reading from a stream of its own (``default_rng([seed, 1, channel number])``).
+    its own rate draws one per reading from a stream of its own (``default_rng([seed, 1, channel number])``); a
+    channel in ``drops`` loses the readings taken in its intervals and each other one with its probability (a
+    stream of its own, ``default_rng([seed, 2, channel number])``).
 
     Args:
         clocks: the channels provided, in ``S.CHANNELS`` order; updates_every: samples per control update;
         n_samples: samples of the flight; update_noise: (updates, 12) the noise drawn per update; std: (12,) the
-            noise's standard deviation per state entry; seed: the scenario's seed.
+            noise's standard deviation per state entry; seed: the scenario's seed; drops: what each channel loses;
+        sample_dt: s per sample (to place the intervals).
     """
     out = []
     for clock in clocks:
         states = S.CHANNELS[clock.name]
-        if clock.period is None:
-            out.append(ChannelSchedule(clock, states, np.ascontiguousarray(update_noise[:, states]), updates_every))
-            continue
-        readings = (n_samples - 1) // clock.period + 1
         number = list(S.CHANNELS).index(clock.name)
-        noise = np.random.default_rng([seed, 1, number]).standard_normal((readings, len(states))) * std[states]
-        out.append(ChannelSchedule(clock, states, noise, clock.period))
+        if clock.period is None:
+            schedule = ChannelSchedule(clock, states, np.ascontiguousarray(update_noise[:, states]), updates_every)
+            readings = update_noise.shape[0]
+        else:
+            readings = (n_samples - 1) // clock.period + 1
+            noise = np.random.default_rng([seed, 1, number]).standard_normal((readings, len(states))) * std[states]
+            schedule = ChannelSchedule(clock, states, noise, clock.period)
+        if drops and clock.name in drops:
+            intervals, probability = drops[clock.name]
+            taken = schedule.taken(np.arange(readings), updates_every) * sample_dt
+            lost = np.less(np.random.default_rng([seed, 2, number]).random(readings), probability)
+            for t0, t1 in intervals:
+                lost |= (taken >= t0) & (taken < t1)
+            lost[0] = False  # the reading at t = 0 always arrives
+            schedule = ChannelSchedule(clock, states, schedule.noise, schedule.noise_every, lost)
+        out.append(schedule)
     return tuple(out)
