@@ -20,6 +20,7 @@ _._named
 _._one_kind
 _._times_increase
 _._unique
+_._intervals
 
 # Python and its frameworks call these: the lazy module attributes (PEP 562), Gymnasium's spaces, pytest's hooks,
 # the warnings module's showwarning (the command line's replacement for it)
