@@ -20,6 +20,7 @@ from quadsim.validation import MAX_NAME_LENGTH, describe_error, read_toml, resol
 
 if TYPE_CHECKING:
     from quadsim.vehicle.aero import AeroCoefficients
+    from quadsim.vehicle.imu import ImuFigures
 
 _STRICT = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False, use_attribute_docstrings=True)
 
@@ -323,6 +324,66 @@ class ChannelTiming(BaseModel):
         return bool(self.dropouts) or self.dropout_probability > 0.0
 
 
+PerAxis = Annotated[float, Field(ge=0.0, le=1.0e3)] | Annotated[list[Annotated[float, Field(ge=0.0, le=1.0e3)]],
+                                                                  Field(min_length=3, max_length=3)]
+"""A figure of an IMU, the same on every axis or one per body axis (x, y, z)."""
+
+
+class ImuSpec(BaseModel):
+    """``[sensors.imu]``: a gyroscope and an accelerometer at the vehicle's ``imu`` site, read at ``rate``
+    (``quadsim.vehicle.imu``: white noise, a wandering bias, a turn-on bias). A figure not given is the preset's,
+    or 0 without a preset (a correlation time: unbounded)."""
+
+    model_config = _STRICT
+    preset: Literal["adis16448", "px4-sitl"] | None = None
+    """the figures of RotorS's ADIS16448 defaults, or of PX4's Gazebo iris model (``quadsim.vehicle.imu``)"""
+    rate: Annotated[float, Field(gt=0.0, le=100000.0)] = 500.0
+    """Hz: readings per second (a whole number of physics steps apart)"""
+    latency: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
+    """s from a reading being taken to its delivery"""
+    gyro_noise_density: PerAxis | None = None
+    """rad/s/sqrt(Hz)"""
+    gyro_random_walk: PerAxis | None = None
+    """rad/s^2/sqrt(Hz): the bias's random walk"""
+    gyro_bias_correlation_time: Annotated[float, Field(gt=0.0, le=1.0e7)] | None = None
+    """s: the bias's correlation time (unbounded if neither given nor preset)"""
+    gyro_turn_on_bias: PerAxis | None = None
+    """rad/s: standard deviation of the bias drawn at take-off"""
+    accel_noise_density: PerAxis | None = None
+    """m/s^2/sqrt(Hz)"""
+    accel_random_walk: PerAxis | None = None
+    """m/s^3/sqrt(Hz)"""
+    accel_bias_correlation_time: Annotated[float, Field(gt=0.0, le=1.0e7)] | None = None
+    """s"""
+    accel_turn_on_bias: PerAxis | None = None
+    """m/s^2"""
+
+    def figures(self) -> ImuFigures:
+        """The figures, the preset's where a key is not given."""
+        from quadsim.vehicle.imu import PRESETS, ImuFigures, SensorFigures
+
+        base = PRESETS[self.preset] if self.preset else ImuFigures()
+
+        def axes(value: float | list[float] | None, default: tuple[float, float, float]) -> tuple[float, float, float]:
+            if value is None:
+                return default
+            x, y, z = (float(v) for v in value) if isinstance(value, list) else (float(value),) * 3
+            return x, y, z
+
+        def tau(value: float | None, default: tuple[float, float, float] | None) -> tuple[float, float, float] | None:
+            return default if value is None else (value, value, value)
+
+        g, a = base.gyro, base.accel
+        gyro = SensorFigures(axes(self.gyro_noise_density, g.noise_density), axes(self.gyro_random_walk, g.random_walk),
+                             tau(self.gyro_bias_correlation_time, g.correlation_time),
+                             axes(self.gyro_turn_on_bias, g.turn_on_bias))
+        accel = SensorFigures(axes(self.accel_noise_density, a.noise_density),
+                              axes(self.accel_random_walk, a.random_walk),
+                              tau(self.accel_bias_correlation_time, a.correlation_time),
+                              axes(self.accel_turn_on_bias, a.turn_on_bias))
+        return ImuFigures(gyro, accel)
+
+
 class SensorsSpec(BaseModel):
     """``[sensors]``: which parts of the state the sensors measure (their noise is ``[noise]``), and when.
 
@@ -340,6 +401,8 @@ class SensorsSpec(BaseModel):
     velocity: ChannelTiming = ChannelTiming()
     attitude: ChannelTiming = ChannelTiming()
     rate: ChannelTiming = ChannelTiming()
+    imu: ImuSpec | None = None
+    """a gyroscope and an accelerometer; none by default"""
 
     def timing(self, channel: str) -> tuple[float, float | None]:
         """(latency in s, rate in Hz or None for one reading per control update) of a channel."""

@@ -62,3 +62,4 @@ gyro
 Recorder
 Stale
 Short
+ImuLog

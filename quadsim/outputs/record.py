@@ -36,6 +36,8 @@ interface; ``{run}`` is empty for ``quadsim run`` and ``/runs/<controller>/<plan
                                           "speed"; every sample)
     {run}/sensors/<channel>/lost          1 at the time each lost reading of that channel was taken (with
                                           dropouts; at the end)
+    {run}/sensors/imu/gyro, .../accel     the IMU's readings: body rates (rad/s) and specific force (m/s^2),
+                                          body frame, x, y, z (with [sensors.imu]; every reading)
     {run}/outcome                         how the flight ended (text, at its end)
 
 The body pose and the thrust arrows are logged at up to ``POSE_HZ`` (the eye needs no more), series that only
@@ -234,6 +236,12 @@ class Recording:
             keep = _changes(run.delivered, np.arange(start, run.samples))
             self._series(f"{prefix}/rotor/delivered", run.t[keep], None, run.delivered[keep])
         self._log_airframe(run, prefix, start)
+        if run.imu is not None:
+            t, readings = run.imu
+            first = int(np.searchsorted(t, start * run.sample_dt - 1e-9))
+            if first < len(t):
+                self._series(f"{prefix}/sensors/imu/gyro", t[first:], None, readings[first:, :3])
+                self._series(f"{prefix}/sensors/imu/accel", t[first:], None, readings[first:, 3:])
         self._flush()
 
     def _flush(self) -> None:

@@ -27,11 +27,12 @@ from quadsim.sim.plan import ControllerSpec, FlightPlan, Sources, plan_flight, p
 from quadsim.sim.plant import Plant, make_plant
 from quadsim.sim.preflight import check_sensors, feasibility_warnings, rate_warnings
 from quadsim.sim.reference import Trajectory, build_reference
-from quadsim.sim.sensing import ChannelClock, Sensing, schedules
+from quadsim.sim.sensing import ChannelClock, ImuReadings, Sensing, schedules
 from quadsim.sim.vehicle_file import load_vehicle
 from quadsim.sim.wind import air_samples, force_samples
 from quadsim.sim.world import Mismatch, ground_height, resolve_model, vehicle_name
 from quadsim.vehicle import state as S
+from quadsim.vehicle.imu import ImuFigures
 from quadsim.vehicle.mixer import Mixer
 from quadsim.vehicle.params import VehicleParams
 
@@ -159,8 +160,15 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
         raise UserError(f"{where}: vehicle.model: {why} needs rotor speeds, and {plan.vehicle_path.name} has no "
                         f"<numeric name=\"motor_constant\" data=\"...\"/> (k_eta, thrust per squared rotor speed, "
                         f"N/(rad/s)^2)")
-    sim_plant = make_plant(p.kind, plan.vehicle_path, mismatch, p.physics_dt, nominal=params,
-                           integrator=p.integrator)
+    imu = scenario.sensors.imu
+    if imu is not None and p.kind == "nonlinear" and mismatch.needs_airframe:
+        raise UserError(f"{where}: sensors.imu: the nonlinear plant's IMU reads the thrust and the wind alone, and "
+                        "[aero] or rotor-speed motors add forces it does not see; fly it on the mujoco plant")
+    try:
+        sim_plant = make_plant(p.kind, plan.vehicle_path, mismatch, p.physics_dt, nominal=params,
+                               integrator=p.integrator, imu=imu is not None)
+    except ValueError as exc:  # no imu site
+        raise UserError(f"{where}: vehicle.model: {plan.vehicle_path.name} {exc}") from None
 
     x0 = reference.initial_state()
     x0[S.POSITION] += scenario.initial.position_offset
@@ -178,7 +186,10 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
         for c in sensors if getattr(scenario.sensors, c).drops}
     sensing = Sensing(schedules(clocks, updates_every, n_samples, noise, noise_levels.per_state(), scenario.seed,
                                 drops, clock.sample_dt),
-                      updates_every, clock.sample_dt, noisy=bool(clock.channels) or bool(np.any(noise)))
+                      updates_every, clock.sample_dt, noisy=bool(clock.channels) or bool(np.any(noise)),
+                      imu=None if imu is None or clock.imu is None else
+                      ImuReadings(clock.imu, _imu_errors(imu.figures(), clock.imu, n_samples, clock.sample_dt,
+                                                         scenario.seed)))
     estimator = estimator_registry.build(plan.estimator, _estimator_context(plan, params, noise_levels),
                                          plan.estimator_where)
     wind = force_samples(scenario.wind, trajectory.t[:n_samples], _wind_scale(scenario, params, load))
@@ -205,6 +216,15 @@ def _latency(scenario: Scenario) -> float | None:
         return None
     ((latency, rate),) = timings
     return latency if rate is None else None
+
+
+def _imu_errors(figures: ImuFigures, imu: ChannelClock, n_samples: int, sample_dt: float, seed: int) -> np.ndarray:
+    """(readings, 6) the errors of a flight's IMU readings, gyroscope then accelerometer, each sensor from a stream
+    of its own (``default_rng([seed, 3, 0])`` and ``[seed, 3, 1]``)."""
+    assert imu.period is not None
+    n, dt = (n_samples - 1) // imu.period + 1, imu.period * sample_dt
+    return np.hstack([figures.gyro.errors(n, dt, np.random.default_rng([seed, 3, 0])),
+                      figures.accel.errors(n, dt, np.random.default_rng([seed, 3, 1]))])
 
 
 def _estimator_context(plan: FlightPlan, params: VehicleParams, noise: NoiseLevels) -> EstimatorContext:

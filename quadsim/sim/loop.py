@@ -44,7 +44,7 @@ from quadsim.sim.faults import RotorFaults
 from quadsim.sim.flight import Flight
 from quadsim.sim.plant import Plant
 from quadsim.sim.run import Run
-from quadsim.sim.sensing import Fix
+from quadsim.sim.sensing import Fix, ImuCall
 from quadsim.sim.status import Status
 from quadsim.sim.supply import Supply
 from quadsim.sim.world import vehicle_name
@@ -124,6 +124,7 @@ class _Buffers:
             delivered=None if self.delivered is None else self.delivered[:rows],
             battery=None if self.battery is None else np.column_stack([a[:rows] for a in self.battery]),
             warnings=tuple(flight.warnings), lost_readings=flight.sensing.lost_readings(rows),
+            imu=flight.sensing.imu_readings(rows),
         )
 
 
@@ -237,7 +238,9 @@ def flight_loop(
     hover = np.full(4, flight.params.hover_rotor_thrust)
     plant.reset(flight.x0, hover)
     sensing.start()
-    fix, estimate = _estimator_calls(flight)
+    fix, estimate, imu_call = _estimator_calls(flight)
+    imu = sensing.imu
+    take_at = imu.next_take if imu is not None else -1  # the sample of the IMU's next reading
     estimate_checked = False
     deliver = sensing.deliver
     pending: deque[tuple[float, np.ndarray]] = deque(maxlen=-(-(sensing.horizon + flight.delay) // every) + 2)
@@ -285,8 +288,11 @@ def flight_loop(
                         E[k] = reader.estimate
                     rows = k + 1
                 break
+            if k == take_at:
+                sensing.take_imu(*plant.imu())
+                take_at = imu.next_take  # type: ignore[union-attr]  # take_at >= 0 only with an IMU
             if k == sensing.next:
-                deliver(X, k, fix)
+                deliver(X, k, fix, imu_call)
             if k in wind_changes:
                 plant.set_wind(wind[k])
             if k in air_changes:
@@ -374,14 +380,16 @@ def _asker(controller: Controller | None, name: str,
     return ask
 
 
-def _estimator_calls(flight: Flight) -> tuple[Fix, Callable[[int, float, Pending], np.ndarray]]:
-    """The estimator reset at the flight's start, and its ``fix`` and ``estimate``; a user's estimator that raises
-    is reported as an ``EstimatorError`` naming it and the time (a built-in one's exception keeps its traceback)."""
+def _estimator_calls(flight: Flight) -> tuple[Fix, Callable[[int, float, Pending], np.ndarray], ImuCall | None]:
+    """The estimator reset at the flight's start, and its ``fix``, ``estimate`` and ``imu`` (None if it has
+    none); a user's estimator that raises is reported as an ``EstimatorError`` naming it and the time (a built-in
+    one's exception keeps its traceback)."""
     estimator, name = flight.estimator, flight.estimator_name
     builtin = flight.estimator_source == "built-in"
+    imu_ = getattr(estimator, "imu", None)
     if builtin:
         estimator.reset(flight.x0.copy())
-        return estimator.fix, estimator.estimate
+        return estimator.fix, estimator.estimate, imu_
 
     def guarded(call: Callable[..., Any], what: str, t: float, *args: Any) -> Any:
         try:
@@ -404,7 +412,13 @@ def _estimator_calls(flight: Flight) -> tuple[Fix, Callable[[int, float, Pending
     def estimate(j: int, t: float, pending: Pending) -> np.ndarray:
         return guarded(estimate_, f"estimate at update {j}", t, j, t, pending)
 
-    return fix, estimate
+    def imu(t: float, gyro: np.ndarray, accel: np.ndarray) -> None:
+        gyro, accel = gyro.view(), accel.view()
+        gyro.flags.writeable = accel.flags.writeable = False
+        assert imu_ is not None  # called only when the estimator has it
+        guarded(imu_, "imu", t, t, gyro, accel)
+
+    return fix, estimate, (imu if imu_ is not None else None)
 
 
 def _check_estimate(value: object, flight: Flight, j: int, t: float) -> None:

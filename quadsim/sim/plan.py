@@ -96,7 +96,8 @@ class Timing:
     """A flight's clock: ``sample_dt`` s between recorded samples, ``updates_every`` samples per control update,
     ``physics_steps`` physics steps per sample, ``n_samples`` samples in the whole flight; ``channels`` when each
     sensor channel provided is read and delivered (empty: each one continuously, at once), ``delay`` the samples
-    between a measurement and the command computed from it taking effect."""
+    between a measurement and the command computed from it taking effect, ``imu`` when the IMU is read and
+    delivered (None: no IMU)."""
 
     sample_dt: float
     updates_every: int
@@ -104,6 +105,7 @@ class Timing:
     n_samples: int
     channels: tuple[ChannelClock, ...] = ()
     delay: int = 0
+    imu: ChannelClock | None = None
 
 
 def timing(scenario: Scenario, rate_hz: float, where: str) -> Timing:
@@ -126,13 +128,18 @@ def timing(scenario: Scenario, rate_hz: float, where: str) -> Timing:
         latency_steps = _steps(latency, dt, f"{here}: sensors.{channel}.latency" if key else f"{here}: sensors.latency")
         period = None if rate is None else _steps(1.0 / rate, dt, f"{here}: sensors.{channel}.rate", rate)
         clocks.append((channel, latency_steps, period))
-    per_sample = math.gcd(per_update, max(1, round(SAMPLE_DT_TARGET / dt)), delay,
+    imu = sensors.imu
+    imu_steps = None if imu is None else (_steps(imu.latency, dt, f"{here}: sensors.imu.latency"),
+                                          _steps(1.0 / imu.rate, dt, f"{here}: sensors.imu.rate", imu.rate))
+    per_sample = math.gcd(per_update, max(1, round(SAMPLE_DT_TARGET / dt)), delay, *(imu_steps or ()),
                           *(n for _, latency_steps, period in clocks for n in (latency_steps, period or 0)))
     sample_dt = per_sample * dt
     n_samples = max(1, math.ceil(scenario.duration / sample_dt - 1e-9))
     return Timing(sample_dt, per_update // per_sample, per_sample, n_samples,
                   tuple(ChannelClock(c, lat // per_sample, None if per is None else per // per_sample)
-                        for c, lat, per in clocks), delay // per_sample)
+                        for c, lat, per in clocks), delay // per_sample,
+                  None if imu_steps is None else ChannelClock("imu", imu_steps[0] // per_sample,
+                                                              imu_steps[1] // per_sample))
 
 
 def _steps(seconds: float, dt: float, where: str, rate: float | None = None) -> int:

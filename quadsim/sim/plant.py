@@ -65,6 +65,10 @@ class Plant(Protocol):
     def advance(self, thrusts: np.ndarray, nsteps: int) -> None:
         """Hold rotor thrust commands (N) for nsteps physics steps."""
 
+    def imu(self) -> tuple[np.ndarray, np.ndarray]:
+        """What an ideal IMU reads now: body rates (rad/s) and specific force (m/s^2), body frame (x forward, y
+        left, z up), under the commands in effect over the sample just flown."""
+
     def read_state(self, out: np.ndarray) -> float:
         """Write the thesis 12-state into ``out``; return cos(tilt) = cos(phi) cos(theta), the world-z component
         of the body z axis (negative: tilted past 90 degrees; not finite: the state is not finite)."""
@@ -95,9 +99,13 @@ class MujocoPlant:
     kind = "mujoco"
 
     def __init__(self, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None,
-                 nominal: VehicleParams | None = None, integrator: str | None = None):
+                 nominal: VehicleParams | None = None, integrator: str | None = None, imu: bool = False):
         nominal = nominal or VehicleParams.from_model(build_world(model_path))
-        self.model = build_world(model_path, mismatch, physics_dt, integrator)
+        self.model = build_world(model_path, mismatch, physics_dt, integrator, imu)
+        self._imu = (slice(0, 0), slice(0, 0))
+        if imu:  # the gyroscope and the accelerometer build_world added, the model's last two sensors
+            gyro, accel = (int(a) for a in self.model.sensor_adr[-2:])
+            self._imu = (slice(gyro, gyro + 3), slice(accel, accel + 3))
         self.data = mujoco.MjData(self.model)
         self.physics_dt = float(self.model.opt.timestep)
         self.params = nominal.scaled(mismatch.mass_scale, mismatch.inertia_scale)
@@ -220,6 +228,14 @@ class MujocoPlant:
 
     read_state = read_state
 
+    def imu(self) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo's own gyroscope and accelerometer at the ``imu`` site, evaluated now (``mj_forward``: the state
+        as it is, under the commands in effect over the sample just flown): body rates (rad/s) and specific force
+        (m/s^2), site frame."""
+        mujoco.mj_forward(self.model, self.data)
+        gyro, accel = self._imu
+        return self.data.sensordata[gyro].copy(), self.data.sensordata[accel].copy()
+
     def read_into(self, buffer: memoryview, offset: int) -> float:
         px, py, pz, qw, qx, qy, qz = self._qpos.tolist()
         vx, vy, vz, p, q, r = self._qvel.tolist()
@@ -314,6 +330,17 @@ class NonlinearPlant:
 
     read_state = read_state
 
+    def imu(self) -> tuple[np.ndarray, np.ndarray]:
+        """Body rates (rad/s) and specific force (m/s^2, body frame) now, at the centre of mass: the thrust in
+        effect along body z and the wind force turned into the body frame, over the mass (an IMU's frame is the
+        body's; ``[aero]`` and rotor-speed motors are refused with an IMU on this plant)."""
+        s = self._s
+        T = sum(self._f) * self._scale
+        R = S.rotation_matrix(s[6], s[7], s[8])
+        accel = R.T @ np.asarray(self._wind) / self.params.mass
+        accel[2] += T / self.params.mass
+        return np.array(s[9:12], dtype=float), accel
+
     def read_into(self, buffer: memoryview, offset: int) -> float:
         STATE_STRUCT.pack_into(buffer, offset, *thesis_state(self._s))
         return math.cos(self._s[6]) * math.cos(self._s[7])
@@ -378,6 +405,7 @@ class LinearPlant:
         self._xi[:S.NX] = x0
         if self._lag:
             self._xi[S.NX:] = thrusts
+        self._v[:4] = thrusts  # in effect until the first advance (what an IMU reads at t = 0)
         self._v[4:7] = 0.0
 
     def set_wind(self, force_W: np.ndarray) -> None:
@@ -396,6 +424,15 @@ class LinearPlant:
 
     read_state = read_state
 
+    def imu(self) -> tuple[np.ndarray, np.ndarray]:
+        """Body rates (rad/s) from the state's Euler rates, and the specific force (m/s^2, body frame) of the
+        linear model's own acceleration now, under the commands in effect: R^T (a + g e3)."""
+        x = self._xi[:S.NX]
+        rates = S.euler_rates_to_body_rates(x[S.PHI], x[S.THETA], x[S.PHIDOT], x[S.THETADOT], x[S.PSIDOT])
+        a = (self._Ac @ self._xi + self._Bc @ self._v)[S.VELOCITY]
+        a[2] += self.params.gravity
+        return np.array(rates, dtype=float), S.rotation_matrix(x[S.PHI], x[S.THETA], x[S.PSI]).T @ a
+
     def read_into(self, buffer: memoryview, offset: int) -> float:
         x = self._xi[:S.NX].tolist()
         STATE_STRUCT.pack_into(buffer, offset, *x)
@@ -403,7 +440,7 @@ class LinearPlant:
 
 
 def make_plant(kind: str, model_path: Path, mismatch: Mismatch = Mismatch(), physics_dt: float | None = None,
-               nominal: VehicleParams | None = None, integrator: str | None = None) -> Plant:
+               nominal: VehicleParams | None = None, integrator: str | None = None, imu: bool = False) -> Plant:
     """The plant of a kind ("mujoco", "nonlinear" or "linear") for a vehicle MJCF.
 
     The ODE plants take their nominal parameters from the same MJCF, so all three fly the same vehicle; a caller
@@ -412,10 +449,11 @@ def make_plant(kind: str, model_path: Path, mismatch: Mismatch = Mismatch(), phy
     plant only. The linear plant has no aerodynamics (``mismatch.aero`` does not act on it; ``quadsim.sim.flight``
     warns) and its rotor lag is the thrust lag whichever ``motor_model``: a lag of time constant tau on rotor speed
     is, linearized about hover, a lag of the same tau on thrust. Rotors that spin up and down at different rates
-    are not linear: the linear plant lags them with the mean of the two time constants (and says so).
+    are not linear: the linear plant lags them with the mean of the two time constants (and says so). ``imu``
+    gives the mujoco plant MuJoCo's own gyroscope and accelerometer (the others compute theirs, ``Plant.imu``).
     """
     if kind == "mujoco":
-        return MujocoPlant(model_path, mismatch, physics_dt, nominal, integrator)
+        return MujocoPlant(model_path, mismatch, physics_dt, nominal, integrator, imu)
     if nominal is None or physics_dt is None:
         nominal_model = build_world(model_path)
         nominal = nominal or VehicleParams.from_model(nominal_model)

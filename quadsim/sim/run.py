@@ -60,6 +60,9 @@ class Run:
         warnings: what was said before take-off of a setting legal but physically doubtful (``FlightWarning``).
         lost_readings: s, when each sensor reading lost on its way was taken (``dropouts``,
             ``dropout_probability``), per channel that loses readings.
+        imu: with ``[sensors.imu]``, (times taken in s, (N, 6) readings): the gyroscope's body rates (rad/s) and
+            the accelerometer's specific force (m/s^2), body frame (x forward, y left, z up), errors included;
+            None without an IMU.
     """
 
     scenario: str
@@ -100,6 +103,7 @@ class Run:
     battery: np.ndarray | None = None
     warnings: tuple[str, ...] = ()
     lost_readings: dict[str, np.ndarray] = field(default_factory=dict)
+    imu: tuple[np.ndarray, np.ndarray] | None = None
 
     def with_files(self, files: Sequence[Path]) -> Run:
         """This Run with the files it was written to (``quadsim.fly(out=...)``); its metrics, once computed, are

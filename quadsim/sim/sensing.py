@@ -26,6 +26,8 @@ from quadsim.vehicle import state as S
 
 Fix = Callable[[float, str, np.ndarray], None]
 """An estimator's ``fix(t, channel, value)``."""
+ImuCall = Callable[[float, np.ndarray, np.ndarray], None]
+"""An estimator's ``imu(t, gyro, accel)``."""
 
 
 @dataclass(frozen=True)
@@ -84,19 +86,61 @@ class ChannelSchedule:
         return first + latency                                          # after k
 
 
+class ImuReadings:
+    """A flight's IMU readings: taken every ``clock.period`` samples from t = 0 (from the plant's state at that
+    sample, ``Plant.imu``), each delivered ``clock.latency`` samples later.
+
+    Args:
+        clock: the IMU's period and latency, samples.
+        errors: (readings, 6) each reading's error: gyroscope (rad/s) then accelerometer (m/s^2), body frame
+            (``quadsim.vehicle.imu``).
+    """
+
+    def __init__(self, clock: ChannelClock, errors: np.ndarray):
+        assert clock.period is not None  # an IMU is read at a rate of its own
+        self.period, self.latency, self.errors = clock.period, clock.latency, errors
+        self.values = errors.copy()
+        """(readings, 6) the readings as taken: truth plus error, filled as the flight goes"""
+        self.taken = self.delivered = 0
+
+    def start(self) -> None:
+        self.values[:] = self.errors
+        self.taken = self.delivered = 0
+
+    def take(self, gyro: np.ndarray, accel: np.ndarray) -> None:
+        """The next reading, of body rates (rad/s) and specific force (m/s^2) as they are."""
+        row = self.values[self.taken]
+        row[:3] += gyro
+        row[3:] += accel
+        self.taken += 1
+
+    @property
+    def next_take(self) -> int:
+        """The sample at which the next reading is taken (beyond the last one: never)."""
+        return self.taken * self.period if self.taken < len(self.values) else -1
+
+    @property
+    def next_delivery(self) -> int:
+        """The sample at which the next reading arrives."""
+        return self.delivered * self.period + self.latency if self.delivered < len(self.values) else -1
+
+
 class Sensing:
     """A flight's sensors: the readings of each channel, taken from the recorded true states and delivered to the
-    estimator when they arrive.
+    estimator when they arrive, and the IMU's.
 
     Args:
         schedules: one per channel the scenario provides (an estimator never hears of the others).
         updates_every: samples per control update; sample_dt: s per sample.
         noisy: whether readings carry their noise (False: a flight without noise or timing, whose readings are the
             state's entries exactly).
+        imu: the IMU's readings, or None without an IMU.
     """
 
-    def __init__(self, schedules: tuple[ChannelSchedule, ...], updates_every: int, sample_dt: float, noisy: bool):
+    def __init__(self, schedules: tuple[ChannelSchedule, ...], updates_every: int, sample_dt: float, noisy: bool,
+                 imu: ImuReadings | None = None):
         self.schedules, self.updates_every, self.sample_dt, self.noisy = schedules, updates_every, sample_dt, noisy
+        self.imu = imu
         self.exact = not noisy and all(s.clock == ChannelClock(s.clock.name, 0) and not s.lost.any()
                                        for s in schedules)
         """every channel provided is read at each update, on time, without noise and without a loss"""
@@ -117,10 +161,32 @@ class Sensing:
         """Before the first sample of a flight: every channel's first reading arrives at sample 0."""
         self._next = [0] * len(self.schedules)
         self.next = 0
+        if self.imu is not None:
+            self.imu.start()
 
-    def deliver(self, X: np.ndarray, k: int, fix: Fix) -> None:
+    def take_imu(self, gyro: np.ndarray, accel: np.ndarray) -> None:
+        """The IMU's reading at this sample (``ImuReadings.next_take``), of the plant's body rates and specific
+        force; its delivery is scheduled."""
+        assert self.imu is not None
+        self.imu.take(gyro, accel)
+        self._imu_next()
+
+    def _imu_next(self) -> None:
+        assert self.imu is not None
+        arrives = self.imu.next_delivery
+        if arrives >= 0 and self.imu.delivered < self.imu.taken and (self.next < 0 or arrives < self.next):
+            self.next = arrives
+
+    def deliver(self, X: np.ndarray, k: int, fix: Fix, imu: ImuCall | None = None) -> None:
         """Hand ``fix`` every reading that arrives at sample k, read from the true states ``X`` (rows 0..k
-        recorded), in channel order."""
+        recorded), in channel order, after ``imu`` the IMU's readings that arrive then."""
+        readings = self.imu
+        if readings is not None and imu is not None:
+            while readings.delivered < readings.taken and readings.next_delivery == k:
+                i = readings.delivered
+                row = readings.values[i]
+                imu(i * readings.period * self.sample_dt, row[:3], row[3:])
+                readings.delivered += 1
         nexts = self._next
         for i, s in enumerate(self.schedules):
             if nexts[i] != k:
@@ -134,6 +200,16 @@ class Sensing:
                 value += s.noise[r // s.noise_every]
             fix(r * self.sample_dt, s.clock.name, value)
         self.next = min(nexts, default=-1)
+        if readings is not None:
+            self._imu_next()
+
+    def imu_readings(self, rows: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(times taken in s, (n, 6) readings: gyroscope rad/s, accelerometer m/s^2) of the IMU's readings taken
+        within the first ``rows`` samples; None without an IMU."""
+        if self.imu is None:
+            return None
+        n = min(self.imu.taken, (rows - 1) // self.imu.period + 1 if rows else 0)
+        return np.arange(n) * (self.imu.period * self.sample_dt), self.imu.values[:n]
 
     def lost_readings(self, rows: int) -> dict[str, np.ndarray]:
         """s: when each lost reading that would have arrived within the first ``rows`` samples was taken, per

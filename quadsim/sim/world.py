@@ -143,8 +143,12 @@ INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtInteg
 """MuJoCo's integrators by the names a scenario uses (``plant.integrator``)."""
 
 
+IMU_SITE = "imu"
+"""The site of a vehicle file at which an IMU reads (``[sensors.imu]``)."""
+
+
 def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | None = None,
-                integrator: str | None = None) -> mujoco.MjModel:
+                integrator: str | None = None, imu: bool = False) -> mujoco.MjModel:
     """The world of a vehicle file with the given mismatch applied to the simulated vehicle.
 
     The file is parsed and compiled once per process (per version of the file and kind of rotor lag,
@@ -162,6 +166,8 @@ def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | N
         mismatch: scale factors and rotor lag (see ``Mismatch``).
         timestep: physics step in s; ``None`` keeps the file's.
         integrator: "euler", "implicitfast" or "rk4"; ``None`` keeps the file's.
+        imu: add a gyroscope and an accelerometer at the vehicle's ``imu`` site, in that order, as the model's
+            first sensors after the file's own (ValueError if it has no such site).
     """
     stat = Path(path).stat()
     chosen = INTEGRATORS[integrator] if integrator is not None else None
@@ -170,7 +176,7 @@ def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | N
     if mismatch.motor_tau > 0.0 and not mismatch.needs_airframe:
         effective = chosen if chosen is not None else _compiled(*key, None).opt.integrator  # else the file's
         lag = "rk4" if effective == mujoco.mjtIntegrator.mjINT_RK4 else "euler"
-    model = copy.copy(_compiled(*key, lag))
+    model = copy.copy(_compiled(*key, lag, imu))
     body = vehicle_body_id(model)
     model.body_mass[body] *= mismatch.mass_scale
     model.body_inertia[body] *= mismatch.inertia_scale
@@ -190,7 +196,7 @@ def build_world(path: Path, mismatch: Mismatch = Mismatch(), timestep: float | N
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled(path: str, version: tuple[int, int], lag: str | None) -> mujoco.MjModel:
+def _compiled(path: str, version: tuple[int, int], lag: str | None, imu: bool = False) -> mujoco.MjModel:
     """The world of a vehicle file, compiled: a floor added where the file has no ground plane, and the rotors
     given a first-order lag for the Euler integrators or for RK4 (``lag``: "euler" or "rk4", its time constant
     1 s until ``build_world`` sets it) or none. ``version`` (modification time, size) makes an edited file compile
@@ -215,4 +221,10 @@ def _compiled(path: str, version: tuple[int, int], lag: str | None) -> mujoco.Mj
                 dynprm = np.zeros(len(act.dynprm))
                 dynprm[0] = 1.0
                 act.dynprm = dynprm
+    if imu:
+        if not any(site.name == IMU_SITE for site in spec.sites):
+            raise ValueError(f'has no <site name="{IMU_SITE}"/> for [sensors.imu] to read at (add one to the '
+                             "vehicle's body, at the IMU's place)")
+        for kind in (mujoco.mjtSensor.mjSENS_GYRO, mujoco.mjtSensor.mjSENS_ACCELEROMETER):
+            spec.add_sensor(type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=IMU_SITE)
     return spec.compile()
