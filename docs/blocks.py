@@ -351,6 +351,62 @@ def kalman() -> str:
         benchmark("kalman_tradeoff.py")
 
 
+def estimator_table() -> str:
+    """Every design on hover, figure8 and figure8_fast on MuJoCo, on the true state and on the ekf with
+    mocap_ekf's sensing (its [sensors], [noise] and [estimator]): tracking, the estimate's errors and its NEES."""
+    import numpy as np
+
+    from quadsim.controllers import registry
+    from quadsim.estimators.ekf import Ekf
+    from quadsim.scenario import load_scenario
+    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
+    from quadsim.vehicle import state as S
+
+    class Logged(Ekf):
+        def reset(self, x0):
+            super().reset(x0)
+            self.covariances = []
+
+        def estimate(self, j, t, pending):
+            out = super().estimate(j, t, pending)
+            self.covariances.append(self.covariance())
+            return out
+
+    mocap = load_scenario("mocap_ekf")
+    sensing = {"sensors": mocap.sensors.model_dump(exclude_none=True), "noise": mocap.noise.model_dump()}
+    index = np.concatenate([S.POSITION, S.VELOCITY, S.ATTITUDE])
+    rows = []
+    for design in (e.name for e in registry.BUILT_IN):
+        for name in ("hover", "figure8", "figure8_fast"):
+            scenario = load_scenario(name)
+            truth = fly(prepare_flight(scenario, design, "mujoco"))
+            flight = prepare_flight(scenario.with_overrides(**sensing), design, "mujoco", estimator=Logged)
+            run = fly(flight)
+            k = run.update_rows[1:]
+            error = run.x[k] - run.y[k]
+            error[:, S.PSI] = (error[:, S.PSI] + np.pi) % (2 * np.pi) - np.pi
+            covariances = np.array(flight.estimator.covariances[1:len(k) + 1])[:, index][:, :, index]
+            nees = np.einsum("ki,kij,kj->k", error[:, index], np.linalg.inv(covariances), error[:, index]).mean()
+            position = np.sqrt((error[:, S.POSITION] ** 2).sum(axis=1).mean())
+            attitude = np.sqrt((error[:, S.ATTITUDE] ** 2).sum(axis=1).mean())
+
+            def rmse(r):
+                return f"{r.metrics['rmse']['position'] * 1e3:.1f}" if r.status.value == "completed" else \
+                    str(r.status.value)
+
+            ratio = (f"{run.metrics['rmse']['position'] / truth.metrics['rmse']['position']:.2f}"
+                     if run.status.value == truth.status.value == "completed" else "")
+            rows.append([design, name, rmse(truth), rmse(run), ratio, f"{position * 1e3:.2f}",
+                         f"{attitude * 1e3:.1f}", f"{nees:.1f}"])
+    table = markdown_table(["design", "scenario", "true state: RMSE [mm]", "ekf: RMSE [mm]", "ratio",
+                            "ekf position error [mm]", "ekf attitude error [mrad]", "NEES (9 dof)"], rows,
+                           "llrrrrrr")
+    return ("On MuJoCo; the ekf flights sense as `mocap_ekf` does (IMU `adis16448` at 500 Hz, position fixes at "
+            "100 Hz, 1 mm, 10 ms late). NEES: the normalized estimation error squared of position, velocity and "
+            "attitude, averaged over the flight's updates (9 for a consistent filter).\n\n" + table)
+
+
 def _sweep(name: str) -> str:
     with tempfile.TemporaryDirectory() as tmp:
         proc = subprocess.run([sys.executable, "-m", "quadsim", "sweep", name, "--out", tmp], check=True,

@@ -57,6 +57,7 @@ BLOCKS = [
     Block("controller-contract", "docs/controllers.md", "instant", B.controller_contract),
     Block("estimator-contract", "docs/estimators.md", "instant", B.estimator_contract),
     Block("estimators-table", "docs/estimators.md", "instant", B.estimators_table),
+    Block("estimator", "docs/estimators.md", "about 10 min", B.estimator_table),
     Block("heading-source", "docs/controllers.md", "about 15 s", B.heading_source),
     Block("heading-crash", "docs/controllers.md", "about 1 min", B.heading_crash_table),
     Block("shipped-scenarios", "docs/scenarios.md", "instant", B.shipped_scenarios),

@@ -60,9 +60,14 @@ def test_every_design_flies_every_vehicle_with_default_options(vehicles, scenari
 
 @pytest.mark.slow
 def test_every_design_flies_every_shipped_scenario_on_the_crazyflie():
+    """Every shipped scenario flown on the readings as delivered (the ones with an onboard estimator, mocap_ekf and
+    gnss_dropout, are tests/test_ekf.py's: there models 1 and 2 do not survive gnss_dropout's estimate on either
+    vehicle, docs/estimators.md)."""
     from quadsim.scenario import available_scenarios
 
     for name in available_scenarios():
+        if load_scenario(name).estimator.kind != "measured":
+            continue
         scenario = load_scenario(name).with_overrides(vehicle={"model": "crazyflie"})
         for controller in registry.names():
             run = fly(prepare_flight(scenario, controller=controller, plant="mujoco"))

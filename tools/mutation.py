@@ -59,6 +59,7 @@ GROUPS = [
     Group("estimators", ("quadsim/estimators/base.py", "quadsim/estimators/measured.py",
                          "quadsim/estimators/predicted.py", "quadsim/estimators/registry.py"),
           ("tests/test_estimators.py", "tests/test_latency.py")),
+    Group("ekf", ("quadsim/estimators/ekf.py",), ("tests/test_ekf.py",)),
     Group("rotors", ("quadsim/sim/faults.py", "quadsim/sim/supply.py", "quadsim/vehicle/battery.py",
                      "quadsim/vehicle/motors.py"),
           ("tests/test_faults.py", "tests/test_battery.py", "tests/test_aero.py")),

@@ -4,10 +4,13 @@ stated here and only here (docs/estimators.md shows this text); ``quadsim.sim.lo
 What an estimator is: an object with ``fix`` and ``estimate``. Subclass ``quadsim.estimators.base.Estimator`` and
 implement them; ``reset`` and ``imu`` have defaults there. It is built once per flight, before take-off, by a
 factory: a callable taking an ``EstimatorContext`` (the nominal vehicle, the control rate, each sensor channel's
-rate, latency and noise, the controller's delay, and the estimator's validated options) and returning the
+rate, latency and noise, the IMU's figures, the controller's delay, and the estimator's validated options) and
+returning the
 estimator; a class whose ``__init__`` takes the context is such a factory. A factory may carry ``options`` (a
-pydantic model or a dataclass, validated strictly like a controller's) and ``summary``. The built-in estimators
-are ``quadsim.estimators.registry``'s, by name (``measured``, the default, and ``predicted``); a plugin declares
+pydantic model or a dataclass, validated strictly like a controller's), ``summary`` and ``provides``, the channels
+its estimate fills whatever the sensors provide (the EKF: all four, so a full-state design flies on position fixes
+and an IMU; by default, the channels the sensors provide). The built-in estimators are
+``quadsim.estimators.registry``'s, by name (``measured``, the default, ``predicted`` and ``ekf``); a plugin declares
 its own in the entry-point group ``quadsim.estimators``, and any factory flies by import path (``mine.py:Filter``,
 ``pkg.mod:Filter``): ``[estimator] kind = "..."`` with its options beside it, or ``--estimator``; the API
 (``quadsim.fly``, ``quadsim.compare``, ``quadsim.Simulator``) also takes the factory itself.

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from quadsim.vehicle import state as S
+from quadsim.vehicle.imu import ImuFigures
 from quadsim.vehicle.params import VehicleParams
 
 Pending = Sequence[tuple[float, np.ndarray]]
@@ -42,6 +43,8 @@ class EstimatorContext:
         channels: the channels the scenario's sensors provide, in ``quadsim.state.CHANNELS`` order.
         delay: s from an update to its command taking effect (``controller.delay``).
         options: the estimator's own options (validated by its options model), or None.
+        imu: the IMU's figures (``quadsim.vehicle.imu.ImuFigures``), or None without an IMU; imu_rate_hz: its
+            readings per second; imu_latency: s from a reading to its delivery.
     """
 
     params: VehicleParams
@@ -49,6 +52,9 @@ class EstimatorContext:
     channels: tuple[ChannelFigures, ...]
     delay: float = 0.0
     options: Any = None
+    imu: ImuFigures | None = None
+    imu_rate_hz: float = 0.0
+    imu_latency: float = 0.0
 
     @property
     def latency(self) -> float | None:

@@ -21,10 +21,12 @@ from pydantic import BaseModel
 from quadsim.controllers.registry import DESIGN_FAILURES, option_schema_names, validate_options
 from quadsim.errors import UserError
 from quadsim.estimators.base import Estimator, EstimatorContext
+from quadsim.estimators.ekf import Ekf
 from quadsim.estimators.measured import Measured
 from quadsim.estimators.predicted import Predicted
 from quadsim.import_path import import_target
 from quadsim.validation import did_you_mean
+from quadsim.vehicle.state import ALL_CHANNELS
 
 ENTRY_POINT_GROUP = "quadsim.estimators"
 """The entry-point group a distribution declares its estimators in."""
@@ -37,18 +39,21 @@ estimator stage."""
 @dataclass(frozen=True)
 class EstimatorEntry:
     """An estimator quadsim can fly: its name (for an import path, the path), factory, options type (None: it
-    takes none), one-line summary and source (``built-in``, ``plugin <distribution>``, ``import path``)."""
+    takes none), one-line summary, source (``built-in``, ``plugin <distribution>``, ``import path``) and the
+    channels its estimate fills whatever the sensors provide (None: those the sensors provide)."""
 
     name: str
     factory: Callable[[EstimatorContext], Estimator]
     options: type | None
     summary: str
     source: str = "built-in"
+    provides: tuple[str, ...] | None = None
 
 
 BUILT_IN: tuple[EstimatorEntry, ...] = (
     EstimatorEntry("measured", Measured, None, Measured.summary),
     EstimatorEntry("predicted", Predicted, None, Predicted.summary),
+    EstimatorEntry("ekf", Ekf, None, Ekf.summary, provides=Ekf.provides),
 )
 
 
@@ -64,7 +69,11 @@ def entry_for(factory: Any, name: str, source: str) -> EstimatorEntry:
                         f"got {options!r}")
     doc = (getattr(factory, "__doc__", None) or "").strip().splitlines()
     summary = str(getattr(factory, "summary", None) or (doc[0] if doc else name))
-    return EstimatorEntry(name, factory, options, summary, source)
+    provides = getattr(factory, "provides", None)
+    if provides is not None and (isinstance(provides, str) or not set(provides) <= set(ALL_CHANNELS)):
+        raise UserError(f"estimator {name!r} ({source}): provides must name channels of {', '.join(ALL_CHANNELS)}, "
+                        f"got {provides!r}")
+    return EstimatorEntry(name, factory, options, summary, source, None if provides is None else tuple(provides))
 
 
 @functools.cache

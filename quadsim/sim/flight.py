@@ -131,11 +131,12 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
     reference = build_reference(scenario.reference, params)
     noise_levels = NoiseLevels(**scenario.noise.model_dump())
     sensors = tuple(scenario.sensors.channels)
-    ctx = DesignContext(params=params, rate_hz=plan.rate_hz, free=reference.free, noise=noise_levels, sensors=sensors,
+    handed = plan.estimator.provides or sensors  # what the controller is handed: the estimator may fill the rest
+    ctx = DesignContext(params=params, rate_hz=plan.rate_hz, free=reference.free, noise=noise_levels, sensors=handed,
                         options=plan.options, latency=_latency(scenario), delay=scenario.controller.delay)
     ctrl = _design(plan, cache, ctx)
     if ctrl is not None:
-        check_sensors(scenario, name, tuple(getattr(ctrl, "measures", S.ALL_CHANNELS)))
+        check_sensors(scenario, name, tuple(getattr(ctrl, "measures", S.ALL_CHANNELS)), plan.estimator.provides)
     preview = int(getattr(ctrl, "preview", 0) or 0)
     if preview < 0:
         raise UserError(f"controller {name}: preview must be a whole number >= 0, got {preview}")
@@ -233,8 +234,11 @@ def _estimator_context(plan: FlightPlan, params: VehicleParams, noise: NoiseLeve
     sensors = plan.scenario.sensors
     channels = tuple(ChannelFigures(c, *sensors.timing(c), getattr(noise, c)) for c in S.ALL_CHANNELS
                      if c in sensors.channels)
+    imu = sensors.imu
     return EstimatorContext(params=params, rate_hz=plan.rate_hz, channels=channels,
-                            delay=plan.scenario.controller.delay, options=plan.estimator_options)
+                            delay=plan.scenario.controller.delay, options=plan.estimator_options,
+                            imu=None if imu is None else imu.figures(), imu_rate_hz=0.0 if imu is None else imu.rate,
+                            imu_latency=0.0 if imu is None else imu.latency)
 
 
 def _design(plan: FlightPlan, cache: BuildCache | None, ctx: DesignContext) -> Controller | None:

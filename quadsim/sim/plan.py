@@ -291,12 +291,12 @@ def plan_flight(
     parsed = None
     if choice.entry is not None:
         parsed = controller_options(scenario, choice.entry, options or {}, sources)
-        if choice.entry.measures is not None:
-            check_sensors(scenario, choice.name, choice.entry.measures)
     shorthand = f"controller {choice.name}" if getattr(parsed, "compensate_latency", False) else None
+    chosen = choose_estimator(scenario, estimator, sources, shorthand)
+    if choice.entry is not None and choice.entry.measures is not None:
+        check_sensors(scenario, choice.name, choice.entry.measures, chosen[0].provides)
     return FlightPlan(scenario, choice.name, choice.entry, choice.built, parsed, choice.rate, choice.rate_from,
-                      timing(scenario, choice.rate, choice.rate_from), _vehicle_path(scenario),
-                      *choose_estimator(scenario, estimator, sources, shorthand))
+                      timing(scenario, choice.rate, choice.rate_from), _vehicle_path(scenario), *chosen)
 
 
 def choose_estimator(scenario: Scenario, estimator: Any, sources: Sources,

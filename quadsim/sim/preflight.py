@@ -20,10 +20,12 @@ SAMPLES_PER_MODE = 5.0
 """A continuous design sampled at fewer than this many times its fastest closed-loop mode gets a warning."""
 
 
-def check_sensors(scenario: Scenario, name: str, reads: Sequence[str]) -> None:
+def check_sensors(scenario: Scenario, name: str, reads: Sequence[str],
+                  provided: Sequence[str] | None = None) -> None:
     """Refuse (UserError, naming the scenario's ``sensors.channels``) a controller that reads a sensor channel the
-    scenario does not provide."""
-    missing = [c for c in reads if c not in scenario.sensors.channels]
+    scenario does not provide; ``provided``: the channels the flight's estimator fills whatever the sensors (an
+    EKF: all four), None for those the sensors provide."""
+    missing = [c for c in reads if c not in (provided or scenario.sensors.channels)]
     if missing:
         where = scenario.where
         estimators = " and ".join(e.name for e in registry.BUILT_IN if e.measures is None)
