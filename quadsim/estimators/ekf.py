@@ -45,6 +45,8 @@ FUSED = ("position", "velocity")
 """The channels the filter corrects with."""
 HISTORY_S = 0.5
 """s of states and readings kept beyond the largest fix latency (a fix older than that is fused at the oldest)."""
+INITIAL_ATTITUDE_STD = 1e-3
+"""rad: how well the filter believes it knows the attitude it starts from (the flight's believed initial state)."""
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -232,7 +234,7 @@ class Ekf(Estimator):
                          np.array(S.euler_to_quat(phi, theta, psi)), np.zeros(3), np.zeros(3))
         spread = np.concatenate([np.full(3, self._fix_var.get("position", 1e-6)),
                                  np.full(3, max(self._fix_var.get("velocity", 0.0), 1e-4)),
-                                 np.full(3, 1e-4), self._bias_var[0], self._bias_var[1]])
+                                 np.full(3, INITIAL_ATTITUDE_STD**2), self._bias_var[0], self._bias_var[1]])
         self.P = np.diag(spread)
         self._history: deque[tuple[float, np.ndarray, Nominal, np.ndarray]] = deque(maxlen=self._keep)
         self._gyro = np.array(S.euler_rates_to_body_rates(phi, theta, *(float(v) for v in x0[S.RATE])))
