@@ -180,3 +180,30 @@ def test_the_readings_are_in_the_run_and_the_recording(tmp_path):
         times, values = series(rec, f"/sensors/imu/{name}")
         np.testing.assert_allclose(times, t, atol=1e-9)
         np.testing.assert_array_equal(values, readings[:, columns])
+
+
+def test_a_simulator_hands_out_each_steps_raw_readings():
+    """For a loop of the caller's own: at 100 Hz with the IMU at 500 Hz, each step brings the five IMU readings
+    taken since (the Run's own, in order) and every channel's fix of the new update (the true state, noiseless)."""
+    import quadsim
+
+    scenario = load_scenario("hover").with_overrides(duration=0.2, sensors={"imu": {"preset": "adis16448"}})
+    sim = quadsim.Simulator(scenario, plant="nonlinear")
+    sim.reset()
+    first = sim.readings
+    assert [r.channel for r in first] == ["imu", *S.ALL_CHANNELS] and all(r.t == 0.0 for r in first)
+    heard = list(first)
+    while not sim.done:
+        sim.step(wrench=[sim.params.hover_thrust, 0.0, 0.0, 0.0])
+        if not sim.done:
+            assert [r.channel for r in sim.readings] == ["imu"] * 5 + list(S.ALL_CHANNELS)
+        heard += sim.readings
+    run = sim.result()
+    t, readings = run.imu
+    imu = [r for r in heard if r.channel == "imu"]
+    np.testing.assert_array_equal(np.array([r.value for r in imu]), readings[: len(imu)])
+    np.testing.assert_allclose([r.t for r in imu], t[: len(imu)], atol=1e-12)
+    for r in heard:
+        if r.channel != "imu":
+            k = round(r.t / run.sample_dt)
+            np.testing.assert_array_equal(r.value, run.x[k, S.CHANNELS[r.channel]])

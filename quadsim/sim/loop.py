@@ -18,7 +18,7 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable, Generator
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -205,13 +205,15 @@ def flight_loop(
     on_block: BlockSink | None = None,
     block_samples: int = 1000,
     on_sample: Callable[[int], None] | None = None,
+    on_reading: Callable[[Reading], None] | None = None,
 ) -> Generator[Request, Command, Run]:
     """The closed loop of a prepared flight, as a generator: the one loop of quadsim.
 
     It returns the Run (as ``StopIteration.value``) when the flight ends, however it ends. A flight with a
     controller (``fly``) asks it for every command itself and never yields. A flight without one
     (``quadsim.Simulator``) yields a ``Request`` at every control update and is sent a ``Command``; a
-    KeyboardInterrupt or ``StopFlight`` thrown in ends the flight as interrupted. Arguments as ``fly_unlimited``.
+    KeyboardInterrupt or ``StopFlight`` thrown in ends the flight as interrupted. Arguments as ``fly_unlimited``;
+    ``on_reading`` is called with every sensor reading as it is delivered to the estimator (``Reading``).
 
     Each sample, in order: read the state (and check it, ``quadsim.sim.endings``); hand the estimator the readings
     that arrive (``quadsim.sim.sensing``); tell the plant of a change of wind or air; at a control update, ask the
@@ -239,6 +241,8 @@ def flight_loop(
     plant.reset(flight.x0, hover)
     sensing.start()
     fix, estimate, imu_call = _estimator_calls(flight)
+    if on_reading is not None:
+        fix, imu_call = _tapped(fix, imu_call, on_reading)
     imu = sensing.imu
     take_at = imu.next_take if imu is not None else -1  # the sample of the IMU's next reading
     estimate_checked = False
@@ -419,6 +423,32 @@ def _estimator_calls(flight: Flight) -> tuple[Fix, Callable[[int, float, Pending
         guarded(imu_, "imu", t, t, gyro, accel)
 
     return fix, estimate, (imu if imu_ is not None else None)
+
+
+class Reading(NamedTuple):
+    """A sensor reading as the estimator is handed it: t (s) when it was taken, its channel (one of
+    ``quadsim.state.CHANNELS``, or ``"imu"``) and its value (the channel's three entries of the 12-state; for the
+    IMU, six: body rates in rad/s then specific force in m/s^2, body frame)."""
+
+    t: float
+    channel: str
+    value: np.ndarray
+
+
+def _tapped(fix: Fix, imu: ImuCall | None,
+            tap: Callable[[Reading], None]) -> tuple[Fix, ImuCall]:
+    """``fix`` and ``imu`` that also hand each reading to ``tap`` (a copy), first."""
+
+    def tapped_fix(t: float, channel: str, value: np.ndarray) -> None:
+        tap(Reading(t, channel, np.array(value)))
+        fix(t, channel, value)
+
+    def tapped_imu(t: float, gyro: np.ndarray, accel: np.ndarray) -> None:
+        tap(Reading(t, "imu", np.concatenate([gyro, accel])))
+        if imu is not None:
+            imu(t, gyro, accel)
+
+    return tapped_fix, tapped_imu
 
 
 def _check_estimate(value: object, flight: Flight, j: int, t: float) -> None:

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 from quadsim.controllers.base import ReferenceSamples
 from quadsim.scenario import Scenario, load_scenario
 from quadsim.sim.flight import Flight, prepare_open_loop
-from quadsim.sim.loop import Command, Request, StopFlight, flight_loop
+from quadsim.sim.loop import Command, Reading, Request, StopFlight, flight_loop
 from quadsim.sim.run import Run
 from quadsim.vehicle.params import VehicleParams
 
@@ -52,6 +52,8 @@ class Simulator:
         self._loop: Generator[Request, Command, Run] | None = None
         self._request: tuple[int, float, np.ndarray] | None = None
         self._run: Run | None = None
+        self._readings: list[Reading] = []
+        self._heard: list[Reading] = []
 
     def _prepare(self, seed: int | None) -> Flight:
         flight = prepare_open_loop(self.scenario, plant=self._plant, rate_hz=self._rate, seed=seed,
@@ -93,6 +95,13 @@ class Simulator:
         """Whether the flight has ended (completed, crashed, diverged or stopped)."""
         return self._run is not None
 
+    @property
+    def readings(self) -> list[Reading]:
+        """The raw sensor readings delivered during the last ``reset`` or ``step``, in the order the estimator got
+        them: each a ``Reading(t, channel, value)`` (t when it was taken, s; ``"imu"`` readings hold body rates
+        and specific force), what a flight stack of the caller's own would fuse."""
+        return list(self._readings)
+
     def reference_state(self) -> np.ndarray:
         """The reference 12-state at the next command's time (thesis order)."""
         return self._flight.reference_samples().x[max(self.j, 0)]
@@ -107,9 +116,11 @@ class Simulator:
         if seed is not None:
             self._flight = self._prepare(seed)
         self._run = None
-        self._loop = loop = flight_loop(self._flight)
+        self._heard = []
+        self._loop = loop = flight_loop(self._flight, on_reading=self._heard.append)
         try:
             self._request = next(loop)
+            self._readings, self._heard[:] = list(self._heard), []
         except StopIteration as ended:  # it ends before the first update (a crash at t = 0)
             run: Run = ended.value
             self._finish(run)
@@ -132,7 +143,9 @@ class Simulator:
         command, as_thrusts = (thrusts, True) if thrusts is not None else (wrench, False)
         try:
             self._request = self._loop.send((np.asarray(command, dtype=float), as_thrusts, None))
+            self._readings, self._heard[:] = list(self._heard), []
         except StopIteration as ended:
+            self._readings, self._heard[:] = list(self._heard), []
             run: Run = ended.value
             self._finish(run)
             return run.x[-1].copy(), True
