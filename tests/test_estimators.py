@@ -166,7 +166,7 @@ def test_an_estimator_that_breaks_its_contract_is_named_with_the_call_and_the_ti
 def test_bad_estimators_are_refused_in_one_line_naming_the_flag_or_the_key(tmp_path):
     hover = load_scenario("hover")
     with pytest.raises(UserError, match=r"^estimator: unknown estimator 'predictd' \(did you mean 'predicted'\?\); "
-                                        r"available: measured, predicted"):
+                                        r"available: measured, predicted, ekf"):
         prepare_flight(hover, "model3", "linear", estimator="predictd")
     with pytest.raises(UserError, match=r"hover.toml: estimator.kind: unknown estimator 'kalman'"):
         prepare_flight(hover.with_overrides(estimator={"kind": "kalman"}), "model3", "linear")
@@ -178,7 +178,7 @@ def test_bad_estimators_are_refused_in_one_line_naming_the_flag_or_the_key(tmp_p
                        estimator="predicted")
     done = cli("run", "hover", "--estimator", "nope", "--out", tmp_path / "o")
     assert done.returncode == 2 and done.stderr.strip().splitlines() == [
-        "quadsim: error: --estimator: unknown estimator 'nope'; available: measured, predicted; or an import path "
+        "quadsim: error: --estimator: unknown estimator 'nope'; available: measured, predicted, ekf; or an import path "
         "module:factory"]
     assert not (tmp_path / "o").exists()
 
@@ -188,7 +188,7 @@ def test_a_plugins_estimator_is_found_by_its_entry_point(monkeypatch):
     monkeypatch.setattr(registry, "_plugin_points", lambda: (point,))
     entry = registry.lookup("Mine")
     assert entry.factory is Measured and entry.source.startswith("plugin")
-    assert registry.names() == ["measured", "predicted", "mine"]
+    assert registry.names() == ["measured", "predicted", "ekf", "mine"]
     broken = EntryPoint(name="gone", value="quadsim.no_such_module:Filter", group=registry.ENTRY_POINT_GROUP)
     monkeypatch.setattr(registry, "_plugin_points", lambda: (broken,))
     with pytest.raises(UserError, match=r"^estimator plugin 'gone' \(quadsim.no_such_module:Filter\) failed to "
