@@ -207,3 +207,28 @@ def test_a_simulator_hands_out_each_steps_raw_readings():
         if r.channel != "imu":
             k = round(r.t / run.sample_dt)
             np.testing.assert_array_equal(r.value, run.x[k, S.CHANNELS[r.channel]])
+
+
+def test_a_sweep_varies_the_imus_figures_and_the_loss_of_fixes(tmp_path):
+    """``vary."sensors.imu.gyro_noise_density"`` and ``vary."sensors.position.dropout_probability"``: each sample's
+    scenario keeps the rest of its tables (the preset, the rate, the latency); a scenario without an IMU is refused
+    naming the key."""
+    from quadsim.batch.sweep.plan import sample_points, sample_scenario
+    from quadsim.batch.sweep.spec import load_sweep, with_values
+
+    path = tmp_path / "imu.toml"
+    path.write_text('scenario = "mocap_ekf"\ncontrollers = ["model3"]\nsamples = 3\n'
+                    '[vary."sensors.imu.gyro_noise_density"]\ndistribution = "uniform"\nlow = 1e-4\nhigh = 1e-3\n'
+                    '[vary."sensors.position.dropout_probability"]\ndistribution = "grid"\nvalues = [0.0, 0.1, 0.3]\n')
+    sweep = load_sweep(path)
+    points = sample_points(sweep.spec)
+    assert len(points) == 9
+    for i, point in enumerate(points):
+        scenario = sample_scenario(sweep, point, i)
+        figures = scenario.sensors.imu.figures()
+        assert figures.gyro.noise_density == (float(point["sensors.imu.gyro_noise_density"][0]),) * 3
+        assert figures.gyro.random_walk == (0.000038765,) * 3  # the preset's, kept
+        assert scenario.sensors.position.rate == 100.0 and scenario.sensors.position.latency == 0.01
+        assert scenario.sensors.position.dropout_probability == float(point["sensors.position.dropout_probability"][0])
+    with pytest.raises(UserError, match=r"^sensors.imu.accel_turn_on_bias: the scenario has no \[sensors.imu\]"):
+        with_values(load_scenario("hover"), {"sensors.imu.accel_turn_on_bias": 0.1})

@@ -25,6 +25,9 @@ VARIABLE = {
     "aero.c_D": 3, "aero.k_d": 1, "aero.k_z": 1, "aero.k_h": 1, "aero.k_flap": 1,
     "noise.position": 1, "noise.velocity": 1, "noise.attitude": 1, "noise.rate": 1,
     "initial.position_offset": 3, "initial.velocity": 3, "initial.attitude_offset": 3,
+    "sensors.position.dropout_probability": 1,
+    **{f"sensors.imu.{sensor}_{figure}": 1 for sensor in ("gyro", "accel")
+       for figure in ("noise_density", "random_walk", "turn_on_bias")},
 }
 """The scenario keys a sweep may vary, and how many numbers each holds."""
 UNITS = {
@@ -35,6 +38,10 @@ UNITS = {
     "aero.k_flap": "N m/(rad/s m/s)",
     "noise.position": "m", "noise.velocity": "m/s", "noise.attitude": "rad", "noise.rate": "rad/s",
     "initial.position_offset": "m", "initial.velocity": "m/s", "initial.attitude_offset": "rad",
+    "sensors.position.dropout_probability": "fraction",
+    "sensors.imu.gyro_noise_density": "rad/s/sqrt(Hz)", "sensors.imu.gyro_random_walk": "rad/s^2/sqrt(Hz)",
+    "sensors.imu.gyro_turn_on_bias": "rad/s", "sensors.imu.accel_noise_density": "m/s^2/sqrt(Hz)",
+    "sensors.imu.accel_random_walk": "m/s^3/sqrt(Hz)", "sensors.imu.accel_turn_on_bias": "m/s^2",
 }
 """The unit of each parameter a sweep may vary (for plots and tables)."""
 FAULT_KEY = re.compile(r"^faults\.(\d+)\.effectiveness$")
@@ -69,8 +76,17 @@ def with_values(scenario: Scenario, values: dict[str, Any]) -> Scenario:
             faults[i]["effectiveness"] = value
             sections["faults"] = faults
             continue
-        section, name = key.split(".")
-        sections.setdefault(section, {})[name] = value
+        section, *path = key.split(".")
+        if section == "sensors":  # a table inside [sensors]: its other keys kept
+            table, name = path
+            if table == "imu" and scenario.sensors.imu is None:
+                raise UserError(f"{key}: the scenario has no [sensors.imu] to vary")
+            tables = sections.setdefault("sensors", {})
+            if table not in tables:
+                tables[table] = getattr(scenario.sensors, table).model_dump(exclude_none=True)
+            tables[table][name] = value
+            continue
+        sections.setdefault(section, {})[path[0]] = value
     return scenario.with_overrides(**sections)
 
 Bound = float | Annotated[list[float], Field(min_length=3, max_length=3)]
