@@ -57,6 +57,7 @@ pytestmark
 # the estimator contract's figures and calls for users' estimators (quadsim.estimators), and the tests' estimators
 # flown by import path (tests/test_estimators.py)
 _.noise_std
+_.imu_latency
 _.imu
 gyro
 Recorder
