@@ -21,7 +21,7 @@ class Measured(Estimator):
 
     def __init__(self, ctx: EstimatorContext | None = None):
         self._y = nan_state()
-        self._entries = S.CHANNELS
+        self._entries = S.CHANNEL_SLICES
 
     def reset(self, x0: np.ndarray) -> None:
         self._y[:] = np.nan  # every channel's first reading is delivered at t = 0, before the first estimate

@@ -226,6 +226,9 @@ def flight_loop(
     sensing, estimator = flight.sensing, flight.estimator
     # the handed-on state is recorded apart from the true one, unless it is the true one by construction
     apart = not (sensing.exact and type(estimator) is Measured and len(sensing.schedules) == len(S.CHANNELS))
+    # ... and then, with nobody listening to the readings, the default estimator would hand on the state it is
+    # given, entry for entry: the loop hands on the state itself (the same flight to the bit, without the calls)
+    through = not apart and on_reading is None
     b = _Buffers(flight, measurement_is_state=not apart)
     X, Y, U = b.x, b.y, b.u
     seen = Y.view()  # what the controller is handed: the recorded measurement, read-only (the state, if noiseless)
@@ -295,7 +298,7 @@ def flight_loop(
             if k == take_at:
                 sensing.take_imu(*plant.imu())
                 take_at = imu.next_take  # type: ignore[union-attr]  # take_at >= 0 only with an IMU
-            if k == sensing.next:
+            if k == sensing.next and not through:
                 deliver(X, k, fix, imu_call)
             if k in wind_changes:
                 plant.set_wind(wind[k])
@@ -303,12 +306,13 @@ def flight_loop(
                 plant.set_air(air[k])
             if k % every == 0:  # a control update: measure, ask, actuate
                 j = k // every
-                handed = estimate(j, k * dt, pending)
-                if not estimate_checked:
-                    _check_estimate(handed, flight, j, k * dt)
-                    estimate_checked = True
-                if apart:
-                    Y[k] = handed
+                if not through:
+                    handed = estimate(j, k * dt, pending)
+                    if not estimate_checked:
+                        _check_estimate(handed, flight, j, k * dt)
+                        estimate_checked = True
+                    if apart:
+                        Y[k] = handed
                 y = seen[k]
                 asked = clock()
                 if ask is not None:

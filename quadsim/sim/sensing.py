@@ -149,6 +149,9 @@ class Sensing:
         self._next = [0] * len(schedules)
         self.next = 0
         """the sample at which the next reading arrives"""
+        self._channels = [(s, S.CHANNEL_SLICES[s.clock.name],
+                           s.clock == ChannelClock(s.clock.name, 0) and not s.lost.size, s.clock.name)
+                          for s in schedules]  # what deliver reads of each, worked out once
         self._lost: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # channel -> (taken at, arrives at), samples
         for s in schedules:
             if s.lost.size:
@@ -187,19 +190,22 @@ class Sensing:
                 row = readings.values[i]
                 imu(i * readings.period * self.sample_dt, row[:3], row[3:])
                 readings.delivered += 1
-        nexts = self._next
-        for i, s in enumerate(self.schedules):
+        nexts, every, noisy = self._next, self.updates_every, self.noisy
+        for i, (s, entries, plain, name) in enumerate(self._channels):
             if nexts[i] != k:
                 continue
-            nexts[i] = s.next_delivery(k, self.updates_every)
-            if s.lost.size and s.lost[s.number(k, self.updates_every)]:
-                continue
-            r = s.reading(k)
-            value = X[r, s.states]
-            if self.noisy:
-                value += s.noise[r // s.noise_every]
-            fix(r * self.sample_dt, s.clock.name, value)
-        self.next = min(nexts, default=-1)
+            if plain:  # read at each update, on time, never lost: the reading of now, and the next update's
+                nexts[i], r = k + every, k
+            else:
+                nexts[i] = s.next_delivery(k, every)
+                if s.lost.size and s.lost[s.number(k, every)]:
+                    continue
+                r = s.reading(k)
+            value = X[r, entries]  # a view of the recorded state (the entries are a slice)
+            if noisy:
+                value = value + s.noise[r // s.noise_every]
+            fix(r * self.sample_dt, name, value)
+        self.next = min(nexts)
         if readings is not None:
             self._imu_next()
 

@@ -40,6 +40,9 @@ AXIS_INDEX = {"x": X, "y": Y, "z": Z, "phi": PHI, "theta": THETA, "psi": PSI}
 CHANNELS = {"position": POSITION, "velocity": VELOCITY, "attitude": ATTITUDE, "rate": RATE}
 """The sensor channels a scenario may provide (``[sensors] channels``), and the state entries each one measures."""
 ALL_CHANNELS: tuple[str, ...] = tuple(CHANNELS)
+CHANNEL_SLICES = {name: slice(int(i[0]), int(i[-1]) + 1, int(i[1] - i[0])) for name, i in CHANNELS.items()}
+"""``CHANNELS`` as slices of the 12-state (each channel's entries are evenly spaced): a view where an index array
+copies."""
 
 
 def measured_states(channels) -> np.ndarray:
