@@ -71,6 +71,7 @@ def _fly_doublets(kind: str, physics_dt: float = 0.002) -> np.ndarray:
     return np.array(out)
 
 
+@pytest.mark.slow
 def test_open_loop_nonlinear_plant_matches_rotorpy(rotorpy_doublets):
     """Aerodynamics on, rotor-speed lag, wind: 2 s of doublets at 3 m/s. The nonlinear plant's RK4 at 2 ms, with
     the motor lag solved in closed form at each stage, against RotorPy's adaptive RK45 at 1e-10: what remains is
@@ -84,6 +85,7 @@ def test_open_loop_nonlinear_plant_matches_rotorpy(rotorpy_doublets):
     assert err[:, S.ATTITUDE].max() < 1e-6
 
 
+@pytest.mark.slow
 def test_open_loop_mujoco_plant_matches_rotorpy_to_its_first_order_step(rotorpy_doublets):
     """The mujoco plant applies the rotor thrusts and the aerodynamic wrench computed at the start of each step
     (MuJoCo's semi-implicit Euler): a first-order method. At 2 ms it agrees with RotorPy to about 1 cm after 2 s
@@ -310,6 +312,7 @@ def test_the_linear_plant_says_it_has_no_aerodynamics():
     assert any("the linear plant has no aerodynamics" in w for w in flight.warnings)
 
 
+@pytest.mark.slow
 def test_a_sweep_varies_the_aerodynamics_and_the_wind(tmp_path):
     """``aero.*`` and ``wind.velocity`` are sweep parameters: each sample's scenario holds its draw, and the drag
     it draws shows in the flight (more rotor drag, more error, for model 3 in a steady wind)."""

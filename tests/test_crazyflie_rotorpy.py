@@ -64,6 +64,7 @@ def rotorpy_doublets() -> np.ndarray:
     return twin.open_loop(PARAMS, CF, TAU, X0, AIR, _doublets, 200, SAMPLE)
 
 
+@pytest.mark.slow
 def test_open_loop_the_crazyflie_matches_rotorpy_to_integration_error(rotorpy_doublets):
     """2 s of doublets at 3 m/s in wind: the nonlinear plant (RK4, 2 ms) within 1e-6 of RotorPy; the mujoco plant
     (semi-implicit Euler) within a few centimetres, halving with its step: integration error, not a model error.

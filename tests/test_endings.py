@@ -134,6 +134,7 @@ def test_a_flight_that_flies_away_is_lost_within_a_second_of_crossing_the_bound(
     assert error[-1] > 5.0  # the last sample is the one that was found outside, kept
 
 
+@pytest.mark.slow
 def test_a_lost_flight_fails_the_command_with_its_files_written(tmp_path):
     from helpers import quadsim, scenario_file
 

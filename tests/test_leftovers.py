@@ -14,6 +14,7 @@ from helpers import processes
 HERE = Path(__file__).parent
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("distribution", [[], ["-n", "2"]], ids=["serial", "xdist"])
 def test_a_session_that_leaves_a_process_running_fails_naming_it(tmp_path, distribution):
     """An inner pytest session whose one (passing) test starts a process in a session of its own and leaves it:

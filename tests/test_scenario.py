@@ -84,6 +84,7 @@ def test_bad_names_and_options_are_refused_before_flight(tmp_path, extra, messag
     assert message in str(err.value) and str(tmp_path) in str(err.value)
 
 
+@pytest.mark.slow
 def test_cli_refuses_with_exit_2_and_one_line(tmp_path):
     path = write(tmp_path, GOOD.replace("duration = 5.0", "duration = 5.0\nseeed = 3"))
     proc = subprocess.run([sys.executable, "-m", "quadsim", "run", str(path), "--out", str(tmp_path / "out")],
