@@ -297,7 +297,7 @@ def flight_loop(
                 break
             if k == take_at:
                 sensing.take_imu(*plant.imu())
-                take_at = imu.next_take  # type: ignore[union-attr]  # take_at >= 0 only with an IMU
+                take_at = imu.next_take if imu is not None else -1  # (take_at >= 0 only with an IMU)
             if k == sensing.next and not through:
                 deliver(X, k, fix, imu_call)
             if k in wind_changes:
