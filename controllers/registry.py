@@ -36,7 +36,7 @@ from quadsim.controllers import cascade, kalman, lqr, mpc, rhc
 from quadsim.controllers.base import Controller, DesignContext
 from quadsim.controllers.design import DesignOptions
 from quadsim.errors import DesignError, UserError
-from quadsim.import_path import import_target
+from quadsim.import_path import load_entry_point, resolve
 from quadsim.validation import describe_error, did_you_mean
 from quadsim.vehicle.state import ALL_CHANNELS
 
@@ -131,13 +131,7 @@ def _plugin_points() -> tuple[EntryPoint, ...]:
 
 @functools.cache
 def _load_plugin(point: EntryPoint) -> ControllerEntry:
-    dist = getattr(point, "dist", None)
-    source = f"plugin {dist.name}" if dist is not None else "plugin"
-    try:
-        factory = point.load()
-    except Exception as exc:  # a broken plugin is reported with its name, not as a traceback
-        raise UserError(f"controller plugin {point.name!r} ({point.value}) failed to load: "
-                        f"{type(exc).__name__}: {exc}") from exc
+    factory, source = load_entry_point(point, "controller")
     return entry_for(factory, point.name, source)
 
 
@@ -191,15 +185,7 @@ def lookup(name: str) -> ControllerEntry:
 
 
 def _import_path(path: str) -> ControllerEntry:
-    module_name, _, attribute = path.rpartition(":")  # the last colon: a file's path may hold one (C:\\...)
-    if not module_name or not attribute:
-        raise UserError(f"controller {path!r}: an import path is module:factory, e.g. mypkg.ctrl:make_pd, or "
-                        "path/to/file.py:factory")
-    target: Any = import_target(path, module_name, "controller")
-    for part in attribute.split("."):
-        if not hasattr(target, part):
-            raise UserError(f"controller {path!r}: {module_name} has no attribute {attribute!r}")
-        target = getattr(target, part)
+    target = resolve(path, "controller", "e.g. mypkg.ctrl:make_pd, or path/to/file.py:factory")
     return entry_for(target, path, "import path")
 
 

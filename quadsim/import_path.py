@@ -10,10 +10,38 @@ import importlib
 import importlib.util
 import os
 import sys
+from importlib.metadata import EntryPoint
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 from quadsim.errors import UserError
+
+
+def resolve(path: str, kind: str, examples: str) -> Any:
+    """What an import path names (``module:attribute``, the attribute dotted if need be); ``examples`` is what the
+    refusal of a malformed path shows."""
+    module_name, _, attribute = path.rpartition(":")  # the last colon: a file's path may hold one (C:\\...)
+    if not module_name or not attribute:
+        raise UserError(f"{kind} {path!r}: an import path is module:factory, {examples}")
+    target: Any = import_target(path, module_name, kind)
+    for part in attribute.split("."):
+        if not hasattr(target, part):
+            raise UserError(f"{kind} {path!r}: {module_name} has no attribute {attribute!r}")
+        target = getattr(target, part)
+    return target
+
+
+def load_entry_point(point: EntryPoint, kind: str) -> tuple[Any, str]:
+    """(what a plugin's entry point names, its source: ``plugin <distribution>``); a broken plugin is a one-line
+    UserError naming it, not a traceback."""
+    dist = getattr(point, "dist", None)
+    source = f"plugin {dist.name}" if dist is not None else "plugin"
+    try:
+        return point.load(), source
+    except Exception as exc:
+        raise UserError(f"{kind} plugin {point.name!r} ({point.value}) failed to load: "
+                        f"{type(exc).__name__}: {exc}") from exc
 
 
 def import_target(path: str, module_name: str, kind: str) -> ModuleType:

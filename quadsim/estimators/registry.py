@@ -24,7 +24,7 @@ from quadsim.estimators.base import Estimator, EstimatorContext
 from quadsim.estimators.ekf import Ekf
 from quadsim.estimators.measured import Measured
 from quadsim.estimators.predicted import Predicted
-from quadsim.import_path import import_target
+from quadsim.import_path import load_entry_point, resolve
 from quadsim.validation import did_you_mean
 from quadsim.vehicle.state import ALL_CHANNELS
 
@@ -83,13 +83,7 @@ def _plugin_points() -> tuple[EntryPoint, ...]:
 
 @functools.cache
 def _load_plugin(point: EntryPoint) -> EstimatorEntry:
-    dist = getattr(point, "dist", None)
-    source = f"plugin {dist.name}" if dist is not None else "plugin"
-    try:
-        factory = point.load()
-    except Exception as exc:  # a broken plugin is reported with its name, not as a traceback
-        raise UserError(f"estimator plugin {point.name!r} ({point.value}) failed to load: "
-                        f"{type(exc).__name__}: {exc}") from exc
+    factory, source = load_entry_point(point, "estimator")
     return entry_for(factory, point.name, source)
 
 
@@ -102,15 +96,7 @@ def names() -> list[str]:
 def lookup(name: str) -> EstimatorEntry:
     """The entry for a name or an import path; ``UserError`` with a suggestion for an unknown one."""
     if ":" in name:
-        module_name, _, attribute = name.rpartition(":")  # the last colon: a file's path may hold one (C:\\...)
-        if not module_name or not attribute:
-            raise UserError(f"estimator {name!r}: an import path is module:factory, e.g. mypkg.filters:Filter, or "
-                            "path/to/file.py:Filter")
-        target: Any = import_target(name, module_name, "estimator")
-        for part in attribute.split("."):
-            if not hasattr(target, part):
-                raise UserError(f"estimator {name!r}: {module_name} has no attribute {attribute!r}")
-            target = getattr(target, part)
+        target = resolve(name, "estimator", "e.g. mypkg.filters:Filter, or path/to/file.py:Filter")
         return entry_for(target, name, "import path")
     for entry in BUILT_IN:
         if entry.name == name.casefold():
