@@ -3,9 +3,10 @@
 The session fails if it leaves a process running (``tests/leftovers.py``).
 
 ``pytest -m "not slow"`` is the fast subset (under a minute on two cores): the tests that start quadsim as a
-command (a subprocess), install packages, fly sweeps or many long flights, compile exports, or put RotorPy in the
-loop are marked
-``slow``, by module (``SLOW_MODULES``) or one by one (``@pytest.mark.slow``).
+command (a subprocess), start a pool, install packages, fly sweeps or many long flights, compile exports, put RotorPy
+in the loop, or draw hundreds of random cases (the hypothesis fuzzers, the turbulence's statistics) are marked
+``slow``, by module (``SLOW_MODULES``) or one by one (``@pytest.mark.slow``, or a slow parameter of a matrix whose
+other parameters stay fast).
 """
 
 from __future__ import annotations

@@ -10,6 +10,8 @@ import textwrap
 import time
 from pathlib import Path
 
+import pytest
+
 from quadsim.scenario import Scenario, load_scenario
 from quadsim.sim.flight import prepare_flight
 from quadsim.sim.loop import fly
@@ -94,3 +96,11 @@ def busy_workers(pid: int) -> int:
     table = processes()
     children = {p for p, (_, parent, _) in table.items() if parent == pid}
     return sum(1 for state, parent, _ in table.values() if parent in children and state == "R")
+
+
+def fast_cases(values, *fast, ids=None):
+    """A parametrized matrix's cases with every one but ``fast`` marked ``slow``: the fast subset
+    (``pytest -m "not slow"``) flies the representatives, the whole suite every case."""
+    ids = list(ids) if ids is not None else [None] * len(values)
+    return [pytest.param(v, id=i, marks=() if (v if i is None else i) in fast else pytest.mark.slow)
+            for v, i in zip(values, ids)]

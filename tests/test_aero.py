@@ -227,6 +227,7 @@ def test_dryden_autocorrelation_is_mil_f_8785c():
             assert r == pytest.approx(expected, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_dryden_samples_are_stationary_with_the_intensity():
     """200 000 samples: the variance is intensity^2 from the first sample on (within the statistical error of a
     correlated series) and the lag-one correlation is the formula's."""
@@ -334,7 +335,7 @@ def test_a_sweep_varies_the_aerodynamics_and_the_wind(tmp_path):
 def test_the_recording_has_the_airspeed_rotor_speeds_and_rotor_forces(tmp_path):
     from rrd import read_recording, series
 
-    scenario = load_scenario("windy").with_overrides(duration=2.0)
+    scenario = load_scenario("windy").with_overrides(duration=0.5)
     run = fly(prepare_flight(scenario, "model3", "mujoco"))
     run.write(tmp_path)
     entities = read_recording(tmp_path / "recording.rrd")

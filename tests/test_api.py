@@ -347,15 +347,16 @@ def test_fly_says_doubtful_settings_as_flight_warnings():
 
 def test_fly_reports_its_progress_and_the_files_it_wrote(tmp_path):
     calls = []
-    run = api.fly("hover", "model3", plant="linear", out=tmp_path / "a", progress=lambda d, n: calls.append((d, n)))
+    hover = api.load_scenario("hover").with_overrides(duration=1.0)
+    run = api.fly(hover, "model3", plant="linear", out=tmp_path / "a", progress=lambda d, n: calls.append((d, n)))
     assert calls[-1] == (run.samples, run.samples) and len(calls) >= 100  # about every 1%, and the end
     assert [d for d, _ in calls] == sorted(d for d, _ in calls)
     assert [p.name for p in run.files] == ["metrics.json", "tracking.png", "recording.rrd"]
     assert all(p.is_file() and p.parent == tmp_path / "a" for p in run.files)
     assert json.loads(run.files[0].read_text())["rmse"]["z"] == pytest.approx(run.metrics["rmse"]["z"])
-    unrecorded = api.fly("hover", "model3", plant="linear", out=tmp_path / "b", record=False)
+    unrecorded = api.fly(hover, "model3", plant="linear", out=tmp_path / "b", record=False)
     assert [p.name for p in unrecorded.files] == ["metrics.json", "tracking.png"]
-    assert api.fly("hover", "model3", plant="linear").files == ()
+    assert api.fly(hover, "model3", plant="linear").files == ()
 
 
 def test_fly_refuses_a_viewer_it_cannot_show_before_writing_anything(tmp_path):

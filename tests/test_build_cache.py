@@ -13,6 +13,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from helpers import fast_cases
 
 from quadsim.controllers import registry
 from quadsim.controllers.base import DesignContext
@@ -38,7 +39,7 @@ def same_flight(a, b) -> None:
     assert a.status == b.status
 
 
-@pytest.mark.parametrize("controller", registry.names())
+@pytest.mark.parametrize("controller", fast_cases(registry.names(), "model3", "model5", "mpc"))
 def test_every_built_in_flies_the_same_from_a_cached_design(controller):
     """figure8_fast makes the MPC's thrust and tilt rows bind and its solver run: a copied QP whose bound views
     came apart from the arrays DAQP reads would fly differently here."""
@@ -54,7 +55,7 @@ def test_every_built_in_flies_the_same_from_a_cached_design(controller):
     assert second.samples == fresh.samples
 
 
-@pytest.mark.parametrize("solver", ["osqp", "qpsolvers:quadprog"])
+@pytest.mark.parametrize("solver", fast_cases(["osqp", "qpsolvers:quadprog"], "qpsolvers:quadprog"))
 def test_the_mpc_on_other_solvers_flies_the_same_from_a_copy(solver):
     sc = short("figure8_fast", 1.0)
     options = {"solver": solver, "explicit_unconstrained": False}

@@ -97,6 +97,7 @@ def test_a_plugin_flies_from_its_own_folder_by_module_and_by_file(tmp_path):
 
 
 @pytest.mark.xdist_group("pools")  # starts a pool or a cluster of its own (pyproject.toml's addopts)
+@pytest.mark.slow
 def test_compare_says_the_plant_warnings_run_says_once_each(tmp_path):
     """Its flights fly on workers; what each would have said before take-off is said in the caller, once."""
     import warnings

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import flown, scenario_file
+from helpers import fast_cases, flown, scenario_file
 
 from quadsim.controllers import registry
 from quadsim.errors import UserError
@@ -172,7 +172,8 @@ MULTI_TURN = """
     """
 
 
-@pytest.mark.parametrize("text", [HOLD_THEN_MOVE, ACROSS_PI, MULTI_TURN], ids=["hold-1.5-move", "across-pi", "two-turns"])
+@pytest.mark.parametrize("text", fast_cases([HOLD_THEN_MOVE, ACROSS_PI, MULTI_TURN], "across-pi",
+                                             ids=["hold-1.5-move", "across-pi", "two-turns"]))
 def test_every_design_holds_a_heading_and_turns_across_pi_while_moving(tmp_path, text):
     path = scenario_file(tmp_path, text)
     for controller in CONTROLLERS:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from helpers import flown
+from helpers import fast_cases, flown
 
 from quadsim.outputs import metrics as M
 from quadsim.scenario import load_scenario
@@ -21,7 +21,7 @@ def thesis():
     return load_scenario("thesis")
 
 
-@pytest.mark.parametrize("plant", ["linear", "nonlinear", "mujoco"])
+@pytest.mark.parametrize("plant", fast_cases(["linear", "nonlinear", "mujoco"], "mujoco"))
 @pytest.mark.parametrize("model", MODELS)
 def test_every_model_flies_the_thesis_flight_on_every_plant(thesis, model, plant):
     run = flown(thesis, controller=model, plant=plant)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import fast_cases
 from vehicles import hand_scaled_crazyflie, x_layout_hummingbird
 
 from quadsim.controllers import registry
@@ -49,8 +50,8 @@ def test_the_test_vehicles_are_what_they_say(vehicles):
     assert cf2p.thrust_max * 4 / (cf2p.mass * cf2p.gravity) == pytest.approx(2.25)
 
 
-@pytest.mark.parametrize("scenario", ["figure8", "figure8_fast"])
-@pytest.mark.parametrize("controller", registry.names())
+@pytest.mark.parametrize("scenario", fast_cases(["figure8", "figure8_fast"], "figure8_fast"))
+@pytest.mark.parametrize("controller", fast_cases(registry.names(), "model3", "mpc"))
 def test_every_design_flies_every_vehicle_with_default_options(vehicles, scenario, controller):
     reference = _rms_error(scenario, "hummingbird", controller)
     assert reference < 0.06  # figure8_fast's worst design tracks to about 48 mm rms
