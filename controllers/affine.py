@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from quadsim.controllers.base import Controller
+from quadsim.controllers.base import Controller, LinearLaw
 from quadsim.controllers.frame import LawFrame
 from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import (
@@ -110,3 +110,7 @@ class AffineLaw(Controller):
         if not -math.pi <= e < math.pi:  # the fold assumed y's yaw within pi of the reference's
             u += self._k_psi * (e - yaw_difference(e, 0.0))
         return u
+
+    def linear_law(self) -> LinearLaw:
+        """``w = -K e``: at heading 0 every frame of the law is the world's."""
+        return LinearLaw.static(-self.K_tracking)

@@ -121,6 +121,43 @@ class DesignContext:
         return 1.0 / self.rate_hz
 
 
+@dataclass(frozen=True)
+class LinearLaw:
+    """A controller's small-signal law about level hover at heading 0, one step per control update j:
+
+        s_{j+1} = A s_j + B e_j,        w_j = C s_j + D e_j
+
+    where e_j = y_j - x_hover is the handed-on 12-state's deviation from the hover it regulates (thesis order,
+    m, m/s, rad, rad/s), w_j the wrench's deviation from hover trim ([T, tau_x, tau_y, tau_z], N and N m) and s_j
+    the law's own state (its estimator's prior, say; none for a static law: A is 0x0). What the delay margin's
+    theory needs (``quadsim.batch.delay_margin``).
+
+    Attributes:
+        A: (n, n); B: (n, 12); C: (4, n); D: (4, 12).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+    @classmethod
+    def static(cls, D: np.ndarray) -> LinearLaw:
+        """A law without a state of its own: ``w = D e``."""
+        return cls(np.zeros((0, 0)), np.zeros((0, S.NX)), np.zeros((4, 0)), np.asarray(D, dtype=float))
+
+    @classmethod
+    def on_a_filter(cls, A: np.ndarray, B: np.ndarray, L: np.ndarray, C: np.ndarray, G: np.ndarray) -> LinearLaw:
+        """A gain G (4, n) on the posterior of a filter of the model ``s+ = A s + B w`` (n states, of which the
+        first 12 are the 12-state), corrected by ``post = prior + L (C e - C prior)`` with C (m, n) the selection
+        of the measured entries: its state is the prior."""
+        n = A.shape[0]
+        keep = np.eye(n) - L @ C
+        gain = L @ C[:, :S.NX]
+        loop = A + B @ G
+        return cls(loop @ keep, loop @ gain, G @ keep, G @ gain)
+
+
 class Controller:
     """Base class of every controller; only ``update`` must be written.
 
@@ -157,6 +194,11 @@ class Controller:
     def stats(self) -> dict[str, float]:
         """Counters for metrics.json (e.g. ``mpc_fallbacks``); none by default."""
         return {}
+
+    def linear_law(self) -> LinearLaw | None:
+        """The law's small-signal form about hover (``LinearLaw``), or None when it is not known (the delay margin
+        is then only flown, not computed). Read after ``reset``."""
+        return None
 
 
 def tracking_error(y: np.ndarray, x_ref: np.ndarray, free: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg
 from pydantic import Field
 
-from quadsim.controllers.base import Controller, DesignContext, ReferenceSamples
+from quadsim.controllers.base import Controller, DesignContext, LinearLaw, ReferenceSamples
 from quadsim.controllers.design import DesignOptions, Positive, dlqr
 from quadsim.controllers.lqr import StateFeedback
 from quadsim.errors import DesignError
@@ -221,6 +221,11 @@ class KalmanLQR(Controller):
         u = self.law.update(j, t, self.kf.correct(y)[:S.NX])
         self.kf.predict(u)
         return u
+
+    def linear_law(self) -> LinearLaw:
+        """Model 4's gain on the filter's posterior; the law's state is the filter's prior."""
+        kf = self.kf
+        return LinearLaw.on_a_filter(kf.A, kf.B, kf.L, kf.C, -self.law.K_tracking)
 
 
 def make_model5(ctx: DesignContext) -> KalmanLQR:

@@ -26,7 +26,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, field_validator
 
-from quadsim.controllers.base import Controller, DesignContext, ReferenceSamples, tracking_error
+from quadsim.controllers.base import Controller, DesignContext, LinearLaw, ReferenceSamples, tracking_error
 from quadsim.controllers.design import DesignOptions, Positive, dlqr, vehicle_scale
 from quadsim.controllers.frame import law_frame
 from quadsim.controllers.kalman import Channel, KalmanFilter, measurement_model, process_noise
@@ -280,6 +280,17 @@ class ConstrainedMPC(Controller):
             marks.append(clock())
             timings.append(np.diff(marks))
         return wrench
+
+    def linear_law(self) -> LinearLaw:
+        """The unconstrained optimum's first move (what the MPC flies while no constraint binds, as about hover)
+        on the augmented filter's posterior of the state and the disturbance; the law's state is the filter's
+        prior (18)."""
+        step = self._explicit or UnconstrainedStep(CondensedQP(self.problem), self.problem)
+        wrench = step.Y[-4:]  # of v = [x0, vec(Xr), vec(Ur), d, 1]
+        nd = self.problem.E.shape[1]
+        G = np.hstack([wrench[:, :S.NX], wrench[:, -nd - 1:-1]])
+        kf = self.kf
+        return LinearLaw.on_a_filter(kf.A, kf.B, kf.L, kf.C, G)
 
     def _solve_and_map(self, j: int, est: np.ndarray, marks, start: float) -> np.ndarray:
         """The update when a constraint binds (or the explicit step is off): the QP, its fallbacks, the wrench."""

@@ -7,6 +7,7 @@ sweep parameters, recording entities) are read from the code they describe, so t
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import subprocess
@@ -329,6 +330,106 @@ def fault_tolerance() -> str:
             f"while it hovers, and keeps flying only by spinning about a tilted axis and giving up yaw (Mueller "
             f"and D'Andrea, \"Stability and control of a quadrocopter despite the complete loss of one, two, or "
             f"three propellers\", ICRA 2014), a motion no design linearized about level hover commands.")
+
+
+MARGIN_DT = 0.001
+"""s: the physics step of the delay-margin table (half the default, so that a margin of 20 ms is told to 5 %)"""
+
+
+@functools.cache
+def _delay_margins() -> dict:
+    """Every design's delay margin on every plant, in physics steps of ``MARGIN_DT``: computed on the hover model,
+    flown in the hover trial and on ``figure8_fast`` (``quadsim.batch.delay_margin``)."""
+    from quadsim.batch import delay_margin as D
+    from quadsim.controllers import registry
+    from quadsim.scenario import load_scenario
+    from quadsim.sim.flight import prepare_flight
+
+    fine = {"physics_dt": MARGIN_DT}
+    trial = D.hover_trial(load_scenario("hover").with_overrides(plant=fine))
+    eight = load_scenario("figure8_fast").with_overrides(plant=fine)
+    out: dict = {"computed": {}, "hover": {}, "eight": {}, "rate": {}, "radius": {}}
+    for c in registry.names():
+        flight = prepare_flight(trial, c, "linear")
+        loop = D.HoverLoop.of(flight)
+        computed = D.computed_margin(loop) if loop is not None else None
+        out["computed"][c], out["rate"][c] = computed, flight.rate_hz
+        if loop is not None and computed is not None:
+            out["radius"][c] = (loop.radius(computed), loop.radius(computed + 1))
+        for plant in PLANTS:
+            hover = D.flown_margin(trial, c, plant, guess=computed or 0)
+            out["hover"][c, plant] = hover
+            out["eight"][c, plant] = D.figure_eight_margin(eight, c, plant, guess=hover or 0)
+    return out
+
+
+PLANTS = ("linear", "nonlinear", "mujoco")
+
+
+def _ms(steps: int | None) -> str:
+    return "none" if steps is None else f"{steps * MARGIN_DT * 1e3:g}"
+
+
+def delay_margin() -> str:
+    """The delay-margin table: every design on every plant, computed beside flown, and on figure8_fast."""
+    from quadsim.batch import delay_margin as D
+    from quadsim.controllers import registry
+
+    m = _delay_margins()
+    names = registry.names()
+    rows = [[c, f"{m['rate'][c]:g}", _ms(m["computed"][c])] + [_ms(m["hover"][c, p]) for p in PLANTS]
+            + [_ms(m["eight"][c, p]) for p in PLANTS] for c in names]
+    table = markdown_table(["design", "rate [Hz]", "computed, hover model"] + [f"hover, {p}" for p in PLANTS]
+                           + [f"`figure8_fast`, {p}" for p in PLANTS], rows)
+    linear = [c for c in names if m["computed"][c] is not None]
+    equal = [c for c in linear if m["hover"][c, "linear"] == m["computed"][c]]
+    beyond = [c for c in linear if c not in equal]
+    shortest = min(linear, key=lambda c: m["computed"][c])
+    longest = max(linear, key=lambda c: m["computed"][c])
+    worst_eight = min(((c, p) for c in names for p in PLANTS), key=lambda k: m["eight"][k] or 0)
+    lo, hi = m["radius"][shortest]
+    parts = [
+        f"{table}\n\nThe largest sensor latency (ms; `[sensors] latency`, every channel equally late) at which each "
+        f"design still flies, on a physics step of {MARGIN_DT * 1e3:g} ms (the margins are exact to one step). "
+        f"*Computed*: the largest latency below the first at which the spectral radius of the design's closed loop "
+        f"on the hover model reaches 1, the law (`Controller.linear_law`) updated at its rate and each command held, "
+        f"the delay line sampled at the physics step (for {shortest}, the radius is {lo:.4f} at its margin and "
+        f"{hi:.4f} one step beyond: the loop goes from decaying to growing within a step). *Hover*: the largest "
+        f"latency at which a {D.TRIAL_S:g} s hover started {D.OFFSET_M:g} m off in x, y and z and "
+        f"{D.OFFSET_YAW:g} rad off in yaw completes with its position error's peak over the last {D.WINDOW_S:g} s "
+        f"below its peak over the first, by bisection. *`figure8_fast`*: the largest latency at which it completes "
+        f"within {D.FIGURE_EIGHT_FACTOR:g} times its RMSE without latency.",
+        f"On the linear plant the flown margin is the computed one for {', '.join(equal)}: two different "
+        f"computations (eigenvalues of one matrix, and the flight loop with its delay line) agree to the step "
+        f"(`tests/test_delay_margin.py`)."]
+    if beyond:
+        parts.append(
+            f"{', '.join(beyond)} flies the hover past its computed margin: beyond it the loop grows until the "
+            f"MPC's constraints bind (the thrust and tilt limits), and holds a bounded oscillation smaller than "
+            f"the start's offset, which the criterion counts as flying; its computed margin is that of its "
+            f"unconstrained law.")
+    parts.append(
+        f"The margins are short: {_ms(m['computed'][shortest])} ms ({shortest}) to "
+        f"{_ms(m['computed'][longest])} ms ({longest}), a few sample periods of the fast designs and a fraction of "
+        f"one of the 10 Hz ones, whose slower, gentler loops buy back in bandwidth what their period costs. The "
+        f"rigid body flies about what the hover model does; the aggressive figure-eight tolerates less, down to "
+        f"{_ms(m['eight'][worst_eight])} ms ({worst_eight[0]} on {worst_eight[1]}). A flight stack whose "
+        f"estimator hands on readings tens of milliseconds old needs to predict over them "
+        f"(`compensate_latency`, [estimators](estimators.md)).")
+    return "\n\n".join(parts)
+
+
+def delay_margin_short() -> str:
+    """The README's short version of the delay-margin table: computed and flown on MuJoCo."""
+    from quadsim.controllers import registry
+
+    m = _delay_margins()
+    rows = [[c, _ms(m["computed"][c]), _ms(m["hover"][c, "mujoco"]), _ms(m["eight"][c, "mujoco"])]
+            for c in registry.names()]
+    return (markdown_table(["delay margin [ms]", "computed, hover model", "hover, MuJoCo", "`figure8_fast`, MuJoCo"],
+                           rows)
+            + "\n\nThe largest sensor latency each design flies: computed from its closed loop's spectral radius, "
+              "and flown ([results](docs/results.md#how-late-a-design-may-read)).")
 
 
 def kalman() -> str:

@@ -49,6 +49,8 @@ BLOCKS = [
     Block("compare-mismatch-crazyflie", "docs/results.md", "about 5 s", B.compare_mismatch_crazyflie),
     Block("vehicle-scale", "docs/results.md", "about 20 s", B.vehicle_scale),
     Block("fault-tolerance", "docs/results.md", "about 1 min", B.fault_tolerance),
+    Block("delay-margin", "docs/results.md", "about 10 min", B.delay_margin),
+    Block("delay-margin-short", "README.md", "about 10 min (with delay-margin: once)", B.delay_margin_short),
     Block("kalman", "docs/results.md", "about 5 s", B.kalman),
     Block("sweep-mass", "docs/results.md", "about 1 min", B.sweep_mass),
     Block("sweep-wind", "docs/results.md", "about 1 min", B.sweep_wind),

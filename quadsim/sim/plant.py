@@ -395,6 +395,12 @@ class LinearPlant:
         self._heading = heading
         self._steps = {}
 
+    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) about level hover at the heading of the last ``reset`` (0 before one): the continuous state
+        matrix (n, n) of the plant's state (the 12-state, then the four rotor thrusts when the rotors lag, N) and
+        its matrix (n, 4) of the rotor-thrust commands' deviation from hover, N."""
+        return self._Ac, self._Bc[:, :4]
+
     def _transition(self, nsteps: int) -> tuple[np.ndarray, np.ndarray]:
         if nsteps not in self._steps:
             self._steps[nsteps] = zoh_matrices(self._Ac, self._Bc, nsteps * self.physics_dt)

@@ -1,0 +1,177 @@
+"""The delay margin (quadsim.batch.delay_margin): each design's small-signal law is the controller's own to first
+order; the closed loop over one update is the loop stepped by hand; at whole updates of latency its spectral radius
+is python-control's (an implementation we did not write) for the same plant, delay and law; and on the linear plant
+the margin flown through quadsim's own loop and delay line is the computed one, to the step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadsim.batch import delay_margin as D
+from quadsim.controllers import registry
+from quadsim.sim.flight import prepare_flight
+from quadsim.sim.loop import fly
+from quadsim.sim.status import Status
+from quadsim.vehicle import state as S
+
+
+@pytest.fixture(scope="module")
+def trial():
+    return D.hover_trial()
+
+
+@pytest.fixture(scope="module")
+def flights(trial):
+    return {c: prepare_flight(trial, c, "linear") for c in registry.names()}
+
+
+@pytest.fixture(scope="module")
+def loops(flights):
+    return {c: D.HoverLoop.of(f) for c, f in flights.items()}
+
+
+@pytest.mark.parametrize("controller", registry.names())
+def test_the_linear_law_is_the_controllers_own_to_first_order(trial, controller):
+    """The controller's own update (not its matrices) fed small deviations from hover: what the law says differs by
+    second-order terms only (a hundredth of the input, a ten-thousandth of the difference)."""
+    flight = prepare_flight(trial, controller, "linear")
+    ctrl, reference = flight.controller, flight.reference_samples()
+    law = ctrl.linear_law()
+    hover = reference.x[0].copy()
+    assert hover[S.Z] == 1.0 and not hover[[S.X, S.Y, S.PSI]].any()
+
+    def largest_difference(scale: float) -> tuple[float, float]:
+        rng = np.random.default_rng(7)
+        ctrl.reset(hover.copy(), reference)
+        trim = ctrl.update(0, 0.0, hover.copy())
+        ctrl.reset(hover.copy(), reference)
+        s = np.zeros(law.A.shape[0])
+        worst = largest = 0.0
+        for j in range(80):
+            e = rng.normal(0.0, scale, S.NX)
+            u = ctrl.update(j, j / flight.rate_hz, hover + e) - trim
+            w = law.C @ s + law.D @ e
+            s = law.A @ s + law.B @ e
+            worst, largest = max(worst, np.abs(u - w).max()), max(largest, np.abs(u).max())
+        return worst, largest
+
+    big, response = largest_difference(1e-3)
+    small, _ = largest_difference(1e-5)
+    assert response > 1e-4  # the law acts
+    assert small < 1e-3 * big + 1e-12  # the difference falls with the square of the input: second order
+    assert big < 1e-2 * response
+
+
+@pytest.mark.parametrize("d", [0, 3, 5, 7, 12, 23])
+def test_the_update_map_is_the_loop_stepped_by_hand(loops, d):
+    """model 5 (a law with a state of its own) at 100 Hz (N = 5 physics steps): the map z_j -> z_j+1 against the
+    plant stepped one physics step at a time with a list of past states as its delay line."""
+    flight_loop = loops["model3"]
+    law5 = loops["model5"].law
+    loop = D.HoverLoop(law5, flight_loop.every, flight_loop.Ad, flight_loop.Gd)
+    N, n, ns = loop.every, loop.Ad.shape[0], law5.A.shape[0]
+    p = -(-d // N)
+    rng = np.random.default_rng(d)
+    history = [rng.normal(0.0, 0.05, n)]
+    s = rng.normal(0.0, 0.01, ns)
+    wrenches, states = [], []
+    for j in range(p + 6):
+        states.append(s.copy())
+        reading = history[max(j * N - d, 0)][:S.NX]
+        w = law5.C @ s + law5.D @ reading
+        s = law5.A @ s + law5.B @ reading
+        wrenches.append(w)
+        for _ in range(N):
+            history.append(loop.Ad @ history[-1] + loop.Gd @ w)
+
+    def z(j: int) -> np.ndarray:
+        parts = [history[(j - i) * N] for i in range(p + 1)] + [wrenches[j - 1 - i] for i in range(p)]
+        return np.concatenate(parts + [states[j]])
+
+    T = loop.update_map(d)
+    for j in range(p + 1, p + 5):  # every part of z defined by the flight itself
+        assert np.allclose(T @ z(j), z(j + 1), rtol=0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("controller, updates", [("model3", 0), ("model3", 2), ("model5", 0), ("model5", 1),
+                                                 ("mpc", 3)])
+def test_at_whole_updates_the_radius_is_python_controls(flights, loops, controller, updates):
+    """At a latency of whole control periods the loop is an ordinary discrete one: python-control samples the
+    plant (its own ZOH), puts a delay of that many periods on its output and closes the loop with the law."""
+    import control
+
+    flight, loop = flights[controller], loops[controller]
+    law = loop.law
+    A, B = flight.plant.matrices()  # continuous; the wrench through the nominal mixer
+    Bw = B @ np.linalg.inv(flight.mixer.matrix)
+    period = 1.0 / flight.rate_hz
+    plant = control.c2d(control.ss(A, Bw, np.eye(A.shape[0])[:S.NX], np.zeros((S.NX, 4))), period, method="zoh")
+    k = updates
+    if k:
+        shift = np.zeros((S.NX * k, S.NX * k))
+        shift[S.NX:, :-S.NX] = np.eye(S.NX * (k - 1))
+        into = np.zeros((S.NX * k, S.NX))
+        into[:S.NX] = np.eye(S.NX)
+        out = np.zeros((S.NX, S.NX * k))
+        out[:, -S.NX:] = np.eye(S.NX)
+        delay = control.ss(shift, into, out, np.zeros((S.NX, S.NX)), period)
+        plant = control.series(plant, delay)
+    if law.A.shape[0]:
+        gain = control.ss(law.A, law.B, law.C, law.D, period)
+    else:
+        gain = control.ss([], [], [], law.D, period)
+    closed = control.feedback(plant, gain, sign=1)
+    expected = np.abs(control.poles(closed)).max()
+    assert loop.radius(updates * loop.every) == pytest.approx(expected, rel=1e-7)
+
+
+@pytest.mark.parametrize("threshold", [0, 1, 2, 7, 8, 9, 40, 99, 100])
+@pytest.mark.parametrize("guess", [0, 8, 41, 300])
+def test_the_search_finds_the_last_passing_step(threshold, guess):
+    asked = []
+
+    def test(d: int) -> bool:
+        asked.append(d)
+        return d <= threshold
+
+    assert D.last_true(test, 100, guess) == threshold
+    assert len(asked) == len(set(asked))  # nothing flown twice
+    if guess == threshold < 100:
+        assert sorted(asked) == [threshold, threshold + 1]  # a right guess: two flights
+    assert D.last_true(lambda d: False, 100, guess) is None
+    assert D.last_true(lambda d: True, 100, guess) == 100
+
+
+def test_the_trial_starts_off_and_holds_its_hover(trial):
+    run = fly(prepare_flight(trial, "model3", "linear"))
+    assert run.status is Status.COMPLETED and run.t[-1] == pytest.approx(D.TRIAL_S - run.sample_dt)
+    assert run.x[0, S.POSITION] == pytest.approx([0.1, 0.1, 1.1]) and run.x[0, S.PSI] == pytest.approx(0.1)
+    assert np.allclose(run.x_ref[:, S.POSITION], [0.0, 0.0, 1.0])
+    assert D.hover_flies(run)
+    late = D.late(trial, 7)
+    assert late.sensors.latency == pytest.approx(0.014) and late.duration == trial.duration
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", registry.names())
+def test_on_the_linear_plant_the_flown_margin_is_the_computed_one(trial, loops, controller):
+    """The computed margin (eigenvalues) against quadsim's loop and delay line: the last latency that flies is the
+    computed one, and one step beyond the loop grows. The MPC's constraints hold that growth to a bounded
+    oscillation the criterion counts as flying: beyond its margin it never settles."""
+    loop = loops[controller]
+    computed = D.computed_margin(loop)
+    assert computed is not None and 5 <= computed <= 30  # 10 to 60 ms: a few of the fast designs' periods
+    assert loop.radius(computed) < 1.0 < loop.radius(computed + 1)
+    flown = D.flown_margin(trial, controller, "linear", guess=computed)
+    if controller != "mpc":
+        assert flown == computed
+        return
+    assert flown >= computed
+    beyond = fly(prepare_flight(D.late(trial, computed + 1), controller, "linear"))
+    error = np.linalg.norm(beyond.x[:, S.POSITION] - beyond.x_ref[:, S.POSITION], axis=1)
+    assert beyond.status is Status.COMPLETED and error[beyond.t > D.TRIAL_S - D.WINDOW_S].max() > 1e-3
+    within = fly(prepare_flight(D.late(trial, computed), controller, "linear"))
+    error = np.linalg.norm(within.x[:, S.POSITION] - within.x_ref[:, S.POSITION], axis=1)
+    assert error[within.t > D.TRIAL_S - D.WINDOW_S].max() < 1e-6
