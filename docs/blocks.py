@@ -339,16 +339,21 @@ MARGIN_DT = 0.001
 @functools.cache
 def _delay_margins() -> dict:
     """Every design's delay margin on every plant, in physics steps of ``MARGIN_DT``: computed on the hover model,
-    flown in the hover trial and on ``figure8_fast`` (``quadsim.batch.delay_margin``)."""
+    flown in the hover trial (every plant) and on ``figure8_fast`` (the rigid-body plants), and what a design flown
+    past its computed margin on the linear plant does there (``quadsim.batch.delay_margin``)."""
+    import numpy as np
+
     from quadsim.batch import delay_margin as D
     from quadsim.controllers import registry
     from quadsim.scenario import load_scenario
     from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
+    from quadsim.vehicle import state as S
 
     fine = {"physics_dt": MARGIN_DT}
     trial = D.hover_trial(load_scenario("hover").with_overrides(plant=fine))
     eight = load_scenario("figure8_fast").with_overrides(plant=fine)
-    out: dict = {"computed": {}, "hover": {}, "eight": {}, "rate": {}, "radius": {}}
+    out: dict = {"computed": {}, "hover": {}, "eight": {}, "rate": {}, "radius": {}, "beyond": {}}
     for c in registry.names():
         flight = prepare_flight(trial, c, "linear")
         loop = D.HoverLoop.of(flight)
@@ -359,11 +364,21 @@ def _delay_margins() -> dict:
         for plant in PLANTS:
             hover = D.flown_margin(trial, c, plant, guess=computed or 0)
             out["hover"][c, plant] = hover
-            out["eight"][c, plant] = D.figure_eight_margin(eight, c, plant, guess=hover or 0)
+            if plant in EIGHT_PLANTS:
+                out["eight"][c, plant] = D.figure_eight_margin(eight, c, plant, guess=hover or 0)
+        if computed is not None and (out["hover"][c, "linear"] or 0) > computed:
+            run = fly(prepare_flight(D.late(trial, computed + 1), c, "linear"))
+            end = run.t >= run.t[-1] - D.WINDOW_S
+            error = np.linalg.norm(run.x[end][:, S.POSITION] - run.x_ref[end][:, S.POSITION], axis=1)
+            out["beyond"][c] = (float(error.max()), float(run.thrust[end].min()),
+                                float(np.abs(run.x[end][:, S.RATE]).max()))
     return out
 
 
 PLANTS = ("linear", "nonlinear", "mujoco")
+EIGHT_PLANTS = ("nonlinear", "mujoco")
+"""the figure-eight's margin is of the rigid body: the linear plant tracks figure8_fast to hundredths of a
+millimetre, so that any latency at all doubles its error"""
 
 
 def _ms(steps: int | None) -> str:
@@ -378,44 +393,49 @@ def delay_margin() -> str:
     m = _delay_margins()
     names = registry.names()
     rows = [[c, f"{m['rate'][c]:g}", _ms(m["computed"][c])] + [_ms(m["hover"][c, p]) for p in PLANTS]
-            + [_ms(m["eight"][c, p]) for p in PLANTS] for c in names]
+            + [_ms(m["eight"][c, p]) for p in EIGHT_PLANTS] for c in names]
     table = markdown_table(["design", "rate [Hz]", "computed, hover model"] + [f"hover, {p}" for p in PLANTS]
-                           + [f"`figure8_fast`, {p}" for p in PLANTS], rows)
+                           + [f"`figure8_fast`, {p}" for p in EIGHT_PLANTS], rows)
     linear = [c for c in names if m["computed"][c] is not None]
     equal = [c for c in linear if m["hover"][c, "linear"] == m["computed"][c]]
-    beyond = [c for c in linear if c not in equal]
     shortest = min(linear, key=lambda c: m["computed"][c])
     longest = max(linear, key=lambda c: m["computed"][c])
-    worst_eight = min(((c, p) for c in names for p in PLANTS), key=lambda k: m["eight"][k] or 0)
+    worst_eight = min(((c, p) for c in names for p in EIGHT_PLANTS), key=lambda k: m["eight"][k] or 0)
     lo, hi = m["radius"][shortest]
+
+    def periods(c: str) -> str:
+        return f"{m['computed'][c] * MARGIN_DT * m['rate'][c]:.2g}"
+
     parts = [
         f"{table}\n\nThe largest sensor latency (ms; `[sensors] latency`, every channel equally late) at which each "
         f"design still flies, on a physics step of {MARGIN_DT * 1e3:g} ms (the margins are exact to one step). "
         f"*Computed*: the largest latency below the first at which the spectral radius of the design's closed loop "
         f"on the hover model reaches 1, the law (`Controller.linear_law`) updated at its rate and each command held, "
         f"the delay line sampled at the physics step (for {shortest}, the radius is {lo:.4f} at its margin and "
-        f"{hi:.4f} one step beyond: the loop goes from decaying to growing within a step). *Hover*: the largest "
-        f"latency at which a {D.TRIAL_S:g} s hover started {D.OFFSET_M:g} m off in x, y and z and "
-        f"{D.OFFSET_YAW:g} rad off in yaw completes with its position error's peak over the last {D.WINDOW_S:g} s "
-        f"below its peak over the first, by bisection. *`figure8_fast`*: the largest latency at which it completes "
-        f"within {D.FIGURE_EIGHT_FACTOR:g} times its RMSE without latency.",
+        f"{hi:.4f} one step beyond). *Hover*: the largest latency at which a {D.TRIAL_S:g} s hover started "
+        f"{D.OFFSET_M:g} m off in x, y and z and {D.OFFSET_YAW:g} rad off in yaw completes with its position "
+        f"error's peak over the last {D.WINDOW_S:g} s below its peak over the first, by bisection. "
+        f"*`figure8_fast`*: the largest latency at which it completes within {D.FIGURE_EIGHT_FACTOR:g} times its "
+        f"RMSE without latency, on the rigid body (on the linear plant it tracks to hundredths of a millimetre, and "
+        f"any latency doubles that).",
         f"On the linear plant the flown margin is the computed one for {', '.join(equal)}: two different "
-        f"computations (eigenvalues of one matrix, and the flight loop with its delay line) agree to the step "
+        f"computations (the eigenvalues of one matrix, and the flight loop with its delay line) agree to the step "
         f"(`tests/test_delay_margin.py`)."]
-    if beyond:
+    for c, (error, thrust, rate) in m["beyond"].items():
         parts.append(
-            f"{', '.join(beyond)} flies the hover past its computed margin: beyond it the loop grows until the "
-            f"MPC's constraints bind (the thrust and tilt limits), and holds a bounded oscillation smaller than "
-            f"the start's offset, which the criterion counts as flying; its computed margin is that of its "
-            f"unconstrained law.")
+            f"{c} flies the hover past its computed margin ({_ms(m['hover'][c, 'linear'])} ms against "
+            f"{_ms(m['computed'][c])} ms): one step beyond it its unconstrained law's loop grows, until its planned "
+            f"rotor thrusts reach their limits (down to {thrust:.2g} N); held inside them it settles into an "
+            f"oscillation that never decays (body rates up to {rate:.2g} rad/s, {mm(error)} mm of position error "
+            f"over the last {D.WINDOW_S:g} s) but stays below the start's offset, which the criterion counts as "
+            f"flying. Its computed margin is that of the law it flies while no constraint binds.")
     parts.append(
-        f"The margins are short: {_ms(m['computed'][shortest])} ms ({shortest}) to "
-        f"{_ms(m['computed'][longest])} ms ({longest}), a few sample periods of the fast designs and a fraction of "
-        f"one of the 10 Hz ones, whose slower, gentler loops buy back in bandwidth what their period costs. The "
-        f"rigid body flies about what the hover model does; the aggressive figure-eight tolerates less, down to "
-        f"{_ms(m['eight'][worst_eight])} ms ({worst_eight[0]} on {worst_eight[1]}). A flight stack whose "
-        f"estimator hands on readings tens of milliseconds old needs to predict over them "
-        f"(`compensate_latency`, [estimators](estimators.md)).")
+        f"The margins are short: {_ms(m['computed'][shortest])} ms ({shortest}, {periods(shortest)} of its control "
+        f"periods) to {_ms(m['computed'][longest])} ms ({longest}, {periods(longest)} of its). The rigid body flies "
+        f"the hover about as the hover model says; the aggressive figure-eight tolerates less, down to "
+        f"{_ms(m['eight'][worst_eight])} ms ({worst_eight[0]} on {worst_eight[1]}). An estimator that hands on "
+        f"readings tens of milliseconds old needs to predict over them (`compensate_latency`, "
+        f"[estimators](estimators.md)).")
     return "\n\n".join(parts)
 
 
