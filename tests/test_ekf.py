@@ -13,6 +13,7 @@ import pytest
 from filterpy.kalman import KalmanFilter
 from scipy.stats import chi2
 
+from quadsim.controllers import registry
 from quadsim.errors import UserError
 from quadsim.estimators.ekf import N_ERROR, Ekf, ErrorStateEKF, Nominal, quat_exp
 from quadsim.scenario import load_scenario
@@ -137,11 +138,11 @@ def test_on_mocap_ekf_model3_and_the_mpc_fly_within_1_5_times_their_true_state_e
 def test_through_a_gnss_outage_the_position_holds_within_half_a_metre():
     """gnss_dropout (10 Hz fixes of 0.3 m, 100 ms late, none from 14 s to 16 s) on MuJoCo: the estimate's position
     error stays under 0.5 m through the outage and the half second after it (the first fix after it arrives
-    100 ms late), and model 3's flight completes (the MPC's too: docs/estimators.md's table)."""
-    for design in ("model3",):
+    100 ms late), for every design, and every design's flight completes."""
+    for design in registry.names():
         run = fly(prepare_flight(load_scenario("gnss_dropout").with_overrides(duration=17.0), design, "mujoco"))
-        assert run.status is Status.COMPLETED
+        assert run.status is Status.COMPLETED, (design, run.reason)
         rows = run.update_rows[(run.t[run.update_rows] >= 14.0) & (run.t[run.update_rows] < 16.5)]
         error = np.linalg.norm(run.y[rows][:, S.POSITION] - run.x[rows][:, S.POSITION], axis=1)
-        assert error.max() < 0.5
+        assert error.max() < 0.5, design
         assert len(run.lost_readings["position"]) == 20

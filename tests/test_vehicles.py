@@ -62,8 +62,7 @@ def test_every_design_flies_every_vehicle_with_default_options(vehicles, scenari
 @pytest.mark.slow
 def test_every_design_flies_every_shipped_scenario_on_the_crazyflie():
     """Every shipped scenario flown on the readings as delivered (the ones with an onboard estimator, mocap_ekf and
-    gnss_dropout, are tests/test_ekf.py's: there models 1 and 2 do not survive gnss_dropout's estimate on either
-    vehicle, docs/estimators.md)."""
+    gnss_dropout, are tests/test_ekf.py's)."""
     from quadsim.scenario import available_scenarios
 
     for name in available_scenarios():
