@@ -440,16 +440,13 @@ def delay_margin() -> str:
 
 
 def delay_margin_short() -> str:
-    """The README's short version of the delay-margin table: computed and flown on MuJoCo."""
+    """The README's short version of the delay-margin table: computed and flown on MuJoCo, in one sentence."""
     from quadsim.controllers import registry
 
     m = _delay_margins()
-    rows = [[c, _ms(m["computed"][c]), _ms(m["hover"][c, "mujoco"]), _ms(m["eight"][c, "mujoco"])]
-            for c in registry.names()]
-    return (markdown_table(["delay margin [ms]", "computed, hover model", "hover, MuJoCo", "`figure8_fast`, MuJoCo"],
-                           rows)
-            + "\n\nThe largest sensor latency each design flies: computed from its closed loop's spectral radius, "
-              "and flown ([results](docs/results.md#how-late-a-design-may-read)).")
+    each = ", ".join(f"{c} {_ms(m['computed'][c])} / {_ms(m['hover'][c, 'mujoco'])}" for c in registry.names())
+    return (f"Delay margins, the largest sensor latency each design flies, in ms (computed from its closed loop's "
+            f"spectral radius / flown on MuJoCo): {each} ([results](docs/results.md#how-late-a-design-may-read)).")
 
 
 def kalman() -> str:

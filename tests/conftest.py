@@ -5,8 +5,9 @@ The session fails if it leaves a process running (``tests/leftovers.py``).
 ``pytest -m "not slow"`` is the fast subset (under a minute on two cores): the tests that start quadsim as a
 command (a subprocess), start a pool, install packages, fly sweeps or many long flights, compile exports, put RotorPy
 in the loop, or draw hundreds of random cases (the hypothesis fuzzers, the turbulence's statistics) are marked
-``slow``, by module (``SLOW_MODULES``) or one by one (``@pytest.mark.slow``, or a slow parameter of a matrix whose
-other parameters stay fast).
+``slow``, by module (``SLOW_MODULES``) or one by one (``@pytest.mark.slow``). Those left out of the fast subset for
+their time alone, in this process, are marked ``extended`` instead (which makes them ``slow`` too; a matrix's cases
+beyond its representatives, ``helpers.fast_cases``): the mutation runs keep them (``tools/mutation.py``).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ def pytest_sessionfinish(session, exitstatus):
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if item.path.name in SLOW_MODULES:
+        if item.path.name in SLOW_MODULES or item.get_closest_marker("extended"):
             item.add_marker(pytest.mark.slow)
 
 

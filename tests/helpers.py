@@ -99,8 +99,8 @@ def busy_workers(pid: int) -> int:
 
 
 def fast_cases(values, *fast, ids=None):
-    """A parametrized matrix's cases with every one but ``fast`` marked ``slow``: the fast subset
-    (``pytest -m "not slow"``) flies the representatives, the whole suite every case."""
+    """A parametrized matrix's cases with every one but ``fast`` marked ``extended`` (so ``slow``): the fast subset
+    (``pytest -m "not slow"``) flies the representatives, the whole suite and the mutation runs every case."""
     ids = list(ids) if ids is not None else [None] * len(values)
-    return [pytest.param(v, id=i, marks=() if (v if i is None else i) in fast else pytest.mark.slow)
+    return [pytest.param(v, id=i, marks=() if (v if i is None else i) in fast else pytest.mark.extended)
             for v, i in zip(values, ids)]

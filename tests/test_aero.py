@@ -227,7 +227,7 @@ def test_dryden_autocorrelation_is_mil_f_8785c():
             assert r == pytest.approx(expected, abs=1e-9)
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 def test_dryden_samples_are_stationary_with_the_intensity():
     """200 000 samples: the variance is intensity^2 from the first sample on (within the statistical error of a
     correlated series) and the lag-one correlation is the formula's."""

@@ -154,7 +154,7 @@ def test_the_trial_starts_off_and_holds_its_hover(trial):
     assert late.sensors.latency == pytest.approx(0.014) and late.duration == trial.duration
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 @pytest.mark.parametrize("controller", registry.names())
 def test_on_the_linear_plant_the_flown_margin_is_the_computed_one(trial, loops, controller):
     """The computed margin (eigenvalues) against quadsim's loop and delay line: the last latency that flies is the

@@ -77,14 +77,14 @@ def outcome(doc):
         return text
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated())
 def test_mutated_documents_are_valid_or_refused_cleanly(doc):
     outcome(doc)
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 @settings(max_examples=150, deadline=None)
 @given(st.text(max_size=200))
 def test_random_text_is_refused_cleanly(tmp_path_factory, text):
@@ -123,7 +123,7 @@ def mutated_sweep(draw):
     return mutate(draw, doc, SWEEP_KEYS, st.one_of(values, magnitudes, st.lists(magnitudes, min_size=1, max_size=4)))
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated_sweep())
 def test_mutated_sweep_files_are_valid_or_refused_cleanly(tmp_path_factory, doc):
@@ -161,7 +161,7 @@ def controller_options(draw):
     return entry.name, {k: draw(option_values) for k in keys}
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(controller_options())
 @example(("model1", {"max_position": 1.0, "\n": 1.0}))  # an unknown key of a newline: one line, the key escaped

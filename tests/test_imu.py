@@ -98,7 +98,7 @@ def test_the_errors_are_the_figures_and_the_presets_are_their_sources():
     assert figures.accel.correlation_time == (5.0,) * 3 and figures.accel.turn_on_bias == (0.196,) * 3
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 def test_the_bias_forgets_over_its_correlation_time():
     """A first-order Gauss-Markov bias: its sample autocorrelation falls to 1/e at the correlation time (10 %),
     and its variance is random_walk^2 tau / 2."""

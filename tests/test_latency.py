@@ -42,7 +42,7 @@ def test_on_the_linear_plant_the_prediction_is_the_state_when_the_command_acts(l
     assert np.abs(delivered - run.x[rows + ahead]).max() > 1e-3  # was out of date
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 def test_the_mpc_flies_30_ms_of_latency_on_mujoco_within_twice_its_error_without():
     on_time = fly(prepare_flight(late(0.0), "mpc", "mujoco"))
     blind = fly(prepare_flight(late(0.03), "mpc", "mujoco"))

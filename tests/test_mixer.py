@@ -121,7 +121,7 @@ def _lexicographic(mixer: Mixer, wrench) -> np.ndarray:
     return np.linalg.solve(M, delivered)
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 def test_saturation_is_the_lexicographic_optimum(mixer, params):
     """Random wrenches from well inside to far beyond what the rotors can do: the mixer's closed-form allocation is
     the independent lexicographic optimum (roll and pitch first, then thrust, then yaw) to 1e-9 N, and it says it

@@ -154,7 +154,7 @@ def test_bad_mpc_options_are_refused(tmp_path):
         prepare_flight(sc, controller="mpc", options={"horizon": 0})
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 def test_the_explicit_step_and_the_solver_fly_the_same_flights():
     """Where no constraint binds the QP's minimiser has a closed form; where one binds (the step saturates the
     rotors) the solver takes over: the flights agree with the solver called at every update."""

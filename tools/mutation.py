@@ -9,7 +9,8 @@ Not part of CI: it runs a group's tests once per mutant (mutmut 3 runs only the 
 function), from minutes for a small module to an hour for the whole list on two cores. Each group is run in a copy
 of the checkout under ``--work`` (default ``/tmp/quadsim-mutation``) with mutmut configured for the group's modules and
 the tests that are meant to pin them (``[tool.mutmut]`` written into the copy's pyproject.toml), so the checkout is
-never touched. Slow tests are left out (``-m "not slow"``).
+never touched. Slow tests are left out, except the ``extended`` ones (in-process, out of the fast subset for their
+time alone): ``-m "not slow or extended"``.
 
 For each group it prints the counts (killed, survived, no tests, timeout) and every surviving mutant (``--diffs``:
 as a diff), except those listed in ``tools/mutation_equivalent.toml``: mutants that cannot change behaviour a user
@@ -50,7 +51,8 @@ GROUPS = [
     Group("metrics", ("quadsim/outputs/metrics.py",), ("tests/test_sim.py", "tests/test_metrics.py",
                                                        "tests/test_pinned.py")),
     Group("mpc", ("controllers/mpc.py",),
-          ("tests/test_mpc.py", "tests/test_mpc_constraints.py", "tests/test_pinned.py", "tests/test_heading.py")),
+          ("tests/test_mpc.py", "tests/test_mpc_constraints.py", "tests/test_pinned.py", "tests/test_heading.py",
+           "tests/test_delay_margin.py")),
     Group("interrupts", ("quadsim/interrupts.py",), ("tests/test_interrupts.py",)),
     Group("endings", ("quadsim/sim/endings.py",), ("tests/test_endings.py", "tests/test_sim.py", "tests/test_api.py")),
     Group("sensing", ("quadsim/sim/sensing.py",), ("tests/test_timing.py", "tests/test_estimators.py",
@@ -60,6 +62,7 @@ GROUPS = [
                          "quadsim/estimators/predicted.py", "quadsim/estimators/registry.py"),
           ("tests/test_estimators.py", "tests/test_latency.py")),
     Group("ekf", ("quadsim/estimators/ekf.py",), ("tests/test_ekf.py",)),
+    Group("delay_margin", ("quadsim/batch/delay_margin.py",), ("tests/test_delay_margin.py",)),
     Group("rotors", ("quadsim/sim/faults.py", "quadsim/sim/supply.py", "quadsim/vehicle/battery.py",
                      "quadsim/vehicle/motors.py"),
           ("tests/test_faults.py", "tests/test_battery.py", "tests/test_aero.py")),
@@ -108,7 +111,7 @@ def prepare(work: Path, group: Group) -> Path:
         "", "[tool.mutmut]",
         'source_paths = ["quadsim"]',
         f"only_mutate = {json.dumps(modules)}",
-        f"pytest_add_cli_args_test_selection = {json.dumps([*group.tests, '-m', 'not slow'])}",
+        f"pytest_add_cli_args_test_selection = {json.dumps([*group.tests, '-m', 'not slow or extended'])}",
         'pytest_add_cli_args = ["-n", "0"]',  # mutmut runs its tests in its own process: no xdist workers
         'also_copy = ["models", "scenarios", "examples", "docs", "README.md", "benchmarks"]', "",
     ])
