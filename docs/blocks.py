@@ -445,8 +445,8 @@ def delay_margin_short() -> str:
 
     m = _delay_margins()
     each = ", ".join(f"{c} {_ms(m['computed'][c])} / {_ms(m['hover'][c, 'mujoco'])}" for c in registry.names())
-    return (f"Delay margins, the largest sensor latency each design flies, in ms (computed from its closed loop's "
-            f"spectral radius / flown on MuJoCo): {each} ([results](docs/results.md#how-late-a-design-may-read)).")
+    return (f"Delay margins (ms; the largest sensor latency each design flies, from its closed loop's spectral radius "
+            f"/ flown on MuJoCo): {each} ([results](docs/results.md#how-late-a-design-may-read)).")
 
 
 def kalman() -> str:
