@@ -31,7 +31,9 @@ built-in one's exception keeps its traceback: it is a bug of quadsim's).
 What the loop reads back: ``estimate``, when it is an array once ``reset`` has run, at every sample (the Run's
 ``estimate``); ``fallbacks``, when the controller sets it on the instance or on a class of its own, after every
 update (the Run's ``fallbacks``); ``stats()`` once, at the end (metrics.json's counters). ``measures`` is checked
-before take-off: a scenario whose sensors do not provide a channel it names refuses the controller.
+before take-off: a scenario whose sensors do not provide a channel it names refuses the controller. The flight never
+calls ``linear_law()``: it gives the law's small-signal form about hover (``LinearLaw``) to analyses such as the
+delay margin's theory (``quadsim.batch.delay_margin``), and is None by default.
 
 A flight stack's view: ``quadsim.state.flight_stack(y)`` gives the measurement as position, velocity, attitude
 quaternion (w, x, y, z) and body rates (p, q, r, about the body's forward, left and up axes), and the reference
