@@ -29,10 +29,10 @@ from typing import Any
 
 from quadsim.errors import FlightWarning, UserError
 from quadsim.scenario import Scenario, load_scenario
-from quadsim.sim.flight import Flight, prepare_flight
+from quadsim.sim.flight import Flight, build_flight
 from quadsim.sim.loop import Progress
 from quadsim.sim.loop import fly as _fly
-from quadsim.sim.plan import ControllerSpec, Sources
+from quadsim.sim.plan import ControllerSpec, FlightPlan, Sources, plan_flight
 from quadsim.sim.plant import COMPARED_PLANTS, MujocoPlant
 from quadsim.sim.run import Run
 
@@ -71,12 +71,26 @@ def fly(scenario: str | Path | Scenario, controller: ControllerSpec = None, plan
         UserError: bad input (one line naming its source), or a controller that broke its contract.
         OutputError: a file of ``out`` could not be written (the others were; the error holds what was).
     """
-    flight = prepare_flight(_scenario(scenario), controller=controller, plant=plant, rate_hz=rate_hz, seed=seed,
-                            options=options, sources=sources, estimator=estimator)
+    plan = plan_flight(_scenario(scenario), controller, plant, rate_hz, seed, options, sources, estimator)
+    return _fly_plan(plan, out, record, progress, viewer, sources, warned_at=3)
+
+
+def fly_plan(plan: FlightPlan, *, out: str | Path | None = None, record: bool = True,
+             progress: Progress | None = None, viewer: bool = False, sources: Sources = Sources()) -> Run:
+    """Fly a flight already planned (``quadsim.sim.plan.plan_flight``: its input checked, its names known) and
+    return its Run: what ``fly`` does once it has planned, for a front end that planned the flight itself (the
+    command line names its output folder after the plan). Arguments and errors as ``fly``'s."""
+    return _fly_plan(plan, out, record, progress, viewer, sources, warned_at=3)
+
+
+def _fly_plan(plan: FlightPlan, out: str | Path | None, record: bool, progress: Progress | None, viewer: bool,
+              sources: Sources, warned_at: int) -> Run:
+    """``fly_plan``; the flight's warnings are said at the caller ``warned_at`` frames up (the user's call)."""
+    flight = build_flight(plan)
     if viewer:
         _check_viewer(flight, sources)
     for warning in flight.warnings:
-        warnings.warn(warning, FlightWarning, stacklevel=2)
+        warnings.warn(warning, FlightWarning, stacklevel=warned_at)
     if out is None and not viewer:
         return _fly(flight, progress)
     from quadsim.outputs.files import RunOutputs

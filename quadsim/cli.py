@@ -185,20 +185,31 @@ def _vehicle_suffix(vehicle: str | None) -> str:
     return f"-{Path(vehicle).stem}" if vehicle else ""
 
 
+RUN_FLAGS = dict(controller="--controller", rate="--rate", options="--option", plant="--plant", seed="--seed",
+                 viewer="--viewer", estimator="--estimator")
+"""What a flight's errors call each override when ``quadsim run`` gave it (``quadsim.sim.plan.Sources``)."""
+COMPARE_FLAGS = dict(controller="--controllers", rate="--rate", options="--option", plant="--plants", seed="--seed",
+                     estimator="--estimator")
+"""... when ``quadsim compare`` gave it."""
+EXPORT_FLAGS = dict(controller="the controller argument", rate="--rate", options="--option")
+"""... when ``quadsim export`` gave it."""
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    """``quadsim run``: ``quadsim.fly`` with the flags' names in its errors, a progress bar, and a summary."""
+    """``quadsim run``: the flight planned once (its names make the default folder; bad input is refused there, in
+    the flags' names), then ``quadsim.api.fly_plan`` with a progress bar, and a summary."""
     import warnings
 
-    from quadsim.api import fly
+    from quadsim.api import fly_plan
     from quadsim.errors import FlightWarning
     from quadsim.outputs.report import run_summary
     from quadsim.scenario import load_scenario
-    from quadsim.sim.plan import COMMAND_LINE, plan_flight
+    from quadsim.sim.plan import Sources, plan_flight
 
     scenario = _with_vehicle(load_scenario(args.scenario), args.vehicle)
-    given = dict(controller=args.controller, plant=args.plant, rate_hz=args.rate, seed=args.seed,
-                 options=_options(args.option), sources=COMMAND_LINE, estimator=args.estimator)
-    plan = plan_flight(scenario, **given)  # the names the default folder is made of (bad input refused here)
+    flags = Sources(**RUN_FLAGS)
+    plan = plan_flight(scenario, args.controller, args.plant, args.rate, args.seed, _options(args.option), flags,
+                       args.estimator)
     out = _out_dir(args, f"{scenario.title}-{plan.controller_name}-{plan.scenario.plant.kind}"
                          f"{_vehicle_suffix(args.vehicle)}")
     n, sample_dt = plan.timing.n_samples, plan.timing.sample_dt
@@ -219,8 +230,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("always", FlightWarning)
             warnings.showwarning = _say_warning
-            run = fly(scenario, **given, out=out, record=not args.no_recording, progress=progress,
-                      viewer=args.viewer)
+            run = fly_plan(plan, out=out, record=not args.no_recording, progress=progress, viewer=args.viewer,
+                           sources=flags)
     except OutputError as exc:
         if exc.document is not None:
             print(run_summary(exc.document))
@@ -277,7 +288,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from quadsim.controllers import registry
     from quadsim.outputs.report import compare_table
     from quadsim.scenario import load_scenario
-    from quadsim.sim.plan import COMPARE_COMMAND_LINE
+    from quadsim.sim.plan import Sources
     from quadsim.sim.plant import COMPARED_PLANTS
     from quadsim.sim.status import Status
 
@@ -308,7 +319,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                              options=_options(args.option), workers=workers,
                              out=_out_dir(args, f"compare-{scenario.title}{_vehicle_suffix(args.vehicle)}"),
                              record=not args.no_recording,
-                             on_run=on_run, sources=COMPARE_COMMAND_LINE, estimator=args.estimator)
+                             on_run=on_run, sources=Sources(**COMPARE_FLAGS), estimator=args.estimator)
     except OutputError as exc:
         if exc.document is not None:
             rows = exc.document["runs"]
@@ -458,11 +469,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     """``quadsim export``: a design as self-contained C in --out, which ``--controller DIR`` then flies."""
     from quadsim.export.folder import export
     from quadsim.scenario import load_scenario
-    from quadsim.sim.plan import EXPORT_COMMAND_LINE
+    from quadsim.sim.plan import Sources
 
     scenario = _with_vehicle(load_scenario(args.scenario), args.vehicle)
     done = export(scenario, args.controller, args.out, rate_hz=args.rate, options=_options(args.option),
-                  float32=args.float32, daqp_source=args.daqp_source, sources=EXPORT_COMMAND_LINE)
+                  float32=args.float32, daqp_source=args.daqp_source, sources=Sources(**EXPORT_FLAGS))
     law, m = done.law, done.manifest
     files = sorted(p.name for p in done.folder.iterdir() if not p.name.startswith("."))
     print(f"exported {law.design} at {law.rate_hz:g} Hz ({'single' if m['float32'] else 'double'} precision, "

@@ -6,10 +6,13 @@ from __future__ import annotations
 import pytest
 from helpers import scenario_file
 
+from quadsim.cli import RUN_FLAGS
 from quadsim.errors import UserError
 from quadsim.scenario import load_scenario
 from quadsim.sim.flight import build_flight, prepare_flight
-from quadsim.sim.plan import COMMAND_LINE, plan_flight, plan_open_loop
+from quadsim.sim.plan import Sources, plan_flight, plan_open_loop
+
+COMMAND_LINE = Sources(**RUN_FLAGS)
 
 SCENARIO = """
 duration = 2.0

@@ -46,17 +46,6 @@ class Sources:
     estimator: str = "estimator"
 
 
-COMMAND_LINE = Sources(controller="--controller", rate="--rate", options="--option", plant="--plant", seed="--seed",
-                       viewer="--viewer", estimator="--estimator")
-"""The flags of ``quadsim run``."""
-
-EXPORT_COMMAND_LINE = Sources(controller="the controller argument", rate="--rate", options="--option")
-"""The arguments of ``quadsim export``."""
-
-COMPARE_COMMAND_LINE = Sources(controller="--controllers", rate="--rate", options="--option", plant="--plants",
-                               seed="--seed", estimator="--estimator")
-"""The flags of ``quadsim compare``."""
-
 
 def controller_options(scenario: Scenario, entry: registry.ControllerEntry,
                        cli_options: Mapping[str, Any], sources: Sources = Sources()) -> Any:
