@@ -175,3 +175,20 @@ def test_on_the_linear_plant_the_flown_margin_is_the_computed_one(trial, loops, 
     within = fly(prepare_flight(D.late(trial, computed), controller, "linear"))
     error = np.linalg.norm(within.x[:, S.POSITION] - within.x_ref[:, S.POSITION], axis=1)
     assert error[within.t > D.TRIAL_S - D.WINDOW_S].max() < 1e-6
+
+
+@pytest.mark.extended
+def test_the_figure_eights_margin_is_the_last_latency_within_twice_the_error():
+    """figure8_fast's margin (model 3 on the nonlinear plant, its first 6 s): at it the flight completes within
+    twice its RMSE without latency, one physics step beyond it does not."""
+    from quadsim.outputs import metrics as M
+    from quadsim.scenario import load_scenario
+
+    eight = load_scenario("figure8_fast").with_overrides(duration=6.0)
+    margin = D.figure_eight_margin(eight, "model3", "nonlinear", guess=8)
+    assert margin is not None and 3 <= margin <= 15
+    on_time = M.rmse(fly(prepare_flight(eight, "model3", "nonlinear")))["position"]
+    at = fly(prepare_flight(D.late(eight, margin), "model3", "nonlinear"))
+    beyond = fly(prepare_flight(D.late(eight, margin + 1), "model3", "nonlinear"))
+    assert at.status is Status.COMPLETED and M.rmse(at)["position"] <= 2.0 * on_time
+    assert beyond.status is not Status.COMPLETED or M.rmse(beyond)["position"] > 2.0 * on_time

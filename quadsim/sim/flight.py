@@ -23,11 +23,13 @@ from quadsim.estimators import registry as estimator_registry
 from quadsim.estimators.base import ChannelFigures, Estimator, EstimatorContext
 from quadsim.scenario import Scenario
 from quadsim.sim.build_cache import BuildCache, VehicleFile
+from quadsim.sim.endings import Envelope
 from quadsim.sim.plan import ControllerSpec, FlightPlan, Sources, plan_flight, plan_open_loop
 from quadsim.sim.plant import Plant, make_plant
 from quadsim.sim.preflight import check_sensors, feasibility_warnings, rate_warnings
 from quadsim.sim.reference import Trajectory, build_reference
 from quadsim.sim.sensing import ChannelClock, ImuReadings, Sensing, schedules
+from quadsim.sim.supply import SupplyPlan
 from quadsim.sim.vehicle_file import load_vehicle
 from quadsim.sim.wind import air_samples, force_samples
 from quadsim.sim.world import Mismatch, ground_height, resolve_model, vehicle_name
@@ -58,6 +60,8 @@ class Flight:
             controller is handed (``quadsim.estimators``), built for this flight; estimator_name: its name
             (``measured`` by default); estimator_source: ``built-in``, ``plugin <distribution>`` or ``import
             path``; delay: samples from a measurement to its command's effect (``controller.delay``).
+        envelope: where the flight is ``lost`` (``[limits]`` about the reference, ``quadsim.sim.endings``).
+        supply: the rotor faults and the battery between the mixer and the plant (None: neither), built per flight.
     """
 
     scenario: Scenario
@@ -78,12 +82,14 @@ class Flight:
     floor_height: float
     sensing: Sensing
     estimator: Estimator
+    envelope: Envelope
     estimator_name: str = "measured"
     estimator_source: str = "built-in"
     warnings: tuple[str, ...] = field(default=())
     controller_source: str = "built-in"
     air: np.ndarray | None = None
     delay: int = 0
+    supply: SupplyPlan | None = None
 
     def reference_samples(self) -> ReferenceSamples:
         """The reference at the control period, as a controller's ``reset`` gets it (row j: update j)."""
@@ -196,6 +202,11 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
     wind = force_samples(scenario.wind, trajectory.t[:n_samples], _wind_scale(scenario, params, load))
     air = None if aero is None else air_samples(scenario.wind, n_samples, clock.sample_dt, scenario.seed)
 
+    limits = scenario.limits
+    envelope = Envelope(trajectory.x, trajectory.free, limits.max_position_error, limits.max_speed)
+    supply = None if not scenario.faults and scenario.battery is None else SupplyPlan(
+        tuple(scenario.faults), scenario.battery, params, scenario.plant.thrust_scale, clock.sample_dt, n_samples)
+
     warnings = feasibility_warnings(scenario, params, plan.rate_hz)
     if ctrl is not None:
         warnings += rate_warnings(name, plan.continuous, ctrl, params, plan.rate_hz)
@@ -204,9 +215,9 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
         mixer=Mixer.from_params(params), params=params, rate_hz=plan.rate_hz, sample_dt=clock.sample_dt,
         updates_every=updates_every, physics_steps=clock.physics_steps, n_samples=n_samples,
         trajectory=trajectory, x0=x0, noise=noise, wind=wind, floor_height=vehicle.floor_height,
-        sensing=sensing, estimator=estimator, estimator_name=plan.estimator.name,
+        sensing=sensing, estimator=estimator, envelope=envelope, estimator_name=plan.estimator.name,
         estimator_source=plan.estimator.source, warnings=tuple(warnings), controller_source=plan.controller_source,
-        air=air, delay=clock.delay,
+        air=air, delay=clock.delay, supply=supply,
     )
 
 

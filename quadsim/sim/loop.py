@@ -32,7 +32,6 @@ from quadsim.sim.endings import (
     RUNAWAY,
     RUNAWAY_CHECK_EVERY,
     Ending,
-    Envelope,
     battery_empty,
     diverged,
     interrupted,
@@ -40,7 +39,6 @@ from quadsim.sim.endings import (
     plant_fault,
     tipped_over,
 )
-from quadsim.sim.faults import RotorFaults
 from quadsim.sim.flight import Flight
 from quadsim.sim.plant import Plant
 from quadsim.sim.run import Run
@@ -261,7 +259,7 @@ def flight_loop(
         if len(air):
             plant.set_air(air[0])
     observe = b.observe if b.rotor_speed is not None else None
-    supply = _supply(flight)
+    supply = flight.supply.start() if flight.supply is not None else None
     supplied = supply.deliver if supply is not None else None
     b.supplied(supply)
     act = _Actuators(flight, b, hover) if not flight.delay else _DelayedActuators(flight, b, hover, flight.delay)
@@ -272,8 +270,7 @@ def flight_loop(
     as_thrusts = getattr(controller, "command", "wrench") == "thrusts"
     y = flight.x0.copy()
     limit2 = RUNAWAY**2
-    limits = flight.scenario.limits
-    envelope = Envelope(flight.trajectory.x, flight.trajectory.free, limits.max_position_error, limits.max_speed)
+    envelope = flight.envelope
     left = envelope.left
     ending, rows = COMPLETED, 0
     clock = time.perf_counter_ns
@@ -353,16 +350,6 @@ def flight_loop(
     except StopFlight as stop:
         ending = interrupted(rows * dt, str(stop))
     return events.finish(rows, ending)
-
-
-def _supply(flight: Flight) -> Supply | None:
-    """What stands between the mixer and the plant: the scenario's rotor faults and battery (None: nothing)."""
-    scenario = flight.scenario
-    if not scenario.faults and scenario.battery is None:
-        return None
-    faults = RotorFaults(scenario.faults, flight.sample_dt, flight.n_samples) if scenario.faults else None
-    return Supply(faults, scenario.battery, flight.params, scenario.plant.thrust_scale, flight.sample_dt,
-                  flight.n_samples)
 
 
 def _asker(controller: Controller | None, name: str,

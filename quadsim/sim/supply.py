@@ -10,6 +10,10 @@ A, s.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
 from quadsim.sim.faults import RotorFaults
@@ -57,3 +61,26 @@ class Supply:
             record[0][k], record[1][k], record[2][k] = max(pack.soc, 0.0), pack.voltage, power
         self._ceiling = pack.thrust_ceiling(self._params.thrust_max)
         return out
+
+
+@dataclass(frozen=True)
+class SupplyPlan:
+    """A flight's supply as known before take-off (built with the flight, ``quadsim.sim.flight.build_flight``);
+    ``start`` makes the ``Supply`` of one flight of it, with a state of its own (the faults' progress, the pack's
+    charge, the records), so that a flight flown again starts afresh.
+
+    Attributes:
+        faults: the scenario's ``FaultSpec`` list; battery: its ``BatterySpec``, or None; params: the vehicle the
+            rotors' power is reckoned for; thrust_scale: the plant's; sample_dt: s; n: samples in the flight.
+    """
+
+    faults: Sequence[Any]
+    battery: Any
+    params: VehicleParams
+    thrust_scale: float
+    sample_dt: float
+    n: int
+
+    def start(self) -> Supply:
+        faults = RotorFaults(self.faults, self.sample_dt, self.n) if self.faults else None
+        return Supply(faults, self.battery, self.params, self.thrust_scale, self.sample_dt, self.n)
