@@ -209,16 +209,14 @@ class KalmanLQR(Controller):
         self.kf = KalmanFilter(model.A, model.B, model.u_op, measured, W, V, opts.heading_frame)
         self.rate_hz = ctx.rate_hz
 
-    @property
-    def estimate(self) -> np.ndarray:  # type: ignore[override]  # read-only here; a plain attribute in the base
-        return self.kf.estimate
-
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
         self.kf.reset(x0)
+        self.estimate = self.kf.estimate  # the filter's latest posterior (the base's attribute)
         self.law.reset(x0, reference)
 
     def update(self, j: int, t: float, y: np.ndarray) -> np.ndarray:
-        u = self.law.update(j, t, self.kf.correct(y)[:S.NX])
+        self.estimate = post = self.kf.correct(y)
+        u = self.law.update(j, t, post[:S.NX])
         self.kf.predict(u)
         return u
 

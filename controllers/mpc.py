@@ -221,15 +221,12 @@ class ConstrainedMPC(Controller):
             self._xe = np.zeros(S.NX + 6)
 
     @property
-    def estimate(self) -> np.ndarray:  # type: ignore[override]  # read-only here; a plain attribute in the base
-        return self.kf.estimate[:S.NX]
-
-    @property
     def disturbance(self) -> np.ndarray:
         return self.kf.estimate[S.NX:]
 
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
         self.kf.reset(x0)
+        self.estimate = self.kf.estimate[:S.NX]  # the filter's latest posterior of the 12-state (the base's attribute)
         self._psi_ref = reference.x[:, S.PSI].copy()
         self._psi_list = self._psi_ref.tolist()
         if self.frame.enabled:  # kept in world form: any update rotates its window into its own frame
@@ -247,6 +244,7 @@ class ConstrainedMPC(Controller):
         timings, clock = self.timings, time.perf_counter_ns
         marks = [clock()] if timings is not None else None
         est = self.kf.correct(y)
+        self.estimate = est[:S.NX]
         if self._fold is not None:
             self._fold.reference(j)  # a new block of the reference's part, if this update starts one: not solve time
         if marks is not None:
