@@ -17,14 +17,15 @@ from quadsim.sim.status import Status
 from quadsim.vehicle import state as S
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def trial():
+    """Made for each test (it costs a scenario's validation): a change to it fails every test that flies it."""
     return D.hover_trial()
 
 
 @pytest.fixture(scope="module")
-def flights(trial):
-    return {c: prepare_flight(trial, c, "linear") for c in registry.names()}
+def flights():
+    return {c: prepare_flight(D.hover_trial(), c, "linear") for c in registry.names()}
 
 
 @pytest.fixture(scope="module")
@@ -192,3 +193,69 @@ def test_the_figure_eights_margin_is_the_last_latency_within_twice_the_error():
     beyond = fly(prepare_flight(D.late(eight, margin + 1), "model3", "nonlinear"))
     assert at.status is Status.COMPLETED and M.rmse(at)["position"] <= 2.0 * on_time
     assert beyond.status is not Status.COMPLETED or M.rmse(beyond)["position"] > 2.0 * on_time
+
+
+def test_the_trial_keeps_what_its_base_says_of_the_vehicle_and_the_plant():
+    from quadsim.scenario import load_scenario
+
+    base = load_scenario("hover").with_overrides(plant={"physics_dt": 0.001}, vehicle={"model": "crazyflie"})
+    trial = D.hover_trial(base)
+    assert trial.plant.physics_dt == 0.001 and trial.vehicle.model == "crazyflie"
+    assert trial.duration == D.TRIAL_S and trial.initial.velocity == [0.0, 0.0, 0.0]
+    assert trial.initial.attitude_offset == [0.0, 0.0, D.OFFSET_YAW]
+
+
+def test_a_law_that_is_not_known_has_no_computed_margin(trial):
+    """An open loop, a plain object with ``update`` and a Controller that does not say its law: no loop to compute
+    (the margin is then only flown); a flight on another plant than the linear one is refused, naming it."""
+    from quadsim.controllers.base import Controller
+    from quadsim.sim.flight import prepare_open_loop
+
+    class Hover(Controller):
+        def __init__(self, ctx):
+            pass
+
+        def update(self, j, t, y):
+            return np.array([self.reference.u[j][0], 0.0, 0.0, 0.0])
+
+    class Plain:
+        def update(self, j, t, y):
+            return np.zeros(4)
+
+    assert D.HoverLoop.of(prepare_open_loop(trial, "linear")) is None
+    assert D.HoverLoop.of(prepare_flight(trial, Hover, "linear")) is None
+    assert D.HoverLoop.of(prepare_flight(trial, Plain(), "linear")) is None
+    with pytest.raises(ValueError, match="^the computed delay margin is of the linear plant, not nonlinear$"):
+        D.HoverLoop.of(prepare_flight(trial, "model3", "nonlinear"))
+
+
+def test_the_flown_margin_flies_the_plant_and_latencies_it_is_asked_for(trial, loops, monkeypatch):
+    """Every flight of the search is on the plant asked for, at the latency it reports; from the right guess it
+    takes two flights, from a low one it climbs past the guess to the same answer."""
+    flown = []
+    real = D.fly
+
+    def spy(flight):
+        run = real(flight)
+        flown.append((flight.plant.kind, round(flight.scenario.sensors.latency / flight.scenario.plant.physics_dt)))
+        return run
+
+    monkeypatch.setattr(D, "fly", spy)
+    heard = []
+    margin = D.computed_margin(loops["model4"])
+    assert D.flown_margin(trial, "model4", "linear", guess=margin, on_flight=lambda d, f: heard.append((d, f))) \
+        == margin
+    assert flown == [("linear", margin), ("linear", margin + 1)]
+    assert heard == [(margin, True), (margin + 1, False)]
+    flown.clear()
+    assert D.flown_margin(trial, "model4", "nonlinear", guess=margin - 3) == margin
+    assert {kind for kind, _ in flown} == {"nonlinear"} and flown[0] == ("nonlinear", margin - 3)
+
+
+def test_a_passing_step_already_known_is_not_tested_again():
+    asked = []
+    assert D.last_true(lambda d: asked.append(d) or d <= 5, 100, guess=0, known_true=0) == 5
+    assert 0 not in asked
+    asked.clear()
+    assert D.last_true(lambda d: asked.append(d) or d <= 5, 100, guess=3, known_true=3) == 5
+    assert 3 not in asked
