@@ -113,6 +113,10 @@ def prepare(work: Path, group: Group) -> Path:
         f"only_mutate = {json.dumps(modules)}",
         f"pytest_add_cli_args_test_selection = {json.dumps([*group.tests, '-m', 'not slow or extended'])}",
         'pytest_add_cli_args = ["-n", "0"]',  # mutmut runs its tests in its own process: no xdist workers
+        # a mutant that loops for ever is cut at 6x its tests' CPU time (mutmut's default, 30x, spends a quarter of
+        # an hour on one whose tests fly for thirty seconds); the flights are deterministic, and CPU time does not
+        # grow with the machine's load
+        "timeout_multiplier = 3.0",
         'also_copy = ["models", "scenarios", "examples", "docs", "README.md", "benchmarks"]', "",
     ])
     with open(target / "pyproject.toml", "a") as f:
