@@ -179,20 +179,59 @@ def test_on_the_linear_plant_the_flown_margin_is_the_computed_one(trial, loops, 
 
 
 @pytest.mark.extended
-def test_the_figure_eights_margin_is_the_last_latency_within_twice_the_error():
-    """figure8_fast's margin (model 3 on the nonlinear plant, its first 6 s): at it the flight completes within
-    twice its RMSE without latency, one physics step beyond it does not."""
+def test_the_figure_eights_margin_is_the_last_latency_within_twice_the_error(monkeypatch):
+    """figure8_fast's margin (model 1 on the nonlinear plant, its first 6 s, where the error criterion binds before
+    the loop's stability does): at it the flight completes within twice its RMSE without latency, one physics step
+    beyond it completes outside; every flight of the search is of the design and plant asked for, three from the
+    right guess (the one without latency among them). On the linear plant, which tracks to a hundredth of a
+    millimetre, one step of latency already doubles the error: the margin is 0."""
     from quadsim.outputs import metrics as M
     from quadsim.scenario import load_scenario
 
     eight = load_scenario("figure8_fast").with_overrides(duration=6.0)
-    margin = D.figure_eight_margin(eight, "model3", "nonlinear", guess=8)
-    assert margin is not None and 3 <= margin <= 15
-    on_time = M.rmse(fly(prepare_flight(eight, "model3", "nonlinear")))["position"]
-    at = fly(prepare_flight(D.late(eight, margin), "model3", "nonlinear"))
-    beyond = fly(prepare_flight(D.late(eight, margin + 1), "model3", "nonlinear"))
+    flown = []
+    real = D.fly
+
+    def spy(flight):
+        flown.append((flight.controller_name, flight.plant.kind))
+        return real(flight)
+
+    monkeypatch.setattr(D, "fly", spy)
+    margin = D.figure_eight_margin(eight, "model1", "nonlinear", guess=10)
+    assert margin == 10 and flown == [("model1", "nonlinear")] * 3
+    monkeypatch.undo()
+    on_time = M.rmse(fly(prepare_flight(eight, "model1", "nonlinear")))["position"]
+    at = fly(prepare_flight(D.late(eight, margin), "model1", "nonlinear"))
+    beyond = fly(prepare_flight(D.late(eight, margin + 1), "model1", "nonlinear"))
     assert at.status is Status.COMPLETED and M.rmse(at)["position"] <= 2.0 * on_time
-    assert beyond.status is not Status.COMPLETED or M.rmse(beyond)["position"] > 2.0 * on_time
+    assert beyond.status is Status.COMPLETED and M.rmse(beyond)["position"] > 2.0 * on_time
+    assert D.figure_eight_margin(eight, "model3", "linear") == 0
+
+
+def test_the_hover_criterion_compares_the_first_and_the_last_twenty_seconds():
+    """decision 2 on made-up flights (0.1 s samples from 0 to 119.9 s, the reference at 1 m): the windows are
+    [0, 20) and the last sample's 20 s, the error is the distance to the reference, and a tie does not fly."""
+    from types import SimpleNamespace
+
+    t = np.arange(1200) * 0.1
+    x_ref = np.zeros((1200, S.NX))
+    x_ref[:, S.Z] = 1.0
+
+    def flies(first: float, last: float, spikes=()) -> bool:
+        x = x_ref.copy()
+        x[t < 60.0, S.Z] -= first  # below the reference early
+        x[t >= 60.0, S.Z] += last  # above it late
+        for at, size in spikes:
+            x[np.isclose(t, at), S.Z] = 1.0 + size
+        return D.hover_flies(SimpleNamespace(status=Status.COMPLETED, t=t, x=x, x_ref=x_ref))
+
+    assert flies(0.1, 0.05) and not flies(0.05, 0.1)
+    assert not flies(0.125, 0.125)  # a tie (exact in binary): not below
+    assert not flies(0.05, 0.08, spikes=[(20.0, 1.0)])  # 20 s is not in the first window
+    assert flies(0.05, 0.01, spikes=[(19.9, 1.0)])  # 19.9 s is
+    assert not flies(0.1, 0.05, spikes=[(t[-1] - 20.0, 0.5)])  # the last window starts 20 s before the last sample
+    assert flies(0.1, 0.05, spikes=[(t[-1] - 20.1, 0.5)])  # ... and not a sample earlier
+    assert not D.hover_flies(SimpleNamespace(status=Status.LOST, t=t, x=x_ref, x_ref=x_ref))
 
 
 def test_the_trial_keeps_what_its_base_says_of_the_vehicle_and_the_plant():
