@@ -233,3 +233,15 @@ def test_a_sweep_varies_the_imus_figures_and_the_loss_of_fixes(tmp_path):
         assert scenario.sensors.position.dropout_probability == float(point["sensors.position.dropout_probability"][0])
     with pytest.raises(UserError, match=r"^sensors.imu.accel_turn_on_bias: the scenario has no \[sensors.imu\]"):
         with_values(load_scenario("hover"), {"sensors.imu.accel_turn_on_bias": 0.1})
+
+
+def test_each_axis_draws_its_own_turn_on_bias():
+    """Over 400 flights' seeds, a sensor's three turn-on biases have the figure's spread each and are uncorrelated
+    (a bias drawn once and shared by the axes would make them equal)."""
+    from quadsim.vehicle.imu import SensorFigures
+
+    figures = SensorFigures(turn_on_bias=(0.01, 0.02, 0.03))
+    first = np.array([figures.errors(1, 0.002, np.random.default_rng(seed))[0] for seed in range(400)])
+    assert np.allclose(first.std(axis=0), [0.01, 0.02, 0.03], rtol=0.15)
+    correlation = np.corrcoef(first.T)
+    assert np.abs(correlation[np.triu_indices(3, 1)]).max() < 0.2
