@@ -8,9 +8,11 @@ the stage.
 
 from __future__ import annotations
 
+import dataclasses
 from importlib.metadata import EntryPoint
 
 import numpy as np
+import pydantic
 import pytest
 
 import quadsim
@@ -204,3 +206,162 @@ def test_the_simulator_hands_its_caller_what_the_estimator_hands_on():
     y, _ = sim.step(wrench=[sim.params.hover_thrust + 0.5, 0.0, 0.0, 0.0])
     assert np.array_equal(y, first)  # stuck on t = 0, whatever the vehicle did
     assert sim.stop().x[-1, S.ZDOT] > 0.0
+
+
+class GainOptions(pydantic.BaseModel):
+    model_config = pydantic.ConfigDict(extra="forbid")
+    gain: float = 1.0
+
+
+class Gained(Measured):
+    """Each channel's latest reading, its options kept (a first line that is not the summary).
+
+    More text."""
+
+    options = GainOptions
+    summary = "readings with a gain"
+    provides = ("position", "velocity", "attitude", "rate")
+
+    def __init__(self, ctx):
+        super().__init__(ctx)
+        self.gain = ctx.options.gain
+
+
+@dataclasses.dataclass
+class WindowOptions:
+    window: int = 3
+
+
+class Documented(Measured):
+    """A docstring's first line is the summary when there is no ``summary``."""
+
+    summary = None
+    options = WindowOptions
+
+
+def undocumented(ctx):
+    return Measured(ctx)
+
+
+NOT_A_FACTORY = 3
+
+
+class OptionsNotAModel(Measured):
+    options = {"gain": 1.0}
+
+
+class ProvidesAString(Measured):
+    provides = "position"
+
+
+class ProvidesAnUnknownChannel(Measured):
+    provides = ("position", "gps")
+
+
+def raises_inside(ctx):
+    raise RuntimeError("no calibration file")
+
+
+def refuses_itself(ctx):
+    raise UserError("needs an IMU")
+
+
+def fails_its_design(ctx):
+    raise ValueError("covariance not positive definite")
+
+
+class Useless:
+    def __repr__(self):
+        return "<useless>"
+
+
+def returns_nothing_useful(ctx):
+    return Useless()
+
+
+class OnlyFix:
+    def fix(self, t, channel, value):
+        pass
+
+    def __repr__(self):
+        return "<only fix>"
+
+
+def returns_half(ctx):
+    return OnlyFix()
+
+
+def test_a_users_estimator_carries_its_options_summary_and_channels():
+    """By import path: the factory's options type validates the scenario's keys and reaches it through the context,
+    its ``summary`` (else its docstring's first line, else its name) names it, its ``provides`` are the channels its
+    estimate fills."""
+    entry = registry.lookup("tests.test_estimators:Gained")  # this file imported again, by its import path
+    assert (entry.factory.__qualname__, entry.options.__qualname__, entry.summary, entry.source, entry.provides) == (
+        "Gained", "GainOptions", "readings with a gain", "import path", ("position", "velocity", "attitude", "rate"))
+    assert registry.option_names(entry) == ["gain"]
+    assert registry.parse_options(entry, {"gain": 2.5}, "here.toml", "estimator.").gain == 2.5
+    hover = load_scenario("hover").with_overrides(duration=0.2)
+    flight = prepare_flight(hover.with_overrides(estimator={"kind": "tests.test_estimators:Gained", "gain": 2.5}),
+                            "model3", "linear")
+    assert type(flight.estimator).__qualname__ == "Gained" and flight.estimator.gain == 2.5
+    documented = registry.lookup("tests.test_estimators:Documented")
+    assert documented.summary == "A docstring's first line is the summary when there is no ``summary``."
+    assert documented.options.__qualname__ == "WindowOptions" and documented.provides is None
+    assert registry.lookup("tests.test_estimators:undocumented").summary == "tests.test_estimators:undocumented"
+
+
+@pytest.mark.parametrize(("path", "message"), [
+    ("NOT_A_FACTORY", "estimator 'tests.test_estimators:NOT_A_FACTORY' (import path) is 3, not a factory (a callable "
+                      "taking an EstimatorContext, such as an Estimator subclass)"),
+    ("OptionsNotAModel", "estimator 'tests.test_estimators:OptionsNotAModel' (import path): its options must be a "
+                         "pydantic model or a dataclass, got {'gain': 1.0}"),
+    ("ProvidesAString", "estimator 'tests.test_estimators:ProvidesAString' (import path): provides must name "
+                        "channels of position, velocity, attitude, rate, got 'position'"),
+    ("ProvidesAnUnknownChannel", "estimator 'tests.test_estimators:ProvidesAnUnknownChannel' (import path): provides "
+                                 "must name channels of position, velocity, attitude, rate, got ('position', 'gps')"),
+    ("", "estimator 'tests.test_estimators:': an import path is module:factory, e.g. mypkg.filters:Filter, or "
+         "path/to/file.py:Filter"),
+])
+def test_a_malformed_estimator_is_refused_naming_what_is_wrong(path, message):
+    with pytest.raises(UserError) as caught:
+        registry.lookup(f"tests.test_estimators:{path}")
+    assert str(caught.value) == message
+
+
+@pytest.mark.parametrize(("factory", "message"), [
+    (raises_inside, "here.toml: estimator.kind: its factory raised RuntimeError: no calibration file"),
+    (refuses_itself, "here.toml: estimator.kind: needs an IMU"),
+    (fails_its_design, "here.toml: estimator.kind: covariance not positive definite"),
+    (returns_nothing_useful, "here.toml: estimator.kind: its factory returned <useless>, which has no fix(...) and "
+                             "no estimate(...)"),
+    (returns_half, "here.toml: estimator.kind: its factory returned <only fix>, which has no estimate(...)"),
+])
+def test_an_estimator_that_cannot_be_built_is_refused_in_one_line(factory, message):
+    """What the factory says (a refusal, a failed design, another exception), or what its estimator lacks, in one
+    line naming where the estimator came from; a built-in's own exception keeps its traceback (a bug of ours)."""
+    from quadsim.estimators.base import EstimatorContext
+
+    ctx = EstimatorContext(params=None, rate_hz=100.0, channels=(), delay=0.0, options=None)
+    entry = registry.EstimatorEntry("mine", factory, None, "", "import path")
+    with pytest.raises(UserError) as caught:
+        registry.build(entry, ctx, "here.toml: estimator.kind")
+    assert str(caught.value) == message
+    if factory is raises_inside:
+        with pytest.raises(RuntimeError, match="^no calibration file$"):
+            registry.build(registry.EstimatorEntry("mine", factory, None, ""), ctx, "here")
+
+
+def test_the_default_estimate_is_a_float_12_state_of_nan_until_a_channel_arrives():
+    """What a user's subclass of ``Measured`` starts from: a float array (an object array of None would pass the
+    loop's copies and break a user's arithmetic)."""
+    from collections import deque
+
+    from quadsim.estimators.base import nan_state
+
+    assert nan_state().dtype == np.float64 and np.isnan(nan_state()).all()
+    estimator = Measured()
+    estimator.reset(np.zeros(S.NX))
+    estimator.fix(0.0, "position", np.array([1.0, 2.0, 3.0]))
+    y = estimator.estimate(0, 0.0, deque())
+    assert y.dtype == np.float64 and y.shape == (S.NX,)
+    assert y[S.POSITION].tolist() == [1.0, 2.0, 3.0] and np.isnan(np.delete(y, S.POSITION)).all()
