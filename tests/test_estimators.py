@@ -365,3 +365,13 @@ def test_the_default_estimate_is_a_float_12_state_of_nan_until_a_channel_arrives
     y = estimator.estimate(0, 0.0, deque())
     assert y.dtype == np.float64 and y.shape == (S.NX,)
     assert y[S.POSITION].tolist() == [1.0, 2.0, 3.0] and np.isnan(np.delete(y, S.POSITION)).all()
+
+
+def test_an_estimator_that_leaves_out_fix_or_estimate_says_which_when_called():
+    class Lazy(Estimator):
+        pass
+
+    with pytest.raises(NotImplementedError, match=r"^Lazy must implement fix\(t, channel, value\)$"):
+        Lazy().fix(0.0, "position", np.zeros(3))
+    with pytest.raises(NotImplementedError, match=r"^Lazy must implement estimate\(j, t, pending\)$"):
+        Lazy().estimate(0, 0.0, ())
