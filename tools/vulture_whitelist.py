@@ -64,3 +64,10 @@ Recorder
 Stale
 Short
 ImuLog
+Gained
+Documented
+undocumented
+NOT_A_FACTORY
+OptionsNotAModel
+ProvidesAString
+ProvidesAnUnknownChannel
