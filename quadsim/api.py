@@ -72,7 +72,7 @@ def fly(scenario: str | Path | Scenario, controller: ControllerSpec = None, plan
         OutputError: a file of ``out`` could not be written (the others were; the error holds what was).
     """
     plan = plan_flight(_scenario(scenario), controller, plant, rate_hz, seed, options, sources, estimator)
-    return _fly_plan(plan, out, record, progress, viewer, sources, warned_at=3)
+    return _fly_plan(plan, out, record, progress, viewer, sources)
 
 
 def fly_plan(plan: FlightPlan, *, out: str | Path | None = None, record: bool = True,
@@ -80,17 +80,18 @@ def fly_plan(plan: FlightPlan, *, out: str | Path | None = None, record: bool = 
     """Fly a flight already planned (``quadsim.sim.plan.plan_flight``: its input checked, its names known) and
     return its Run: what ``fly`` does once it has planned, for a front end that planned the flight itself (the
     command line names its output folder after the plan). Arguments and errors as ``fly``'s."""
-    return _fly_plan(plan, out, record, progress, viewer, sources, warned_at=3)
+    return _fly_plan(plan, out, record, progress, viewer, sources)
 
 
 def _fly_plan(plan: FlightPlan, out: str | Path | None, record: bool, progress: Progress | None, viewer: bool,
-              sources: Sources, warned_at: int) -> Run:
-    """``fly_plan``; the flight's warnings are said at the caller ``warned_at`` frames up (the user's call)."""
+              sources: Sources) -> Run:
+    """``fly_plan``, called by it and by ``fly``: the flight's warnings are said at their caller's caller (the
+    user's call, two frames up)."""
     flight = build_flight(plan)
     if viewer:
         _check_viewer(flight, sources)
     for warning in flight.warnings:
-        warnings.warn(warning, FlightWarning, stacklevel=warned_at)
+        warnings.warn(warning, FlightWarning, stacklevel=3)
     if out is None and not viewer:
         return _fly(flight, progress)
     from quadsim.outputs.files import RunOutputs

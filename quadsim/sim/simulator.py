@@ -102,6 +102,11 @@ class Simulator:
         and specific force), what a flight stack of the caller's own would fuse."""
         return list(self._readings)
 
+    def _take_readings(self) -> None:
+        """What the loop has heard since the last call becomes ``readings``."""
+        self._readings = self._heard[:]
+        self._heard.clear()
+
     def reference_state(self) -> np.ndarray:
         """The reference 12-state at the next command's time (thesis order)."""
         return self._flight.reference_samples().x[max(self.j, 0)]
@@ -120,7 +125,7 @@ class Simulator:
         self._loop = loop = flight_loop(self._flight, on_reading=self._heard.append)
         try:
             self._request = next(loop)
-            self._readings, self._heard[:] = list(self._heard), []
+            self._take_readings()
         except StopIteration as ended:  # it ends before the first update (a crash at t = 0)
             run: Run = ended.value
             self._finish(run)
@@ -143,9 +148,9 @@ class Simulator:
         command, as_thrusts = (thrusts, True) if thrusts is not None else (wrench, False)
         try:
             self._request = self._loop.send((np.asarray(command, dtype=float), as_thrusts, None))
-            self._readings, self._heard[:] = list(self._heard), []
+            self._take_readings()
         except StopIteration as ended:
-            self._readings, self._heard[:] = list(self._heard), []
+            self._take_readings()
             run: Run = ended.value
             self._finish(run)
             return run.x[-1].copy(), True
