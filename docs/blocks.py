@@ -424,8 +424,8 @@ def delay_margin() -> str:
     for c, (error, thrust, rate) in m["beyond"].items():
         parts.append(
             f"{c} flies the hover past its computed margin ({_ms(m['hover'][c, 'linear'])} ms against "
-            f"{_ms(m['computed'][c])} ms): one step beyond it its unconstrained law's loop grows, until its planned "
-            f"rotor thrusts reach their limits (down to {thrust:.2g} N); held inside them it settles into an "
+            f"{_ms(m['computed'][c])} ms): one step beyond it its unconstrained law's loop grows, until its rotor "
+            f"commands reach their limits (down to {thrust:.2g} N); held inside them it settles into an "
             f"oscillation that never decays (body rates up to {rate:.2g} rad/s, {mm(error)} mm of position error "
             f"over the last {D.WINDOW_S:g} s) but stays below the start's offset, which the criterion counts as "
             f"flying. Its computed margin is that of the law it flies while no constraint binds.")
