@@ -114,3 +114,56 @@ class AffineLaw(Controller):
     def linear_law(self) -> LinearLaw:
         """``w = -K e``: at heading 0 every frame of the law is the world's."""
         return LinearLaw.static(-self.K_tracking)
+
+
+class AffineBatch:
+    """The affine laws of several flights updated together: ``AffineLaw.update`` over a batch, one product each.
+
+    Every law must have been reset (its reference folded in) and share the others' frame and number of updates;
+    each keeps its own gain and reference. Row i of an update is law i's ``update`` of row i of the states, up to the
+    order in which the matrix products sum (a few units in the last place).
+
+    Args:
+        laws: the flights' laws, in the batch's order, sharing ``AffineBatch.shared``.
+    """
+
+    def __init__(self, laws: list[AffineLaw]):
+        if len({AffineBatch.shared(law) for law in laws}) != 1 or AffineBatch.shared(laws[0]) is None:
+            raise ValueError("an AffineBatch's laws are AffineLaws of one frame and one number of updates")
+        self.world = not laws[0].frame.enabled
+        self.K = np.stack([law.K_tracking for law in laws])  # (B, 4, 12)
+        self.K_stack = np.stack([law._K_stack for law in laws])  # (B, 12, 12)
+        self.terms = np.stack([law._a if self.world else law._abd for law in laws], axis=1)  # (M, B, 4 or 12)
+        self.psi_ref = np.array([law._psi_ref[:len(self.terms)] for law in laws]).T  # (M, B)
+        self.k_psi = np.stack([law._k_psi for law in laws])  # (B, 4)
+        self._cs = np.ones((len(laws), 3))
+
+    @staticmethod
+    def shared(controller: object) -> tuple[bool, int] | None:
+        """What the laws of one batch share (their frame, their number of folded updates), or None for a controller
+        no batch updates: one that is not an ``AffineLaw`` with the base's update, reset, in a frame the batch
+        computes (the world's or the measured heading's; a law in the reference's heading is updated alone)."""
+        if not (isinstance(controller, AffineLaw) and type(controller).update is AffineLaw.update):
+            return None
+        frame, terms = controller.frame, controller._a if not controller.frame.enabled else controller._abd
+        if frame.enabled and not frame.measured or not len(terms):
+            return None
+        return frame.enabled, len(terms)
+
+    def update(self, j: int, rows: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Update j's wrenches (len(rows), 4) of the laws ``rows`` (indices into the batch) given their measured
+        states y (len(rows), 12)."""
+        if self.world:
+            u = self.terms[j, rows] - np.einsum("bij,bj->bi", self.K[rows], y)
+        else:
+            psi = y[:, S.PSI]
+            cs = self._cs[: len(rows)]
+            np.cos(psi, out=cs[:, 1])
+            np.sin(psi, out=cs[:, 2])
+            v = (self.terms[j, rows] - np.einsum("bij,bj->bi", self.K_stack[rows], y)).reshape(-1, 3, 4)
+            u = np.einsum("bk,bkl->bl", cs, v)
+        e = y[:, S.PSI] - self.psi_ref[j, rows]
+        wrapped = np.flatnonzero(~((-math.pi <= e) & (e < math.pi)))  # the fold assumed yaws within pi
+        for w in wrapped.tolist():
+            u[w] += self.k_psi[rows[w]] * (e[w] - yaw_difference(float(e[w]), 0.0))
+        return u

@@ -387,6 +387,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from quadsim.batch.lockstep.groups import BATCH
     from quadsim.batch.parallel import default_workers
     from quadsim.batch.sweep.output import summary_table
     from quadsim.batch.sweep.plan import MAX_FLIGHTS, check_size, describe_size
@@ -413,7 +414,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         result = run_sweep(sweep, out, workers=workers, cluster=args.cluster, resume=args.resume, on_row=on_row,
-                           max_flights=args.max_flights or MAX_FLIGHTS)
+                           max_flights=args.max_flights or MAX_FLIGHTS, batch=args.batch or BATCH,
+                           threads=args.threads)
     finally:
         bar.close()
     print(summary_table(result.summary))
@@ -617,6 +619,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
     sw.add_argument("--max-flights", type=_positive_int, default=None, metavar="N",
                     help="run a sweep of up to N flights (default: refuse more than 100,000)")
+    sw.add_argument("--batch", type=_positive_int, default=None, metavar="N",
+                    help="flights each worker flies in lockstep at once (default: 64; 1: one at a time)")
+    sw.add_argument("--threads", type=_positive_int, default=1, metavar="K",
+                    help="native threads stepping each worker's batch (default: 1)")
     sw.set_defaults(func=cmd_sweep)
 
     rp = sub.add_parser("replay", help="open a recording in the rerun viewer (exit 1 if there is no display and no "

@@ -259,7 +259,8 @@ class NonlinearPlant:
         self.physics_dt = float(physics_dt)
         self.mismatch = mismatch
         self._ode = RigidBodyODE(self.params)
-        self._wrench_of = Mixer.from_params(self.params).wrench_of
+        self.mixer = Mixer.from_params(self.params)  # the simulated vehicle's, for its wrench
+        self._wrench_of = self.mixer.wrench_of
         self._scale = mismatch.thrust_scale
         tau = mismatch.motor_tau
         self._lag_half = math.exp(-0.5 * physics_dt / tau) if tau > 0 else 0.0

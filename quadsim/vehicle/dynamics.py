@@ -20,14 +20,13 @@ moment; ``quadsim.vehicle.aero``).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
 
 from quadsim.vehicle.params import VehicleParams
 from quadsim.vehicle.state import body_rates_to_euler_rates, euler_rates_to_body_rates
-
-if TYPE_CHECKING:
-    import numpy as np
 
 
 class RigidBodyODE:
@@ -39,10 +38,14 @@ class RigidBodyODE:
 
     def __init__(self, params: VehicleParams):
         self.params = params
-        self._m, self._g = params.mass, params.gravity
+        # floats here, arrays over the vehicles in a batch (``RigidBodyBatch``)
+        self._m: Any = params.mass
+        self._g: Any = params.gravity
         Jx, Jy, Jz = params.inertia
-        self._inv_J = (1.0 / Jx, 1.0 / Jy, 1.0 / Jz)
-        self._coupling = ((Jy - Jz) / Jx, (Jz - Jx) / Jy, (Jx - Jy) / Jz)
+        self._inv_J: tuple[Any, Any, Any] = (1.0 / Jx, 1.0 / Jy, 1.0 / Jz)
+        self._coupling: tuple[Any, Any, Any] = ((Jy - Jz) / Jx, (Jz - Jx) / Jy, (Jx - Jy) / Jz)
+        self._sin: Callable[[Any], Any] = math.sin
+        self._cos: Callable[[Any], Any] = math.cos
 
     def derivative(self, s: Sequence[float], wrench: Sequence[float],
                    force_W: Sequence[float] = (0.0, 0.0, 0.0)) -> tuple[float, ...]:
@@ -132,7 +135,7 @@ class RigidBodyODE:
         m, g = self._m, self._g
         ix, iy, iz = self._inv_J
         cx, cy, cz = self._coupling
-        sin, cos = math.sin, math.cos
+        sin, cos = self._sin, self._cos
         h2, h6 = 0.5 * h, h / 6.0
         fx, fy, fz = force_W[0] / m, force_W[1] / m, force_W[2] / m
         s0, s1, s2, vx, vy, vz, phi, theta, psi, p, q, r = s
@@ -196,6 +199,26 @@ class RigidBodyODE:
             psi + h6 * (a8 + 2 * (b8 + c8) + d8), p + h6 * (a9 + 2 * (b9 + c9) + d9),
             q + h6 * (a10 + 2 * (b10 + c10) + d10), r + h6 * (a11 + 2 * (b11 + c11) + d11),
         )
+
+
+class RigidBodyBatch(RigidBodyODE):
+    """``RigidBodyODE.rk4_step`` for many vehicles at once: every entry of the state, the wrenches and the force is
+    an array (B,) over the vehicles, and the step is the same operations elementwise (numpy's sine and cosine for
+    the math module's).
+
+    Args:
+        params: each vehicle's parameters, in the batch's order.
+    """
+
+    def __init__(self, params: Sequence[VehicleParams]):
+        self.params = params[0]
+        inertia = np.array([p.inertia for p in params], dtype=float).T  # (3, B)
+        Jx, Jy, Jz = inertia
+        self._m = np.array([p.mass for p in params], dtype=float)
+        self._g = np.array([p.gravity for p in params], dtype=float)
+        self._inv_J = (1.0 / Jx, 1.0 / Jy, 1.0 / Jz)
+        self._coupling = ((Jy - Jz) / Jx, (Jz - Jx) / Jy, (Jx - Jy) / Jz)
+        self._sin, self._cos = np.sin, np.cos
 
 
 def thesis_state(s: Sequence[float]) -> tuple[float, ...]:

@@ -167,6 +167,21 @@ class Mixer:
         THRUSTS.pack_into(buffer, offset, *thrusts)
         return saturated
 
+    def allocate_rows(self, wrenches: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``allocate_into`` of many wrenches (B, 4) into ``out`` (B, 4), the exact thrusts by the same float
+        operations in the same order; returns the indices of the rows whose exact thrusts leave the limits (or are
+        not finite), which are left for ``allocate_into`` to saturate one by one."""
+        T, tau_x, tau_y, tau_z = wrenches.T
+        quarter, yaw = 0.25 * T, tau_z * self._per_yaw
+        (p13x, p13y), (p24x, p24y) = self._per13, self._per24
+        a, b = tau_x * p13x + tau_y * p13y, tau_x * p24x + tau_y * p24y
+        out[:, 0] = quarter - yaw + a
+        out[:, 1] = quarter + yaw + b
+        out[:, 2] = quarter - yaw - a
+        out[:, 3] = quarter + yaw - b
+        inside = ((out >= self.thrust_min) & (out <= self.thrust_max)).all(axis=1)  # NaN fails the test
+        return np.flatnonzero(~inside)
+
     def _saturate(self, wrench) -> tuple[tuple[float, float, float, float], bool]:
         """The prioritized allocation of a wrench that the rotors cannot deliver exactly (see ``allocate``)."""
         T, tau_x, tau_y, tau_z = map(float, wrench)

@@ -9,6 +9,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from quadsim.batch.lockstep.groups import BATCH
 from quadsim.batch.sweep.output import RowLog, row_columns, summarize, typed_row, write_tables
 from quadsim.batch.sweep.plan import MAX_FLIGHTS, SampleTask, check_size, sample_count, swept_parameters, tasks
 from quadsim.batch.sweep.spec import Sweep
@@ -18,24 +19,52 @@ from quadsim.sim.build_cache import BuildCache
 
 
 def run_task(task: SampleTask, cache: BuildCache | None = None) -> dict[str, Any]:
-    """Fly one task and make its row; any exception becomes an ``error`` row (it never stops the sweep). The
-    flight is built with ``cache``, or in a worker process with the worker's own
-    (``quadsim.batch.parallel.worker_cache``)."""
+    """Fly one task and make its row (``run_tasks`` of one)."""
+    return run_tasks([task], cache)[0]
+
+
+def run_tasks(tasks: list[SampleTask], cache: BuildCache | None = None, threads: int = 1,
+              batch: int = BATCH) -> list[dict[str, Any]]:
+    """Fly tasks and make their rows, in order: the flights that can be flown in lockstep are
+    (``quadsim.batch.lockstep``, at most ``batch`` at once on ``threads`` native threads), the others one by one.
+    Any exception of a flight becomes its ``error`` row (it never stops the sweep). The flights are built with
+    ``cache``, or in a worker process with the worker's own (``quadsim.batch.parallel.worker_cache``)."""
+    from quadsim.batch.lockstep.groups import fly_all
     from quadsim.batch.parallel import one_blas_thread, stop_if_requested, worker_cache
-    from quadsim.outputs.metrics import metrics
     from quadsim.sim.flight import prepare_flight
-    from quadsim.sim.loop import fly
 
     one_blas_thread()  # on a Dask worker too, which has no initializer of ours
+    cache = cache or worker_cache()
+    outcomes: list[Any] = [None] * len(tasks)
+    flights, flown = [], []
+    for i, task in enumerate(tasks):
+        if task.error or task.scenario is None:  # the sample's scenario is invalid: there is no flight
+            outcomes[i] = task.error
+            continue
+        try:
+            flights.append(prepare_flight(task.scenario, controller=task.controller, cache=cache))
+            flown.append(i)
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # a flight that cannot be built is a result of the sweep
+            outcomes[i] = exc
+    for i, outcome in zip(flown, fly_all(flights, threads, stop_if_requested, batch)):
+        outcomes[i] = outcome
+    return [_row(task, outcome) for task, outcome in zip(tasks, outcomes)]
+
+
+def _row(task: SampleTask, outcome: Any) -> dict[str, Any]:
+    """A task's row: its flight's metrics, or an ``error`` row naming what went wrong (the invalid sample's reason,
+    or the exception)."""
+    from quadsim.outputs.metrics import metrics
+
     row: dict[str, Any] = {"sample": task.index, "controller": task.controller, **task.parameters, "row_end": 1}
-    if task.error or task.scenario is None:  # the sample's scenario is invalid: there is no flight
-        return {**row, "status": "error", "reason": task.error}
+    if isinstance(outcome, str):
+        return {**row, "status": "error", "reason": outcome}
     try:
-        flight = prepare_flight(task.scenario, controller=task.controller, cache=cache or worker_cache())
-        run = fly(flight, progress=stop_if_requested)
-        m = metrics(run)
-    except KeyboardInterrupt:
-        raise
+        if isinstance(outcome, BaseException):
+            raise outcome
+        m = metrics(outcome)
     except Exception as exc:  # a failing run is a result of the sweep
         return {**row, "status": "error", "reason": f"{type(exc).__name__}: {exc}".replace("\n", " ")}
     return {
@@ -44,6 +73,29 @@ def run_task(task: SampleTask, cache: BuildCache | None = None) -> dict[str, Any
         "max_tilt_deg": m["max_tilt_deg"], "saturation_fraction": m["saturation_fraction"],
         "energy_J": m["energy_J"], "mpc_fallbacks": m.get("mpc_fallbacks"), "flight_wall_s": m["wall_time_s"],
     }
+
+
+def batches(todo: list[SampleTask], batch: int, workers: int) -> list[list[SampleTask]]:
+    """The tasks cut into the lists a worker flies together: each controller's tasks (one design, so one batch
+    of the lockstep loop) in near-equal parts of at most ``batch``, and at least ``workers`` parts in all where
+    there are as many tasks, so that every worker has some."""
+    by_controller: dict[str, list[SampleTask]] = {}
+    for task in todo:
+        by_controller.setdefault(task.controller, []).append(task)
+    parts_of = {c: -(-len(ts) // max(1, batch)) for c, ts in by_controller.items()}
+    while sum(parts_of.values()) < min(workers, len(todo)):  # split the largest parts further
+        c = max(parts_of, key=lambda c: len(by_controller[c]) / parts_of[c])
+        parts_of[c] += 1
+    out = []
+    for c, ts in by_controller.items():
+        parts = parts_of[c]
+        size, extra = divmod(len(ts), parts)
+        start = 0
+        for p in range(parts):
+            end = start + size + (p < extra)
+            out.append(ts[start:end])
+            start = end
+    return out
 
 
 @dataclass(frozen=True)
@@ -57,8 +109,11 @@ class SweepResult:
 
 
 def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None = None, resume: bool = False,
-              on_row=None, max_flights: int = MAX_FLIGHTS) -> SweepResult:
+              on_row=None, max_flights: int = MAX_FLIGHTS, batch: int = BATCH, threads: int = 1) -> SweepResult:
     """Fly every missing (sample, controller) of a sweep, appending rows as they land, then write the summary.
+
+    Each worker (this process with ``workers`` 1) flies its share in lockstep batches of at most ``batch`` flights,
+    their physics on ``threads`` native threads (``run_tasks``; ``batch`` 1: one flight at a time).
 
     ``on_row(row, done, total)`` is called for each new row. Refuses (UserError) a sweep of more than
     ``max_flights`` flights (before listing them), and to write into a folder that holds another sweep's rows, or
@@ -90,19 +145,21 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
     rows: list[dict[str, Any]] = [dict(r) for r in kept]
     interrupted = False
 
-    def landed(i: int, row: dict[str, Any]) -> None:
+    def landed(i: int, part: list[dict[str, Any]]) -> None:
         nonlocal interrupted
-        if row["status"] == "interrupted":
-            interrupted = True  # not a result: it is flown again on resume
-            return
-        log.append(row)
-        rows.append(row)
-        if on_row is not None:
-            on_row(row, len(rows), total)
+        for row in part:
+            if row["status"] == "interrupted":
+                interrupted = True  # not a result: it is flown again on resume
+                continue
+            log.append(row)
+            rows.append(row)
+            if on_row is not None:
+                on_row(row, len(rows), total)
 
     # in this process, the flights share a cache of this sweep's own (a worker process keeps one for its life)
-    work = partial(run_task, cache=BuildCache()) if workers <= 1 and cluster is None else run_task
-    results = run_all(todo, work, workers, landed, cluster)
+    in_process = workers <= 1 and cluster is None
+    work = partial(run_tasks, cache=BuildCache() if in_process else None, threads=threads, batch=batch)
+    results = run_all(batches(todo, batch, 1 if in_process else workers), work, workers, landed, cluster)
     complete = not interrupted and all(r is not None for r in results)
     rows.sort(key=lambda r: (int(r["sample"]), sweep.spec.controllers.index(r["controller"])))
     typed = [typed_row(r, sweep.spec) for r in rows]

@@ -1,0 +1,343 @@
+"""The closed loop of many flights at once: ``quadsim.sim.loop.flight_loop``'s sample, over a batch.
+
+Flights that share a plant layout, rates, mixer and length (``batch_key``) fly in lockstep: every sample reads all
+their states in one operation, checks them as the single loop does (``quadsim.sim.endings``), updates the affine
+laws of models 1-4 and 6 as one product (``quadsim.controllers.affine.AffineBatch``; any other controller, the
+MPC's and a user's, is called once per flight per update), allocates the wrenches through the mixer as one
+operation (a request out of the rotors' reach is saturated flight by flight), and steps all the plants together
+(``quadsim.batch.lockstep.plants``). A flight that ends leaves the batch; the others fly on. Each flight's Run is
+what it would be flown alone, to the order in which matrix products sum (tested: rows to 1e-12), except its wall
+and solve times, which are its share of the batch's.
+
+Which flights (``batchable``): exact, complete sensing handed on as read (the default ``measured`` estimator), no
+IMU, no rotor faults or battery, no controller latency, and a plant the batch steps (MuJoCo without an airframe of
+ours, or the linear model). Any other flight flies alone (``quadsim.batch.lockstep.groups``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import Any, cast
+
+import numpy as np
+
+from quadsim.batch.lockstep.plants import batch_key, make_batch_plant
+from quadsim.controllers.affine import AffineBatch, AffineLaw
+from quadsim.controllers.base import Controller
+from quadsim.errors import ControllerError
+from quadsim.estimators.measured import Measured
+from quadsim.sim.endings import (
+    COMPLETED,
+    RUNAWAY,
+    RUNAWAY_CHECK_EVERY,
+    Ending,
+    diverged,
+    interrupted,
+    non_finite_command,
+    plant_fault,
+    tipped_over,
+)
+from quadsim.sim.flight import Flight
+from quadsim.sim.loop import _asker, _Buffers, _changes, _checked, _counts_fallbacks
+from quadsim.sim.run import Run
+from quadsim.sim.status import Status
+from quadsim.vehicle import state as S
+from quadsim.vehicle.mixer import byte_view
+
+Outcome = Run | BaseException
+"""A flight's result in a batch: its Run, or the exception it raised flown alone (a user controller's
+``ControllerError``, say)."""
+
+
+def batchable(flight: Flight) -> str | None:
+    """None if the batched loop flies this flight, else why it flies alone (a phrase)."""
+    sensing = flight.sensing
+    if flight.controller is None:
+        return "it has no controller"
+    if batch_key(flight.plant) is None:
+        return f"its {flight.plant.kind} plant is not stepped in batches (rotor speeds or aerodynamics, or the ODE)"
+    if not (sensing.exact and type(flight.estimator) is Measured and len(sensing.schedules) == len(S.CHANNELS)):
+        return "its sensors are noisy, late, slow or partial, or it has an estimator"
+    if sensing.imu is not None:
+        return "it has an IMU"
+    if flight.supply is not None:
+        return "it has rotor faults or a battery"
+    if flight.delay:
+        return "its controller has a latency"
+    return None
+
+
+def flight_key(flight: Flight) -> tuple:
+    """What the flights of one batch share (their plants' ``batch_key``, rates, mixer and length)."""
+    return (batch_key(flight.plant), flight.updates_every, flight.physics_steps, flight.sample_dt, flight.mixer,
+            flight.n_samples)
+
+
+def fly_batch(flights: Sequence[Flight], threads: int = 1,
+              progress: Callable[[int, int], None] | None = None) -> list[Outcome]:
+    """Fly prepared flights that share a ``flight_key`` (each ``batchable``) in lockstep; their outcomes in order.
+
+    Args:
+        threads: native threads stepping the physics (MuJoCo's batch; 1: this thread only). The linear algebra
+            runs on one BLAS thread, as a single flight's does.
+        progress: called as ``progress(samples_done, samples_total)`` about every 1% of the flights' length;
+            a KeyboardInterrupt from it (or anywhere) ends every flight still flying as interrupted.
+    """
+    from threadpoolctl import threadpool_limits
+
+    keys = {flight_key(f) for f in flights}
+    why = [batchable(f) for f in flights]
+    if len(keys) != 1 or any(why):
+        raise ValueError("fly_batch flies flights of one flight_key, each batchable: "
+                         + next((w for w in why if w), "they differ in plant, rates, mixer or length"))
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _Lockstep(list(flights), threads).fly(progress)
+
+
+class _Lockstep:
+    """One batch's loop state: the batch arrays (sample, flight, ...) and who is still flying."""
+
+    def __init__(self, flights: list[Flight], threads: int):
+        f0 = flights[0]
+        self.flights, B = flights, len(flights)
+        self.controllers = [cast(Controller, f.controller) for f in flights]  # every batchable flight has one
+        self.n, self.every, self.steps, self.dt = f0.n_samples, f0.updates_every, f0.physics_steps, f0.sample_dt
+        self.mixer = f0.mixer
+        n, n_updates = self.n, -(-f0.n_samples // f0.updates_every)
+        hover = [np.full(4, f.params.hover_rotor_thrust) for f in flights]
+        self.buffers = [_Buffers(f, measurement_is_state=True) for f in flights]
+        self.estimates: list[np.ndarray | None] = []
+        for f, h, b in zip(flights, hover, self.buffers):
+            f.plant.reset(f.x0, h)
+            f.sensing.start()
+            f.estimator.reset(f.x0.copy())
+            reset = getattr(f.controller, "reset", None)
+            if reset is not None:
+                reset(f.x0.copy(), f.reference_samples())
+            self.estimates.append(b.record_estimates(f.controller))
+        self.plant = make_batch_plant([f.plant for f in flights], threads)
+        self.X = np.empty((n, B, S.NX))
+        self.U = np.empty((n, B, S.NU))
+        self.TH = np.empty((n, B, 4))
+        self.saturated = np.zeros((n_updates, B), dtype=bool)
+        self.solve = np.zeros((n_updates, B))
+        self.fallbacks = np.zeros((n_updates, B), dtype=np.int64)
+        self.thrusts = np.stack(hover)  # held since the last update, (B, 4)
+        self.u = np.stack([[f.params.hover_thrust, 0.0, 0.0, 0.0] for f in flights])
+        kinds: dict[tuple, list[int]] = {}  # the flights of each batched law, by what its laws share
+        for i, f in enumerate(flights):
+            shared = AffineBatch.shared(f.controller)
+            if shared is not None:
+                kinds.setdefault(shared, []).append(i)
+        self.laws = [AffineBatch([cast(AffineLaw, flights[i].controller) for i in members])
+                     for members in kinds.values()]
+        self.law_of = np.full(B, -1)  # each flight's batched law, or -1 if it is asked alone
+        self.in_law = np.zeros(B, dtype=np.int64)  # and its row in that law
+        for g, members in enumerate(kinds.values()):
+            self.law_of[members], self.in_law[members] = g, np.arange(len(members))
+        self.askers = [_asker(f.controller, f.controller_name or "the caller", f.controller_source == "built-in")
+                       for f in flights]
+        self.thrust_commands = [getattr(f.controller, "command", "wrench") == "thrusts" for f in flights]
+        self.counts_fallbacks = [_counts_fallbacks(f.controller) for f in flights]
+        self.wind_changes = [_changes(f.wind) for f in flights]
+        self.rows = np.zeros(B, dtype=np.int64)
+        self.endings: list[Ending | None] = [None] * B
+        self.errors: list[BaseException | None] = [None] * B
+        self.flying = np.ones(B, dtype=bool)
+        self._regroup()
+
+    def _regroup(self) -> None:
+        """The index arrays of the flights still flying: all, those of each batched law (their rows in it and
+        their flights), those asked alone."""
+        self.active = active = np.flatnonzero(self.flying)
+        law_of = self.law_of[active]
+        self.batched = [(self.in_law[active[law_of == g]], active[law_of == g]) for g in range(len(self.laws))]
+        self.alone = active[law_of < 0].tolist()
+
+    def _end(self, i: int, ending: Ending | None, error: BaseException | None = None) -> None:
+        self.endings[i], self.errors[i] = ending, error
+        self.flying[i] = False
+
+    def fly(self, progress: Callable[[int, int], None] | None) -> list[Outcome]:
+        n, dt, every, steps = self.n, self.dt, self.every, self.steps
+        X, U, TH, plant = self.X, self.U, self.TH, self.plant
+        wind = np.stack([f.wind for f in self.flights], axis=1) if n else np.empty((0, len(self.flights), 3))
+        changes = set().union(*self.wind_changes)
+        if n:
+            plant.set_wind(np.arange(len(self.flights)), wind[0])
+        limit2 = RUNAWAY**2
+        progress_every = max(1, n // 100)
+        start = time.perf_counter()
+        k = 0
+        try:
+            for k in range(n):
+                if not len(self.active):
+                    break
+                x = X[k]
+                up = plant.read(x)
+                active = self.active
+                with np.errstate(invalid="ignore"):
+                    trip = ~(up[active] > 0.0)
+                    if k % RUNAWAY_CHECK_EVERY == 0:
+                        xa = x[active]
+                        trip |= ~(np.einsum("bi,bi->b", xa, xa) < limit2)
+                        trip |= np.array([self.flights[i].envelope.left(k, x[i]) for i in active.tolist()])
+                if trip.any():
+                    for i in active[trip].tolist():
+                        self._gate(i, k, float(up[i]))
+                    self._regroup()
+                    if not len(self.active):
+                        break
+                if k in changes:
+                    rows = np.array([i for i in self.active.tolist() if k in self.wind_changes[i]])
+                    if len(rows):
+                        plant.set_wind(rows, wind[k, rows])
+                if k % every == 0:
+                    self._update(k, k // every)
+                U[k] = self.u
+                TH[k] = self.thrusts
+                active = self.active
+                for i in active.tolist():
+                    E = self.estimates[i]
+                    if E is not None:
+                        E[k] = self.controllers[i].estimate
+                self.rows[active] = k + 1
+                faults = plant.advance(active, self.thrusts[active], steps)
+                if faults:
+                    for i, fault in faults.items():
+                        self._end(i, plant_fault(fault, (k + 1) * dt))
+                    self._regroup()
+                if progress is not None and (k + 1) % progress_every == 0:
+                    progress(k + 1, n)
+        except KeyboardInterrupt:
+            for i in self.active.tolist():
+                self._end(i, interrupted(int(self.rows[i]) * dt))
+            self._regroup()
+        if progress is not None:
+            try:
+                progress(min(k + 1, n), n)
+            except KeyboardInterrupt:  # the flights are over either way
+                pass
+        return self._outcomes(time.perf_counter() - start)
+
+    def _gate(self, i: int, k: int, up: float) -> None:
+        """Flight i's state tripped the gate at sample k: it ends, keeping this sample as it was held unless the
+        state is no longer finite (``quadsim.sim.loop.flight_loop``)."""
+        f, x, t = self.flights[i], self.X[k, i], k * self.dt
+        ending = diverged(up, x, t) or tipped_over(up, t) or f.envelope.lost(k, x, t)
+        assert ending is not None  # the gate trips for one of the three
+        if ending.status is not Status.DIVERGED:
+            self.U[k, i], self.TH[k, i] = self.u[i], self.thrusts[i]
+            E = self.estimates[i]
+            if E is not None:
+                E[k] = self.controllers[i].estimate
+            self.rows[i] = k + 1
+        self._end(i, ending)
+
+    def _update(self, k: int, j: int) -> None:
+        """Control update j at sample k: every flight's command, mixed into the thrusts held until the next."""
+        x, t = self.X[k], k * self.dt
+        clock = time.perf_counter_ns
+        for law, (rows, flights) in zip(self.laws, self.batched):
+            if not len(rows):
+                continue
+            asked = clock()
+            W = law.update(j, rows, x[flights])
+            if j == 0:
+                for w, i in enumerate(flights.tolist()):
+                    _checked(W[w], j, self.flights[i].controller_name, False)
+            self._mix(W, flights, j, k)
+            self.solve[j, flights] = (clock() - asked) * 1e-9 / len(rows)
+        seen = x.view()
+        seen.flags.writeable = False
+        asked_alone: list[int] = []  # the flights asked alone whose command is a wrench, and their commands
+        commands: list[Any] = []
+        for i in self.alone:
+            f = self.flights[i]
+            asked = clock()
+            try:
+                command = self.askers[i](j, t, seen[i])
+                self.solve[j, i] = (clock() - asked) * 1e-9
+                as_thrusts = self.thrust_commands[i]
+                if j == 0:
+                    command = _checked(command, j, f.controller_name, as_thrusts)
+                if self.counts_fallbacks[i]:
+                    self.fallbacks[j, i] = f.controller.fallbacks
+                if as_thrusts:
+                    self._clip(_checked(command, j, f.controller_name, True), i, j, k)
+                else:
+                    asked_alone.append(i)
+                    commands.append(command)
+            except Exception as error:  # flown alone, it would have raised this (a sweep's "error" row)
+                self._end(i, None, error)
+        if asked_alone:
+            try:
+                W = np.array(commands, dtype=float)
+                mixed_together = W.shape == (len(commands), 4)
+            except (TypeError, ValueError):
+                mixed_together = False
+            if mixed_together:
+                self._mix(W, np.array(asked_alone), j, k)
+            else:  # a command that is not 4 numbers: checked alone, so that its refusal names its controller
+                for i, command in zip(asked_alone, commands):
+                    try:
+                        wrench = _checked(command, j, self.flights[i].controller_name, False)
+                    except ControllerError as error:
+                        self._end(i, None, error)
+                        continue
+                    self._mix(wrench[None, :], np.array([i]), j, k)
+        if len(self.active) != int(self.flying.sum()):
+            self._regroup()
+
+    def _mix(self, W: np.ndarray, flights: np.ndarray, j: int, k: int) -> bool:
+        """Allocate wrenches W (len(flights), 4) into the flights' held thrusts; a flight whose wrench is not
+        finite ends (False if any did)."""
+        T = np.empty(W.shape)
+        out_of_reach = self.mixer.allocate_rows(W, T)
+        saturated = np.zeros(len(flights), dtype=bool)
+        ok = True
+        if len(out_of_reach):
+            T_bytes = byte_view(T)
+            for w in out_of_reach.tolist():
+                i = int(flights[w])
+                try:
+                    saturated[w] = self.mixer.allocate_into(W[w], T_bytes, w * 32)
+                except ValueError:  # a non-finite wrench
+                    self._end(i, non_finite_command(k * self.dt))
+                    ok = False
+        keep = self.flying[flights]
+        kept = flights[keep]
+        self.thrusts[kept] = T[keep]
+        self.u[kept] = W[keep]
+        self.saturated[j, kept] = saturated[keep]
+        return ok
+
+    def _clip(self, command: np.ndarray, i: int, j: int, k: int) -> bool:
+        """Rotor thrusts from flight i's controller, clipped to the rotors' limits (``_Actuators._mix``)."""
+        if not np.isfinite(command.sum()):
+            self._end(i, non_finite_command(k * self.dt))
+            return False
+        row = np.clip(command, self.mixer.thrust_min, self.mixer.thrust_max)
+        self.saturated[j, i] = bool(np.any(row != command))
+        self.thrusts[i], self.u[i] = row, self.mixer.wrench(command)
+        return True
+
+    def _outcomes(self, wall: float) -> list[Outcome]:
+        """Each flight's Run from the batch arrays (or its error)."""
+        share = wall / len(self.flights)
+        out: list[Outcome] = []
+        for i, (f, b) in enumerate(zip(self.flights, self.buffers)):
+            error = self.errors[i]
+            if error is not None:
+                out.append(error)
+                continue
+            rows = int(self.rows[i])
+            updates = -(-rows // self.every)
+            b.x[:rows], b.u[:rows], b.thrust[:rows] = self.X[:rows, i], self.U[:rows, i], self.TH[:rows, i]
+            b.saturated[:updates] = self.saturated[:updates, i]
+            b.solve[:updates] = self.solve[:updates, i]
+            b.fallbacks[:updates] = self.fallbacks[:updates, i]
+            ending = self.endings[i] or COMPLETED
+            out.append(b.run(f, rows, ending.status, ending.reason, share))
+        return out
