@@ -18,11 +18,6 @@ from quadsim.interrupts import held
 from quadsim.sim.build_cache import BuildCache
 
 
-def run_task(task: SampleTask, cache: BuildCache | None = None) -> dict[str, Any]:
-    """Fly one task and make its row (``run_tasks`` of one)."""
-    return run_tasks([task], cache)[0]
-
-
 def run_tasks(tasks: list[SampleTask], cache: BuildCache | None = None, threads: int = 1,
               batch: int = BATCH) -> list[dict[str, Any]]:
     """Fly tasks and make their rows, in order: the flights that can be flown in lockstep are
