@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from sweep_throughput import _bare_stepping  # noqa: E402  (a sibling benchmark's bare stepping)
+from sweep_throughput import _bare_stepping, bare_ceiling  # noqa: E402  (a sibling benchmark's bare stepping)
 
 CONTROLLERS = ("model3", "model4", "model6")
 DURATION_S = 30.0
@@ -54,6 +54,14 @@ def bare_wall(steps: int) -> float:
         return pool.apply(_bare_stepping, (steps,))
 
 
+def import_floor() -> float:
+    """s for a fresh interpreter to import what ``quadsim sweep`` imports before its first flight, and exit."""
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import quadsim.cli, quadsim.batch.sweep.run, quadsim.sim.flight, "
+                    "quadsim.batch.lockstep.groups, quadsim.outputs.metrics"], check=True)
+    return time.perf_counter() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=2)
@@ -68,8 +76,11 @@ def main() -> None:
             "bare mj_step, serial": lambda: bare_wall(steps),
             "mujoco, batched (the default)": lambda: sweep_wall(specs["mujoco"]),
             "mujoco, --batch 1": lambda: sweep_wall(specs["mujoco"], "--batch", "1"),
+            "mujoco, batched, --workers 1 --threads 2": lambda: sweep_wall(specs["mujoco"], "--workers", "1",
+                                                                           "--threads", "2"),
             "nonlinear, batched (the default)": lambda: sweep_wall(specs["nonlinear"]),
             "nonlinear, --batch 1": lambda: sweep_wall(specs["nonlinear"], "--batch", "1"),
+            "import floor (a fresh interpreter importing the sweep's modules)": import_floor,
         }
         names = list(jobs)
         for r in range(args.rounds):
@@ -85,6 +96,13 @@ def main() -> None:
     print("| --- | ---: | ---: |")
     for name in names:
         print(f"| {name} | {best[name]:.1f} | {best[name] / bare:.2f} |")
+    alone, pair = bare_ceiling()
+    print()
+    print(f"The ceiling of two processes on this machine: bare MuJoCo stepping alone {alone:.2f} s, two at once "
+          f"{pair:.2f} s each: two reach {2 * alone / pair:.2f}x one. The floor of a sweep on two workers is then "
+          f"the import floor plus the bare stepping over that: "
+          f"{(best[names[-1]] + bare * pair / alone / 2) / bare:.2f}x bare serial stepping, before any design, "
+          "metric, row, table or plot.")
 
 
 if __name__ == "__main__":

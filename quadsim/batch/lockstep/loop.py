@@ -1,6 +1,7 @@
 """The closed loop of many flights at once: ``quadsim.sim.loop.flight_loop``'s sample, over a batch.
 
-Flights that share a plant layout, rates, mixer and length (``batch_key``) fly in lockstep: every sample reads all
+Flights that share a plant layout, sample and physics steps, mixer and length (``flight_key``; each keeps its own
+control rate) fly in lockstep: every sample reads all
 their states in one operation, checks them as the single loop does (``quadsim.sim.endings``), updates the affine
 laws of models 1-4 and 6 as one product (``quadsim.controllers.affine.AffineBatch``; any other controller, the
 MPC's and a user's, is called once per flight per update), allocates the wrenches through the mixer as one
@@ -69,8 +70,9 @@ def batchable(flight: Flight) -> str | None:
 
 
 def flight_key(flight: Flight) -> tuple:
-    """What the flights of one batch share (their plants' ``batch_key``, rates, mixer and length)."""
-    return (batch_key(flight.plant), flight.updates_every, flight.physics_steps, flight.sample_dt, flight.mixer,
+    """What the flights of one batch share (their plants' ``batch_key``, sample and physics steps, mixer and
+    length); their controllers and control rates may differ."""
+    return (batch_key(flight.plant), flight.physics_steps, flight.sample_dt, flight.mixer,
             flight.n_samples)
 
 
@@ -102,9 +104,10 @@ class _Lockstep:
         f0 = flights[0]
         self.flights, B = flights, len(flights)
         self.controllers = [cast(Controller, f.controller) for f in flights]  # every batchable flight has one
-        self.n, self.every, self.steps, self.dt = f0.n_samples, f0.updates_every, f0.physics_steps, f0.sample_dt
+        self.n, self.steps, self.dt = f0.n_samples, f0.physics_steps, f0.sample_dt
+        self.every = [f.updates_every for f in flights]  # samples per control update, each flight's own
         self.mixer = f0.mixer
-        n, n_updates = self.n, -(-f0.n_samples // f0.updates_every)
+        n, n_updates = self.n, -(-f0.n_samples // min(self.every))
         hover = [np.full(4, f.params.hover_rotor_thrust) for f in flights]
         self.buffers = [_Buffers(f, measurement_is_state=True) for f in flights]
         self.estimates: list[np.ndarray | None] = []
@@ -125,13 +128,14 @@ class _Lockstep:
         self.fallbacks = np.zeros((n_updates, B), dtype=np.int64)
         self.thrusts = np.stack(hover)  # held since the last update, (B, 4)
         self.u = np.stack([[f.params.hover_thrust, 0.0, 0.0, 0.0] for f in flights])
-        kinds: dict[tuple, list[int]] = {}  # the flights of each batched law, by what its laws share
+        kinds: dict[tuple, list[int]] = {}  # the flights of each batched law, by what its laws share and rate
         for i, f in enumerate(flights):
             shared = AffineBatch.shared(f.controller)
             if shared is not None:
-                kinds.setdefault(shared, []).append(i)
+                kinds.setdefault((shared, f.updates_every), []).append(i)
         self.laws = [AffineBatch([cast(AffineLaw, flights[i].controller) for i in members])
                      for members in kinds.values()]
+        self.law_every = [every for _, every in kinds]
         self.law_of = np.full(B, -1)  # each flight's batched law, or -1 if it is asked alone
         self.in_law = np.zeros(B, dtype=np.int64)  # and its row in that law
         for g, members in enumerate(kinds.values()):
@@ -160,7 +164,7 @@ class _Lockstep:
         self.flying[i] = False
 
     def fly(self, progress: Callable[[int, int], None] | None) -> list[Outcome]:
-        n, dt, every, steps = self.n, self.dt, self.every, self.steps
+        n, dt, steps = self.n, self.dt, self.steps
         X, U, TH, plant = self.X, self.U, self.TH, self.plant
         wind = np.stack([f.wind for f in self.flights], axis=1) if n else np.empty((0, len(self.flights), 3))
         changes = set().union(*self.wind_changes)
@@ -193,8 +197,7 @@ class _Lockstep:
                     rows = np.array([i for i in self.active.tolist() if k in self.wind_changes[i]])
                     if len(rows):
                         plant.set_wind(rows, wind[k, rows])
-                if k % every == 0:
-                    self._update(k, k // every)
+                self._update(k)
                 U[k] = self.u
                 TH[k] = self.thrusts
                 active = self.active
@@ -235,13 +238,15 @@ class _Lockstep:
             self.rows[i] = k + 1
         self._end(i, ending)
 
-    def _update(self, k: int, j: int) -> None:
-        """Control update j at sample k: every flight's command, mixed into the thrusts held until the next."""
+    def _update(self, k: int) -> None:
+        """Sample k's control updates: the command of every flight whose update it is (flight i's update
+        k // every_i when k is a multiple of every_i), mixed into the thrusts held until its next."""
         x, t = self.X[k], k * self.dt
         clock = time.perf_counter_ns
-        for law, (rows, flights) in zip(self.laws, self.batched):
-            if not len(rows):
+        for law, every, (rows, flights) in zip(self.laws, self.law_every, self.batched):
+            if k % every or not len(rows):
                 continue
+            j = k // every
             asked = clock()
             W = law.update(j, rows, x[flights])
             if j == 0:
@@ -251,9 +256,12 @@ class _Lockstep:
             self.solve[j, flights] = (clock() - asked) * 1e-9 / len(rows)
         seen = x.view()
         seen.flags.writeable = False
-        asked_alone: list[int] = []  # the flights asked alone whose command is a wrench, and their commands
-        commands: list[Any] = []
-        for i in self.alone:
+        asked_alone: dict[int, tuple[list[int], list[Any]]] = {}  # by update index: the flights asked alone whose
+        for i in self.alone:  # command is a wrench, and their commands
+            every = self.every[i]
+            if k % every:
+                continue
+            j = k // every
             f = self.flights[i]
             asked = clock()
             try:
@@ -267,32 +275,33 @@ class _Lockstep:
                 if as_thrusts:
                     self._clip(_checked(command, j, f.controller_name, True), i, j, k)
                 else:
-                    asked_alone.append(i)
+                    flights_j, commands = asked_alone.setdefault(j, ([], []))
+                    flights_j.append(i)
                     commands.append(command)
             except Exception as error:  # flown alone, it would have raised this (a sweep's "error" row)
                 self._end(i, None, error)
-        if asked_alone:
+        for j, (flights_j, commands) in asked_alone.items():
             try:
                 W = np.array(commands, dtype=float)
                 mixed_together = W.shape == (len(commands), 4)
             except (TypeError, ValueError):
                 mixed_together = False
             if mixed_together:
-                self._mix(W, np.array(asked_alone), j, k)
-            else:  # a command that is not 4 numbers: checked alone, so that its refusal names its controller
-                for i, command in zip(asked_alone, commands):
-                    try:
-                        wrench = _checked(command, j, self.flights[i].controller_name, False)
-                    except ControllerError as error:
-                        self._end(i, None, error)
-                        continue
-                    self._mix(wrench[None, :], np.array([i]), j, k)
+                self._mix(W, np.array(flights_j), j, k)
+                continue
+            for i, command in zip(flights_j, commands):  # a command that is not 4 numbers: checked alone, so
+                try:  # that its refusal names its controller
+                    wrench = _checked(command, j, self.flights[i].controller_name, False)
+                except ControllerError as error:
+                    self._end(i, None, error)
+                    continue
+                self._mix(wrench[None, :], np.array([i]), j, k)
         if len(self.active) != int(self.flying.sum()):
             self._regroup()
 
     def _mix(self, W: np.ndarray, flights: np.ndarray, j: int, k: int) -> bool:
-        """Allocate wrenches W (len(flights), 4) into the flights' held thrusts; a flight whose wrench is not
-        finite ends (False if any did)."""
+        """Allocate the wrenches W (len(flights), 4) of update j at sample k into the flights' held thrusts; a
+        flight whose wrench is not finite ends (False if any did)."""
         T = np.empty(W.shape)
         out_of_reach = self.mixer.allocate_rows(W, T)
         saturated = np.zeros(len(flights), dtype=bool)
@@ -333,7 +342,7 @@ class _Lockstep:
                 out.append(error)
                 continue
             rows = int(self.rows[i])
-            updates = -(-rows // self.every)
+            updates = -(-rows // self.every[i])
             b.x[:rows], b.u[:rows], b.thrust[:rows] = self.X[:rows, i], self.U[:rows, i], self.TH[:rows, i]
             b.saturated[:updates] = self.saturated[:updates, i]
             b.solve[:updates] = self.solve[:updates, i]

@@ -71,26 +71,13 @@ def _row(task: SampleTask, outcome: Any) -> dict[str, Any]:
 
 
 def batches(todo: list[SampleTask], batch: int, workers: int) -> list[list[SampleTask]]:
-    """The tasks cut into the lists a worker flies together: each controller's tasks (one design, so one batch
-    of the lockstep loop) in near-equal parts of at most ``batch``, and at least ``workers`` parts in all where
-    there are as many tasks, so that every worker has some."""
-    by_controller: dict[str, list[SampleTask]] = {}
-    for task in todo:
-        by_controller.setdefault(task.controller, []).append(task)
-    parts_of = {c: -(-len(ts) // max(1, batch)) for c, ts in by_controller.items()}
-    while sum(parts_of.values()) < min(workers, len(todo)):  # split the largest parts further
-        c = max(parts_of, key=lambda c: len(by_controller[c]) / parts_of[c])
-        parts_of[c] += 1
-    out = []
-    for c, ts in by_controller.items():
-        parts = parts_of[c]
-        size, extra = divmod(len(ts), parts)
-        start = 0
-        for p in range(parts):
-            end = start + size + (p < extra)
-            out.append(ts[start:end])
-            start = end
-    return out
+    """The tasks cut into the lists a worker flies together (``run_tasks``): near-equal parts of at most ``batch``
+    tasks, at least one per worker where there are as many tasks, each part every ``parts``-th task (so that each
+    holds its share of every controller: the parts cost about the same)."""
+    if not todo:
+        return []
+    parts = max(-(-len(todo) // max(1, batch)), min(workers, len(todo)))
+    return [todo[p::parts] for p in range(parts)]
 
 
 @dataclass(frozen=True)
