@@ -763,6 +763,28 @@ def speed_sweep() -> str:
     return benchmark("sweep_throughput.py")
 
 
+def speed_batch() -> str:
+    """``benchmarks/batch_speed.py``'s table (markdown), as printed."""
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "batch_speed.py")], capture_output=True,
+                          text=True, check=True, cwd=ROOT)
+    return proc.stdout.strip()
+
+
+BATCH_BASE = "63267e8"
+"""The revision before issue 38's lockstep batches: the "before" of the sweep of 1000 flights."""
+
+
+def speed_thousand() -> str:
+    """The sweep of 1000 flights on each plant, on ``BATCH_BASE`` and on this tree, alternately in one run."""
+    lines = []
+    for plant in ("mujoco", "nonlinear", "linear"):
+        proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "revisions.py"), BATCH_BASE, "--rounds", "1",
+                               "--", "benchmarks/sweep_thousand.py", "--plant", plant], capture_output=True,
+                              text=True, check=True, cwd=ROOT)
+        lines += [line for line in proc.stdout.splitlines() if line.strip()]
+    return fenced(re.sub(r" \((/[^)]*|\.)\)", "", "\n".join(lines).replace(str(ROOT), ".")) + "\n")
+
+
 SPEED_BASE = "fd24653"
 """The revision before issue 29's work (the previous round's last commit): the "before" of the before-and-after."""
 

@@ -69,6 +69,8 @@ BLOCKS = [
     Block("speed-end-to-end", "docs/speed.md", "about 2 min", B.speed_end_to_end),
     Block("speed-mpc", "docs/speed.md", "about 4 min", B.speed_mpc),
     Block("speed-sweep", "docs/speed.md", "about 2 min", B.speed_sweep),
+    Block("speed-batch", "docs/speed.md", "about 8 min", B.speed_batch),
+    Block("speed-thousand", "docs/speed.md", "about 15 min", B.speed_thousand),
     Block("speed-long-flight", "docs/speed.md", "about 1 min", B.speed_long_flight),
     Block("speed-before-after", "docs/speed.md", "about 10 min", B.speed_before_after),
     Block("export-footprint", "docs/export.md", "about 30 s", B.export_footprint),
