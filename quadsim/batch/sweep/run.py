@@ -9,13 +9,14 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from quadsim.batch.lockstep.groups import BATCH
+from quadsim.batch.lockstep.groups import BATCH, batch_limit
 from quadsim.batch.sweep.output import RowLog, row_columns, summarize, typed_row, write_tables
 from quadsim.batch.sweep.plan import MAX_FLIGHTS, SampleTask, check_size, sample_count, swept_parameters, tasks
 from quadsim.batch.sweep.spec import Sweep
 from quadsim.errors import UserError
 from quadsim.interrupts import held
 from quadsim.sim.build_cache import BuildCache
+from quadsim.sim.plan import plan_flight
 
 
 def run_tasks(tasks: list[SampleTask], cache: BuildCache | None = None, threads: int = 1,
@@ -70,13 +71,14 @@ def _row(task: SampleTask, outcome: Any) -> dict[str, Any]:
     }
 
 
-def batches(todo: list[SampleTask], batch: int, workers: int) -> list[list[SampleTask]]:
-    """The tasks cut into the lists a worker flies together (``run_tasks``): near-equal parts of at most ``batch``
-    tasks, at least one per worker where there are as many tasks, each part every ``parts``-th task (so that each
-    holds its share of every controller: the parts cost about the same)."""
+def batches(todo: list[SampleTask], batch: int, workers: int, samples: int) -> list[list[SampleTask]]:
+    """The tasks cut into the lists a worker prepares and flies together (``run_tasks``): near-equal parts of at
+    most ``batch`` tasks (fewer for flights of many ``samples``, ``batch_limit``), at least one per worker where
+    there are as many tasks, each part every ``parts``-th task (so that each holds its share of every controller:
+    the parts cost about the same)."""
     if not todo:
         return []
-    parts = max(-(-len(todo) // max(1, batch)), min(workers, len(todo)))
+    parts = max(-(-len(todo) // batch_limit(samples, batch)), min(workers, len(todo)))
     return [todo[p::parts] for p in range(parts)]
 
 
@@ -141,7 +143,9 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
     # in this process, the flights share a cache of this sweep's own (a worker process keeps one for its life)
     in_process = workers <= 1 and cluster is None
     work = partial(run_tasks, cache=BuildCache() if in_process else None, threads=threads, batch=batch)
-    results = run_all(batches(todo, batch, 1 if in_process else workers), work, workers, landed, cluster)
+    most_samples = max(plan_flight(sweep.scenario, controller=c).timing.n_samples for c in sweep.spec.controllers)
+    results = run_all(batches(todo, batch, 1 if in_process else workers, most_samples), work, workers, landed,
+                      cluster)
     complete = not interrupted and all(r is not None for r in results)
     rows.sort(key=lambda r: (int(r["sample"]), sweep.spec.controllers.index(r["controller"])))
     typed = [typed_row(r, sweep.spec) for r in rows]
