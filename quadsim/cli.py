@@ -396,9 +396,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     sweep = load_sweep(args.sweep)
     out = _out_dir(args, f"sweep-{sweep.title}")
-    workers = args.workers or default_workers()
+    batch = args.batch or BATCH
+    if args.workers is None and args.cluster is None and batch > 1:
+        # measured (docs/speed.md): one process whose batches step on every core beats a pool of processes, which
+        # each import quadsim and design every controller again
+        workers, threads = 1, args.threads or default_workers()
+    else:
+        workers, threads = args.workers or default_workers(), args.threads or 1
     total = check_size(sweep, args.max_flights or MAX_FLIGHTS)
     where = f"on {args.cluster}" if args.cluster else f"on {workers} worker{'s' if workers > 1 else ''}"
+    if batch > 1:
+        where += f" in batches of up to {batch}" + (f" on {threads} threads" if threads > 1 else "")
     rows = out / "rows.csv"
     flown = max(0, len(rows.read_text().splitlines()) - 1) if args.resume and rows.is_file() else 0
     resuming = f"; {flown} flown before, the rest now" if flown else ""
@@ -414,8 +422,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         result = run_sweep(sweep, out, workers=workers, cluster=args.cluster, resume=args.resume, on_row=on_row,
-                           max_flights=args.max_flights or MAX_FLIGHTS, batch=args.batch or BATCH,
-                           threads=args.threads)
+                           max_flights=args.max_flights or MAX_FLIGHTS, batch=batch, threads=threads)
     finally:
         bar.close()
     print(summary_table(result.summary))
@@ -613,7 +620,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = sub.add_parser("sweep", help="Monte Carlo over model mismatch: controllers x samples, with a summary")
     sw.add_argument("sweep", help="a sweep file or shipped sweep name (see 'quadsim scenarios')")
-    sw.add_argument("--workers", type=_positive_int, help="local processes (default: every core)")
+    sw.add_argument("--workers", type=_positive_int, help="local processes (default: one, its batches stepped on every "
+                    "core; with --batch 1, every core)")
     sw.add_argument("--cluster", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://scheduler:8786")
     sw.add_argument("--out", help="output folder (default: runs/sweep-<name>)")
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
@@ -621,8 +629,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="run a sweep of up to N flights (default: refuse more than 100,000)")
     sw.add_argument("--batch", type=_positive_int, default=None, metavar="N",
                     help="flights each worker flies in lockstep at once (default: 64; 1: one at a time)")
-    sw.add_argument("--threads", type=_positive_int, default=1, metavar="K",
-                    help="native threads stepping each worker's batch (default: 1)")
+    sw.add_argument("--threads", type=_positive_int, default=None, metavar="K",
+                    help="native threads stepping each worker's batches (default: every core on one worker, else 1)")
     sw.set_defaults(func=cmd_sweep)
 
     rp = sub.add_parser("replay", help="open a recording in the rerun viewer (exit 1 if there is no display and no "

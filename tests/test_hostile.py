@@ -167,7 +167,7 @@ def test_a_sweep_says_its_size_before_it_starts(tmp_path):
     proc = cli("sweep", path, "--workers", "1", "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
     said = [line for line in proc.stderr.splitlines() if line.startswith("quadsim: sweep")]
-    assert said == ["quadsim: sweep sweep: 2 samples x 1 controller = 2 flights on 1 worker"]
+    assert said == ["quadsim: sweep sweep: 2 samples x 1 controller = 2 flights on 1 worker in batches of up to 64"]
 
 
 # ------------------------------------------------------------------------------------------- a full disk

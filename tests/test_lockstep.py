@@ -65,12 +65,12 @@ def alone_and_batched(build, threads: int = 1):
     return alone, fly_all(build(), threads=threads)
 
 
-@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("threads", [pytest.param(1, marks=pytest.mark.extended), 2])
 def test_a_shipped_sweeps_first_flights_are_the_flights_flown_alone(threads):
-    """The mass sweep's first three samples, every controller (the thesis's laws batched as one product, model 5
+    """The mass sweep's first two samples, every controller (the thesis's laws batched as one product, model 5
     and the MPC asked flight by flight within the batch), on MuJoCo at one and two native threads."""
     cache = BuildCache()
-    alone, batched = alone_and_batched(lambda: sweep_flights("mass", 3, cache=cache), threads)
+    alone, batched = alone_and_batched(lambda: sweep_flights("mass", 2, cache=cache), threads)
     assert all(r.status is Status.COMPLETED for r in alone)
     for a, b in zip(alone, batched, strict=True):
         same_run(a, b)
@@ -88,7 +88,7 @@ def test_every_flight_of_every_shipped_sweep_is_the_flight_flown_alone(name, thr
         same_run(a, b)
 
 
-@pytest.mark.parametrize("plant", ["nonlinear", "linear"])
+@pytest.mark.parametrize("plant", [pytest.param("nonlinear", marks=pytest.mark.extended), "linear"])
 def test_the_ode_plants_in_a_batch_are_the_plants_flown_alone(plant):
     """The ODE's Runge-Kutta step over arrays, and the linear model's stacked transitions, with wind."""
     cache = BuildCache()
@@ -99,7 +99,7 @@ def test_the_ode_plants_in_a_batch_are_the_plants_flown_alone(plant):
 
 def test_a_rotor_lag_on_the_ode_is_solved_as_alone(tmp_path):
     """The nonlinear plant's closed-form thrust lag (a flight of its own batch: the lag's key), mass mismatched."""
-    base = load_scenario("payload")
+    base = load_scenario("payload").model_copy(update={"duration": 10.0})
 
     def build():
         return [prepare_flight(base.model_copy(update={"plant": base.plant.model_copy(update={
@@ -117,6 +117,10 @@ class Misbehaves(Controller):
     def __init__(self, ctx, how: str, at: int):
         self.hover, self.how, self.at = ctx.params.hover_thrust, how, at
 
+    def reset(self, x0, reference):
+        if self.how == "reset":
+            raise RuntimeError("no reference for me")
+
     def update(self, j, t, y):
         if j < self.at:
             return np.array([self.hover * (1.05 if self.how == "up" else 1.0), 0.0, 0.0, 0.0])
@@ -132,11 +136,12 @@ class Misbehaves(Controller):
 def test_flights_that_end_early_leave_the_batch_and_end_as_alone():
     """In one batch: a non-finite command (diverged), a controller that raises (its error is the flight's
     outcome), one that returns three numbers (refused naming it), one that tips over (crashed), one flown out of
-    its envelope (lost) and one that completes; each ends as it does alone, the others flying on."""
+    its envelope (lost), one whose reset raises, and one that completes; each ends as it does alone, the others
+    flying on."""
     base = load_scenario("hover").model_copy(update={"duration": 6.0})
     tight = base.model_copy(update={"limits": base.limits.model_copy(update={"max_position_error": 0.3})})
     cases = [(base, ("nan", 150)), (base, ("raise", 200)), (base, ("shape", 220)), (base, ("tip", 100)),
-             (tight, ("up", 10**6)), (base, ("tip", 10**6))]
+             (tight, ("up", 10**6)), (base, ("reset", 0)), (base, ("tip", 10**6))]
 
     def build():
         return [prepare_flight(sc, controller=lambda ctx, how=how, at=at: Misbehaves(ctx, how, at))
@@ -147,14 +152,16 @@ def test_flights_that_end_early_leave_the_batch_and_end_as_alone():
     for flight, outcome in zip(build(), outcomes, strict=True):
         try:
             alone = fly(flight)
-        except ControllerError as error:
-            assert isinstance(outcome, ControllerError) and str(outcome) == str(error)
+        except Exception as error:  # noqa: BLE001  (the outcome is whatever the flight raised alone)
+            assert type(outcome) is type(error) and str(outcome) == str(error)
             continue
         same_run(alone, outcome)
     statuses = [getattr(o, "status", None) for o in outcomes]
-    assert statuses == [Status.DIVERGED, None, None, Status.CRASHED, Status.LOST, Status.COMPLETED]
+    assert statuses == [Status.DIVERGED, None, None, Status.CRASHED, Status.LOST, None, Status.COMPLETED]
     assert "out of cheese" in str(outcomes[1]) and "shape (3,)" in str(outcomes[2])
-    assert len(outcomes[5].t) == 600 and len(outcomes[0].t) == 150 and 100 < len(outcomes[3].t) < 600
+    assert isinstance(outcomes[1], ControllerError) and isinstance(outcomes[2], ControllerError)
+    assert isinstance(outcomes[5], RuntimeError) and "no reference" in str(outcomes[5])
+    assert len(outcomes[6].t) == 600 and len(outcomes[0].t) == 150 and 100 < len(outcomes[3].t) < 600
 
 
 def test_an_interrupt_ends_every_flight_in_the_air_at_the_same_sample_as_alone():

@@ -108,6 +108,14 @@ def test_two_workers_give_the_same_rows(serial, tmp_path):
     assert numbers(parallel.rows) == pytest.approx(numbers(serial.rows), rel=1e-9, abs=1e-12)
 
 
+def test_flights_flown_one_at_a_time_give_the_rows_of_the_batches(serial, tmp_path):
+    """``--batch 1`` (every flight alone, ``quadsim.sim.loop``) against the default lockstep batches (``serial``):
+    the same rows (the independent source of ``tests/test_lockstep.py``, at the level of the sweep's file)."""
+    alone = run_sweep(load_sweep(make(tmp_path)), tmp_path / "out", batch=1)
+    assert key(alone.rows) == key(serial.rows)
+    assert numbers(alone.rows) == pytest.approx(numbers(serial.rows), rel=1e-9, abs=1e-12)
+
+
 def test_a_dask_cluster_gives_the_same_rows(serial, tmp_path):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
@@ -148,7 +156,7 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path, signu
     assert proc.returncode == 2 and "--resume" in proc.stderr  # nothing is overwritten by accident
     proc = quadsim("sweep", sweep, "--workers", "2", "--out", out, "--resume")
     assert proc.returncode == 0, proc.stderr
-    assert f"12 flights on 2 workers; {kept} flown before, the rest now" in proc.stderr.splitlines()[0]
+    assert f"12 flights on 2 workers in batches of up to 64; {kept} flown before, the rest now" in proc.stderr.splitlines()[0]
     with rows_file.open() as f:
         rows = list(csv.DictReader(f))
     assert sorted((int(r["sample"]), r["controller"]) for r in rows) == [(i, c) for i in range(6)
@@ -199,6 +207,6 @@ def test_the_time_left_is_said_once_from_the_flights_measured(tmp_path):
     proc = quadsim("sweep", make(tmp_path), "--workers", "1", "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.startswith("quadsim: sweep")]
-    assert lines[0].endswith("6 samples x 2 controllers = 12 flights on 1 worker")
+    assert lines[0].endswith("6 samples x 2 controllers = 12 flights on 1 worker in batches of up to 64")
     assert len(lines) == 2 and re.fullmatch(r"quadsim: sweep \S+: 5 of 12 flights; about \d+ s more at the pace "
                                             r"measured so far", lines[1]), lines

@@ -63,6 +63,7 @@ GROUPS = [
           ("tests/test_estimators.py", "tests/test_latency.py")),
     Group("ekf", ("quadsim/estimators/ekf.py",), ("tests/test_ekf.py",)),
     Group("delay_margin", ("quadsim/batch/delay_margin.py",), ("tests/test_delay_margin.py",)),
+    Group("contract", ("controllers/contract.py",), ("tests/test_contract.py", "tests/test_plugins.py")),
     Group("lockstep", ("quadsim/batch/lockstep/loop.py", "quadsim/batch/lockstep/plants.py",
                        "quadsim/batch/lockstep/groups.py", "quadsim/batch/sweep/run.py"),
           ("tests/test_lockstep.py", "tests/test_sweep.py")),

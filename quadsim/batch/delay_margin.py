@@ -93,10 +93,10 @@ class HoverLoop:
     @classmethod
     def of(cls, flight: Flight) -> HoverLoop | None:
         """The loop of a flight prepared on the linear plant; None when its controller gives no linear law."""
-        plant, controller = flight.plant, flight.controller
+        plant, contract = flight.plant, flight.contract
         if not isinstance(plant, LinearPlant):
             raise ValueError(f"the computed delay margin is of the linear plant, not {plant.kind}")
-        law = controller.linear_law() if controller is not None and hasattr(controller, "linear_law") else None
+        law = contract.linear_law() if contract is not None else None
         if law is None:
             return None
         A, B = plant.matrices()

@@ -99,7 +99,7 @@ def export(scenario, controller: str, out: str | Path, rate_hz: float | None = N
     manifest = {
         "format": FORMAT, "design": law.design, "scenario": flight.scenario.title, "rate_hz": law.rate_hz,
         "preview": law.preview, "free": [int(i) for i in law.free], "float32": bool(float32),
-        "measures": list(getattr(flight.controller, "measures", S.ALL_CHANNELS)),
+        "measures": list(flight.contract.measures if flight.contract is not None else S.ALL_CHANNELS),
         "filter": law.filter is not None, "mpc": law.mpc is not None, "daqp": daqp,
         "constant_bytes": csrc.constant_bytes, "arena_bytes": arena,
         "hover_thrust": float(flight.params.hover_thrust),

@@ -18,6 +18,7 @@ import numpy as np
 
 from quadsim.controllers import registry
 from quadsim.controllers.base import Controller, DesignContext, NoiseLevels, ReferenceSamples
+from quadsim.controllers.contract import Contract
 from quadsim.errors import UserError, VehicleModelError
 from quadsim.estimators import registry as estimator_registry
 from quadsim.estimators.base import ChannelFigures, Estimator, EstimatorContext
@@ -62,6 +63,8 @@ class Flight:
             path``; delay: samples from a measurement to its command's effect (``controller.delay``).
         envelope: where the flight is ``lost`` (``[limits]`` about the reference, ``quadsim.sim.endings``).
         supply: the rotor faults and the battery between the mixer and the plant (None: neither), built per flight.
+        contract: what the flight uses of its controller (``quadsim.controllers.contract``), read when it is
+            built; None without a controller.
     """
 
     scenario: Scenario
@@ -90,6 +93,7 @@ class Flight:
     air: np.ndarray | None = None
     delay: int = 0
     supply: SupplyPlan | None = None
+    contract: Contract | None = None
 
     def reference_samples(self) -> ReferenceSamples:
         """The reference at the control period, as a controller's ``reset`` gets it (row j: update j)."""
@@ -141,9 +145,10 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
     ctx = DesignContext(params=params, rate_hz=plan.rate_hz, free=reference.free, noise=noise_levels, sensors=handed,
                         options=plan.options, latency=_latency(scenario), delay=scenario.controller.delay)
     ctrl = _design(plan, cache, ctx)
-    if ctrl is not None:
-        check_sensors(scenario, name, tuple(getattr(ctrl, "measures", S.ALL_CHANNELS)), plan.estimator.provides)
-    preview = int(getattr(ctrl, "preview", 0) or 0)
+    contract = Contract.of(ctrl) if ctrl is not None else None
+    if contract is not None:
+        check_sensors(scenario, name, contract.measures, plan.estimator.provides)
+    preview = int(contract.preview or 0) if contract is not None else 0
     if preview < 0:
         raise UserError(f"controller {name}: preview must be a whole number >= 0, got {preview}")
     n_samples, updates_every = clock.n_samples, clock.updates_every
@@ -208,8 +213,8 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
         tuple(scenario.faults), scenario.battery, params, scenario.plant.thrust_scale, clock.sample_dt, n_samples)
 
     warnings = feasibility_warnings(scenario, params, plan.rate_hz)
-    if ctrl is not None:
-        warnings += rate_warnings(name, plan.continuous, ctrl, params, plan.rate_hz)
+    if contract is not None:
+        warnings += rate_warnings(name, plan.continuous, contract.gain, params, plan.rate_hz)
     return Flight(
         scenario=scenario, controller_name=name, plant=sim_plant, controller=ctrl,
         mixer=Mixer.from_params(params), params=params, rate_hz=plan.rate_hz, sample_dt=clock.sample_dt,
@@ -217,7 +222,7 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
         trajectory=trajectory, x0=x0, noise=noise, wind=wind, floor_height=vehicle.floor_height,
         sensing=sensing, estimator=estimator, envelope=envelope, estimator_name=plan.estimator.name,
         estimator_source=plan.estimator.source, warnings=tuple(warnings), controller_source=plan.controller_source,
-        air=air, delay=clock.delay, supply=supply,
+        air=air, delay=clock.delay, supply=supply, contract=contract,
     )
 
 

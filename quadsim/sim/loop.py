@@ -22,7 +22,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from quadsim.controllers.base import Controller
+from quadsim.controllers.contract import Contract
 from quadsim.errors import ControllerError, EstimatorError, PlantFault
 from quadsim.estimators.base import Pending
 from quadsim.estimators.measured import Measured
@@ -83,10 +83,10 @@ class _Buffers:
             self.delivered = supply.delivered
             self.battery = supply.record
 
-    def record_estimates(self, controller: object) -> np.ndarray | None:
+    def record_estimates(self, contract: Contract | None) -> np.ndarray | None:
         """The estimate's rows, if the controller has one: an array as its ``estimate`` once it is reset (the
         contract, ``quadsim.controllers.base``)."""
-        if isinstance(getattr(controller, "estimate", None), np.ndarray):
+        if contract is not None and isinstance(contract.estimate(), np.ndarray):
             self.estimate = np.empty((len(self.x), S.NX))
         return self.estimate
 
@@ -114,7 +114,8 @@ class _Buffers:
             saturated=self.saturated[:updates], solve_time_s=self.solve[:updates],
             fallbacks=self.fallbacks[:updates], vehicle=flight.params, vehicle_name=vehicle_name(flight.scenario),
             floor_height=flight.floor_height,
-            status=status, reason=reason, wall_time_s=wall, controller_stats=_stats(flight.controller),
+            status=status, reason=reason, wall_time_s=wall,
+            controller_stats=flight.contract.stats() if flight.contract is not None else {},
             air=None if flight.air is None else flight.air[:rows],
             airspeed=None if self.airspeed is None else self.airspeed[:rows],
             rotor_speed=None if self.rotor_speed is None else self.rotor_speed[:rows],
@@ -124,21 +125,6 @@ class _Buffers:
             warnings=tuple(flight.warnings), lost_readings=flight.sensing.lost_readings(rows),
             imu=flight.sensing.imu_readings(rows),
         )
-
-
-def _counts_fallbacks(controller: object) -> bool:
-    """Whether a controller keeps a ``fallbacks`` count of its own, on the instance or on a class of its own (not
-    only the base class's 0): only then is it read at every update."""
-    if controller is None:
-        return False
-    if "fallbacks" in getattr(controller, "__dict__", {}):
-        return True
-    return any("fallbacks" in vars(k) for k in type(controller).__mro__ if k not in (Controller, object))
-
-
-def _stats(controller: object) -> dict[str, float]:
-    stats = getattr(controller, "stats", None)
-    return dict(stats()) if stats is not None else {}
 
 
 def fly(
@@ -249,10 +235,10 @@ def flight_loop(
     estimate_checked = False
     deliver = sensing.deliver
     pending: deque[tuple[float, np.ndarray]] = deque(maxlen=-(-(sensing.horizon + flight.delay) // every) + 2)
-    reset = getattr(controller, "reset", None)  # optional for an object that is not a quadsim.Controller
-    if reset is not None:
-        reset(flight.x0.copy(), flight.reference_samples())
-    E = b.record_estimates(controller)
+    contract = flight.contract
+    if contract is not None and contract.reset is not None:  # optional for an object that is not a Controller
+        contract.reset(flight.x0.copy(), flight.reference_samples())
+    E = b.record_estimates(contract)
     reader: Any = controller  # what the loop reads back: ``estimate`` (when E is not None) and ``fallbacks``
     if n:
         plant.set_wind(wind[0])
@@ -265,9 +251,9 @@ def flight_loop(
     act = _Actuators(flight, b, hover) if not flight.delay else _DelayedActuators(flight, b, hover, flight.delay)
     events = _Events(flight, b, progress, progress_every, on_block, block_samples)
     name = flight.controller_name or "the caller"
-    ask = _asker(controller, name, flight.controller_source == "built-in")
-    counts_fallbacks = _counts_fallbacks(controller)
-    as_thrusts = getattr(controller, "command", "wrench") == "thrusts"
+    ask = _asker(contract, name, flight.controller_source == "built-in")
+    counts_fallbacks = contract is not None and contract.counts_fallbacks
+    as_thrusts = contract is not None and contract.as_thrusts
     y = flight.x0.copy()
     limit2 = RUNAWAY**2
     envelope = flight.envelope
@@ -352,14 +338,14 @@ def flight_loop(
     return events.finish(rows, ending)
 
 
-def _asker(controller: Controller | None, name: str,
+def _asker(contract: Contract | None, name: str,
            builtin: bool) -> Callable[[int, float, np.ndarray], object] | None:
     """The controller's ``update`` (None without a controller); a user's controller that raises is reported as a
     ``ControllerError`` naming it, the update and the time (a built-in one's exception is a bug of ours and keeps
     its traceback)."""
-    if controller is None:
+    if contract is None:
         return None
-    update = controller.update
+    update = contract.update
     if builtin:
         return update
 

@@ -10,7 +10,6 @@ from collections.abc import Sequence
 import numpy as np
 
 from quadsim.controllers import registry
-from quadsim.controllers.base import Controller
 from quadsim.errors import UserError
 from quadsim.scenario import Scenario
 from quadsim.vehicle import state as S
@@ -34,11 +33,11 @@ def check_sensors(scenario: Scenario, name: str, reads: Sequence[str],
                         f"what is not measured")
 
 
-def rate_warnings(name: str, continuous: bool, controller: Controller, params: VehicleParams,
+def rate_warnings(name: str, continuous: bool, K: np.ndarray | None, params: VehicleParams,
                   rate_hz: float) -> list[str]:
-    """A continuous design run too slowly for its own closed loop is said before the flight (it still flies)."""
-    K = getattr(controller, "K", None)
-    if not continuous or not isinstance(K, np.ndarray) or K.shape != (S.NU, S.NX):
+    """A continuous design run too slowly for its own closed loop (its gain K, (4, 12), if it has one) is said before
+    the flight (it still flies)."""
+    if not continuous or K is None or K.shape != (S.NU, S.NX):
         return []
     from quadsim.vehicle.linear import hover_model
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from quadsim.batch.lockstep.plants import batch_key, make_batch_plant
 from quadsim.controllers.affine import AffineBatch, AffineLaw
-from quadsim.controllers.base import Controller
+from quadsim.controllers.contract import Contract
 from quadsim.errors import ControllerError
 from quadsim.estimators.measured import Measured
 from quadsim.sim.endings import (
@@ -40,7 +40,7 @@ from quadsim.sim.endings import (
     tipped_over,
 )
 from quadsim.sim.flight import Flight
-from quadsim.sim.loop import _asker, _Buffers, _changes, _checked, _counts_fallbacks
+from quadsim.sim.loop import _asker, _Buffers, _changes, _checked
 from quadsim.sim.run import Run
 from quadsim.sim.status import Status
 from quadsim.vehicle import state as S
@@ -103,7 +103,7 @@ class _Lockstep:
     def __init__(self, flights: list[Flight], threads: int):
         f0 = flights[0]
         self.flights, B = flights, len(flights)
-        self.controllers = [cast(Controller, f.controller) for f in flights]  # every batchable flight has one
+        self.contracts = [cast(Contract, f.contract) for f in flights]  # every batchable flight has a controller
         self.n, self.steps, self.dt = f0.n_samples, f0.physics_steps, f0.sample_dt
         self.every = [f.updates_every for f in flights]  # samples per control update, each flight's own
         self.mixer = f0.mixer
@@ -111,14 +111,20 @@ class _Lockstep:
         hover = [np.full(4, f.params.hover_rotor_thrust) for f in flights]
         self.buffers = [_Buffers(f, measurement_is_state=True) for f in flights]
         self.estimates: list[np.ndarray | None] = []
-        for f, h, b in zip(flights, hover, self.buffers):
+        self.endings: list[Ending | None] = [None] * B
+        self.errors: list[BaseException | None] = [None] * B
+        self.flying = np.ones(B, dtype=bool)
+        for i, (f, h, b) in enumerate(zip(flights, hover, self.buffers)):
             f.plant.reset(f.x0, h)
             f.sensing.start()
             f.estimator.reset(f.x0.copy())
-            reset = getattr(f.controller, "reset", None)
-            if reset is not None:
-                reset(f.x0.copy(), f.reference_samples())
-            self.estimates.append(b.record_estimates(f.controller))
+            reset = self.contracts[i].reset
+            try:
+                if reset is not None:
+                    reset(f.x0.copy(), f.reference_samples())
+            except Exception as error:  # flown alone, the flight would have raised it before its first sample
+                self._end(i, None, error)
+            self.estimates.append(b.record_estimates(self.contracts[i]))
         self.plant = make_batch_plant([f.plant for f in flights], threads)
         self.X = np.empty((n, B, S.NX))
         self.U = np.empty((n, B, S.NU))
@@ -130,7 +136,7 @@ class _Lockstep:
         self.u = np.stack([[f.params.hover_thrust, 0.0, 0.0, 0.0] for f in flights])
         kinds: dict[tuple, list[int]] = {}  # the flights of each batched law, by what its laws share and rate
         for i, f in enumerate(flights):
-            shared = AffineBatch.shared(f.controller)
+            shared = AffineBatch.shared(f.controller) if self.flying[i] else None
             if shared is not None:
                 kinds.setdefault((shared, f.updates_every), []).append(i)
         self.laws = [AffineBatch([cast(AffineLaw, flights[i].controller) for i in members])
@@ -140,15 +146,12 @@ class _Lockstep:
         self.in_law = np.zeros(B, dtype=np.int64)  # and its row in that law
         for g, members in enumerate(kinds.values()):
             self.law_of[members], self.in_law[members] = g, np.arange(len(members))
-        self.askers = [_asker(f.controller, f.controller_name or "the caller", f.controller_source == "built-in")
-                       for f in flights]
-        self.thrust_commands = [getattr(f.controller, "command", "wrench") == "thrusts" for f in flights]
-        self.counts_fallbacks = [_counts_fallbacks(f.controller) for f in flights]
+        self.askers = [_asker(c, f.controller_name or "the caller", f.controller_source == "built-in")
+                       for c, f in zip(self.contracts, flights)]
+        self.thrust_commands = [c.as_thrusts for c in self.contracts]
+        self.counts_fallbacks = [c.counts_fallbacks for c in self.contracts]
         self.wind_changes = [_changes(f.wind) for f in flights]
         self.rows = np.zeros(B, dtype=np.int64)
-        self.endings: list[Ending | None] = [None] * B
-        self.errors: list[BaseException | None] = [None] * B
-        self.flying = np.ones(B, dtype=bool)
         self._regroup()
 
     def _regroup(self) -> None:
@@ -204,7 +207,7 @@ class _Lockstep:
                 for i in active.tolist():
                     E = self.estimates[i]
                     if E is not None:
-                        E[k] = self.controllers[i].estimate
+                        E[k] = self.contracts[i].controller.estimate
                 self.rows[active] = k + 1
                 faults = plant.advance(active, self.thrusts[active], steps)
                 if faults:
@@ -234,7 +237,7 @@ class _Lockstep:
             self.U[k, i], self.TH[k, i] = self.u[i], self.thrusts[i]
             E = self.estimates[i]
             if E is not None:
-                E[k] = self.controllers[i].estimate
+                E[k] = self.contracts[i].controller.estimate
             self.rows[i] = k + 1
         self._end(i, ending)
 
@@ -271,7 +274,7 @@ class _Lockstep:
                 if j == 0:
                     command = _checked(command, j, f.controller_name, as_thrusts)
                 if self.counts_fallbacks[i]:
-                    self.fallbacks[j, i] = f.controller.fallbacks
+                    self.fallbacks[j, i] = self.contracts[i].controller.fallbacks
                 if as_thrusts:
                     self._clip(_checked(command, j, f.controller_name, True), i, j, k)
                 else:
