@@ -770,6 +770,13 @@ def speed_batch() -> str:
     return proc.stdout.strip()
 
 
+def speed_batch_mpc() -> str:
+    """``benchmarks/batch_mpc.py``'s table (markdown), as printed."""
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "batch_mpc.py")], capture_output=True,
+                          text=True, check=True, cwd=ROOT)
+    return proc.stdout.strip()
+
+
 BATCH_BASE = "63267e8"
 """The revision before issue 38's lockstep batches: the "before" of the sweep of 1000 flights."""
 
