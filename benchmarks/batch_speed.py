@@ -2,9 +2,9 @@
 
 The sweep of issue 38: 120 thirty-second flights (model3, model4 and model6 by 40 draws of mass and inertia of the
 ``payload`` scenario), on MuJoCo and on the nonlinear plant, flown by ``quadsim sweep FILE`` in a fresh process
-(start-up, designs, metrics, rows, tables and plots included) with its defaults (lockstep batches in one process,
-their physics on every core), on a pool of two processes flying batches (``--workers 2``) and with ``--batch 1``
-(one flight at a time on a pool of every core, as before batches), against bare serial ``mj_step`` of the same
+(start-up, designs, metrics, rows, tables and plots included) with its defaults (a pool of every core, each worker
+flying lockstep batches), in one process whose batches step on two threads (``--workers 1 --threads 2``) and with
+``--batch 1`` (one flight at a time on the pool, as before batches), against bare serial ``mj_step`` of the same
 physics steps on one core, in a process of its own. Rounds alternate the three; the best of each is kept (this
 host's speed drifts by half within minutes). Prints numbers; asserts nothing.
 
@@ -77,7 +77,8 @@ def main() -> None:
             "bare mj_step, serial": lambda: bare_wall(steps),
             "mujoco, batched (the default)": lambda: sweep_wall(specs["mujoco"]),
             "mujoco, --batch 1": lambda: sweep_wall(specs["mujoco"], "--batch", "1"),
-            "mujoco, batched on a pool (--workers 2)": lambda: sweep_wall(specs["mujoco"], "--workers", "2"),
+            "mujoco, batched in one process (--workers 1 --threads 2)": lambda: sweep_wall(
+                specs["mujoco"], "--workers", "1", "--threads", "2"),
             "nonlinear, batched (the default)": lambda: sweep_wall(specs["nonlinear"]),
             "nonlinear, --batch 1": lambda: sweep_wall(specs["nonlinear"], "--batch", "1"),
             "import floor (a fresh interpreter importing the sweep's modules)": import_floor,

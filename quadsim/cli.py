@@ -397,12 +397,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     sweep = load_sweep(args.sweep)
     out = _out_dir(args, f"sweep-{sweep.title}")
     batch = args.batch or BATCH
-    if args.workers is None and args.cluster is None and batch > 1:
-        # measured (docs/speed.md): one process whose batches step on every core beats a pool of processes, which
-        # each import quadsim and design every controller again
-        workers, threads = 1, args.threads or default_workers()
-    else:
-        workers, threads = args.workers or default_workers(), args.threads or 1
+    # a pool of every core, each worker flying batches on one thread, by default: measured (docs/speed.md), it beats
+    # one process stepping its batches on every core once a sweep has more than a few hundred flights or flies the
+    # ODE plants (whose batches are numpy on one thread), and loses by less than its start-up on a small MuJoCo one
+    workers, threads = args.workers or default_workers(), args.threads or 1
     total = check_size(sweep, args.max_flights or MAX_FLIGHTS)
     where = f"on {args.cluster}" if args.cluster else f"on {workers} worker{'s' if workers > 1 else ''}"
     if batch > 1:
@@ -620,8 +618,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = sub.add_parser("sweep", help="Monte Carlo over model mismatch: controllers x samples, with a summary")
     sw.add_argument("sweep", help="a sweep file or shipped sweep name (see 'quadsim scenarios')")
-    sw.add_argument("--workers", type=_positive_int, help="local processes (default: one, its batches stepped on every "
-                    "core; with --batch 1, every core)")
+    sw.add_argument("--workers", type=_positive_int, help="local processes (default: every core)")
     sw.add_argument("--cluster", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://scheduler:8786")
     sw.add_argument("--out", help="output folder (default: runs/sweep-<name>)")
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
@@ -630,7 +627,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--batch", type=_positive_int, default=None, metavar="N",
                     help="flights each worker flies in lockstep at once (default: 64; 1: one at a time)")
     sw.add_argument("--threads", type=_positive_int, default=None, metavar="K",
-                    help="native threads stepping each worker's batches (default: every core on one worker, else 1)")
+                    help="native threads stepping each worker's batches of MuJoCo flights (default: 1)")
     sw.set_defaults(func=cmd_sweep)
 
     rp = sub.add_parser("replay", help="open a recording in the rerun viewer (exit 1 if there is no display and no "
