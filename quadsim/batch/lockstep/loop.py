@@ -161,6 +161,7 @@ class _Lockstep:
         law_of = self.law_of[active]
         self.batched = [(self.in_law[active[law_of == g]], active[law_of == g]) for g in range(len(self.laws))]
         self.alone = active[law_of < 0].tolist()
+        self.estimating = [(i, E) for i in active.tolist() if (E := self.estimates[i]) is not None]  # recorded
 
     def _end(self, i: int, ending: Ending | None, error: BaseException | None = None) -> None:
         self.endings[i], self.errors[i] = ending, error
@@ -204,10 +205,8 @@ class _Lockstep:
                 U[k] = self.u
                 TH[k] = self.thrusts
                 active = self.active
-                for i in active.tolist():
-                    E = self.estimates[i]
-                    if E is not None:
-                        E[k] = self.contracts[i].controller.estimate
+                for i, E in self.estimating:
+                    E[k] = self.contracts[i].controller.estimate
                 self.rows[active] = k + 1
                 faults = plant.advance(active, self.thrusts[active], steps)
                 if faults:
