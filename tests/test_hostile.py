@@ -358,7 +358,7 @@ def test_a_sigterm_to_a_parallel_sweep_keeps_its_rows_and_says_how_to_resume(tmp
     path = scenario_file(tmp_path, SWEEP.replace("samples = 2", "samples = 8")
                          + '[vary."plant.mass_scale"]\ndistribution = "uniform"\nlow = 0.9\nhigh = 1.1\n', "sweep.toml")
     out = tmp_path / "out"
-    proc = _background("sweep", path, "--workers", "2", "--out", out)
+    proc = _background("sweep", path, "--workers", "2", "--batch", "2", "--out", out)  # rows land two at a time
     rows = out / "rows.csv"
     wait_for(lambda: rows.exists() and len(rows.read_text().splitlines()) >= 2, "the first row", 120)
     os.killpg(proc.pid, signal.SIGTERM)

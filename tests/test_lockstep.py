@@ -78,12 +78,11 @@ def test_a_shipped_sweeps_first_flights_are_the_flights_flown_alone(threads):
 
 @pytest.mark.extended
 @pytest.mark.parametrize("name", ["mass", "wind"])
-@pytest.mark.parametrize("threads", [1, 2])
-def test_every_flight_of_every_shipped_sweep_is_the_flight_flown_alone(name, threads):
+def test_every_flight_of_every_shipped_sweep_is_the_flight_flown_alone(name):
     """Every flight of the shipped sweeps (their wind changing the batch's forces per flight), as ``quadsim sweep``
-    flies them."""
+    flies them, the batch on two threads (one thread: the first flights' test)."""
     cache = BuildCache()
-    alone, batched = alone_and_batched(lambda: sweep_flights(name, 10**6, cache=cache), threads)
+    alone, batched = alone_and_batched(lambda: sweep_flights(name, 10**6, cache=cache), 2)
     for a, b in zip(alone, batched, strict=True):
         same_run(a, b)
 

@@ -139,11 +139,12 @@ def test_a_sample_that_fails_is_recorded_and_the_sweep_completes(tmp_path):
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["ctrl-c", "sigterm"])
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path, signum, code):
-    """Ctrl-C, or SIGTERM (what schedulers send, exit 143), ends a sweep keeping its rows; --resume flies the rest,
+    """Ctrl-C, or SIGTERM (what schedulers send, exit 143), ends a sweep flying in lockstep batches (of two, so that
+    rows land before the end) keeping the rows of its finished batches; --resume flies the rest, in batches again,
     to the rows of the same sweep flown without a stop (the ``serial`` one)."""
     sweep = make(tmp_path)
     out = tmp_path / "out"
-    proc = quadsim_background("sweep", sweep, "--workers", "1", "--out", out)
+    proc = quadsim_background("sweep", sweep, "--workers", "1", "--batch", "2", "--out", out)  # rows land in twos
     rows_file = out / "rows.csv"
     wait_for(lambda: rows_file.exists() and len(rows_file.read_text().splitlines()) >= 4, "three rows", 120)
     proc.send_signal(signum)
@@ -156,7 +157,8 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path, signu
     assert proc.returncode == 2 and "--resume" in proc.stderr  # nothing is overwritten by accident
     proc = quadsim("sweep", sweep, "--workers", "2", "--out", out, "--resume")
     assert proc.returncode == 0, proc.stderr
-    assert f"12 flights on 2 workers in batches of up to 64; {kept} flown before, the rest now" in proc.stderr.splitlines()[0]
+    assert f"12 flights on 2 workers in batches of up to 64; {kept} flown before, the rest now" in \
+        proc.stderr.splitlines()[0]
     with rows_file.open() as f:
         rows = list(csv.DictReader(f))
     assert sorted((int(r["sample"]), r["controller"]) for r in rows) == [(i, c) for i in range(6)
