@@ -83,3 +83,18 @@ def test_a_gain_that_is_not_an_array_is_no_gain():
         K = "not a matrix"
 
     assert Contract.of(Named()).gain is None
+
+
+def test_a_controller_without_an_instance_dict_is_read_too():
+    """An object with ``__slots__`` (no ``__dict__``) is as much a controller: it keeps no fallbacks count."""
+    class Slotted:
+        __slots__ = ("gain",)
+
+        def __init__(self):
+            self.gain = 1.0
+
+        def update(self, j, t, y):
+            return np.zeros(4)
+
+    c = Contract.of(Slotted())
+    assert not c.counts_fallbacks and c.reset is None and not c.as_thrusts
