@@ -57,6 +57,78 @@ def test_every_module_level_import_points_down():
     assert not upward, upward
 
 
+def _runtime_imports(tree: ast.Module) -> list[str]:
+    """Every quadsim module an import statement names, wherever it is (a function's lazy import included), except
+    under ``if TYPE_CHECKING:`` (a type is no dependency at run time)."""
+    names: list[str] = []
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.extend([node.module] + [f"{node.module}.{a.name}" for a in node.names])
+        elif isinstance(node, ast.Import):
+            names.extend(a.name for a in node.names)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(tree)
+    return names
+
+
+def _circles(graph: dict[str, set[str]]) -> list[set[str]]:
+    """The strongly connected components of more than one module (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[set[str]] = []
+
+    def connect(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                connect(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = set()
+            while True:
+                w = stack.pop()
+                component.add(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(component)
+
+    for v in graph:
+        if v not in index:
+            connect(v)
+    return found
+
+
+KNOWN_CIRCLE = {"quadsim.controllers.registry", "quadsim.export.flown", "quadsim.export.folder", "quadsim.sim.plan",
+                "quadsim.sim.flight", "quadsim.sim.preflight", "quadsim.sim.build_cache",
+                "quadsim.estimators.registry"}
+"""The one circle left (issue 39): the registry resolves an export folder's name (``export.flown``, lazily), and
+an export folder is written from a planned and built flight (``export.folder``), whose planning looks names up in
+the registry."""
+
+
+def test_the_results_and_the_outputs_import_each_other_at_most_one_way():
+    """At run time, with lazy imports counted: the outputs are given a ``Run`` (a type, imported for the type
+    checker only) and a ``Run`` writes itself through them (``Run.metrics``, ``Run.write``); no other circle than
+    the one known appears in the package's imports."""
+    known = dict(modules())
+    graph = {m: {t for t in _runtime_imports(ast.parse(p.read_text())) if t in known and t != m}
+             for m, p in known.items()}
+    assert not any(t == "quadsim.sim.run" for m in graph if m.startswith("quadsim.outputs") for t in graph[m])
+    assert _circles(graph) == [KNOWN_CIRCLE]
+
+
 def _fallbacks(tree: ast.AST) -> set[int]:
     """ids of the import nodes inside ``except ImportError`` handlers (a benchmark's fallback to quadsim 0.1)."""
     inside = set()

@@ -22,14 +22,16 @@ import os
 import weakref
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from quadsim.errors import OutputError
 from quadsim.interrupts import held
 from quadsim.outputs.artifacts import lock, remove_leftovers, temporary_beside, write_json
 from quadsim.outputs.scene import Scene
 from quadsim.sim.flight import Flight
-from quadsim.sim.run import Run
+
+if TYPE_CHECKING:  # a Run is what these functions are given: the simulation layer sits below
+    from quadsim.sim.run import Run
 
 
 class _StreamedRecording:

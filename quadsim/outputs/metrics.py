@@ -5,13 +5,15 @@ Errors are scored on the axes the scenario references, over every sample flown. 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from quadsim.sim.run import Run
 from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import yaw_difference
+
+if TYPE_CHECKING:  # a Run is what these functions are given: the simulation layer sits below
+    from quadsim.sim.run import Run
 
 POSITION_AXES = ("x", "y", "z")
 

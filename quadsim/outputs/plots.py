@@ -12,16 +12,19 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from quadsim.outputs.artifacts import atomic_write
-from quadsim.sim.run import Run
 from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import follow, yaw_difference
 from quadsim.vehicle.state import UNITS
+
+if TYPE_CHECKING:  # a Run is what these functions are given: the simulation layer sits below
+    from quadsim.sim.run import Run
 
 WIDTH_IN, ROW_IN, DPI = 13.0, 2.3, 100
 """Figure width and height per row of panels in inches, and resolution (1300 px wide, 230 px a row)."""

@@ -63,6 +63,7 @@ import uuid
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -74,10 +75,12 @@ import rerun as rr  # noqa: E402
 import rerun.blueprint as rrb  # noqa: E402
 
 from quadsim.interrupts import held
-from quadsim.sim.run import Run
 from quadsim.vehicle import state as S
 from quadsim.vehicle.heading import follow
 from quadsim.vehicle.params import VehicleParams
+
+if TYPE_CHECKING:  # a Run is what these functions are given: the simulation layer sits below
+    from quadsim.sim.run import Run
 
 REFERENCE_GROUPS = (("position", ("x", "y", "z")), ("attitude", ("phi", "theta", "psi")))
 """The reference's entities: the referenced axes of each, in this order."""
