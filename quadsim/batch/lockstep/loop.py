@@ -92,7 +92,7 @@ def fly_batch(flights: Sequence[Flight], threads: int = 1,
     why = [batchable(f) for f in flights]
     if len(keys) != 1 or any(why):
         raise ValueError("fly_batch flies flights of one flight_key, each batchable: "
-                         + next((w for w in why if w), "they differ in plant, rates, mixer or length"))
+                         + next((w for w in why if w), "they differ in plant, sample or physics step, mixer or length"))
     with threadpool_limits(limits=1, user_api="blas"):
         return _Lockstep(list(flights), threads).fly(progress)
 
