@@ -196,3 +196,31 @@ def test_what_the_batch_cannot_fly_flies_alone_and_says_why():
                         for s in ("hover", "noisy", "hover")])
     assert [o.scenario for o in outcomes] == [load_scenario(s).title for s in ("hover", "noisy", "hover")]
     same_run(fly(prepare_flight(load_scenario("noisy"), controller="model3", cache=cache)), outcomes[1])
+
+
+def test_an_unstable_mujoco_step_in_a_batch_ends_that_flight_as_diverged(tmp_path):
+    """MuJoCo answers a non-finite velocity by resetting the simulation's data and stepping on (its warning
+    counters are not exposed by the batch): the batch tells it by the simulation's clock and ends that flight with
+    the plant's own reason, as ``MujocoPlant.advance`` does alone; the other flies on. The vehicle's body sits 1 m
+    up in this file, so that the reset state touches nothing (no contact to trip the check by chance)."""
+    from quadsim.batch.lockstep.plants import MujocoBatch
+    from quadsim.resources import models_dir
+    from quadsim.sim.plant import MujocoPlant
+
+    text = (models_dir() / "hummingbird.xml").read_text()
+    path = tmp_path / "raised.xml"
+    path.write_text(text.replace('<body name="quad" childclass="quad">', '<body name="quad" childclass="quad" '
+                                 'pos="0 0 1">'))
+    plants = [MujocoPlant(path), MujocoPlant(path)]
+    x0 = np.zeros(12)
+    x0[4] = 3.0  # z, m
+    hover = np.full(4, plants[0].params.hover_rotor_thrust)
+    for p in plants:
+        p.reset(x0, hover)
+    batch = MujocoBatch(plants, threads=1)
+    rows = np.arange(2)
+    assert batch.advance(rows, np.stack([hover, hover]), 5) == {}
+    batch._qvel[1, 0] = np.nan
+    faults = batch.advance(rows, np.stack([hover, hover]), 5)
+    assert list(faults) == [1] and faults[1].status is Status.DIVERGED and "MuJoCo reported" in faults[1].reason
+    assert batch.advance(np.array([0]), hover[None, :], 5) == {}

@@ -92,8 +92,10 @@ class MujocoBatch:
     """The MuJoCo plants of a batch of flights on one ``mujoco.batch.Batch`` (persistent: one MjData each).
 
     A step's checks are the plant's own (``MujocoPlant._check_step``: MuJoCo's instability warnings, contacts),
-    run on the flight's plant with the simulation's data copied into it, for the few flights whose step warned or
-    touched something.
+    run on the flight's plant with the simulation's data copied into it, for the few flights whose step touched
+    something or was unstable. An unstable step is told by the simulation's clock: MuJoCo answers its warning by
+    resetting the data (time 0) and stepping on, so that the simulation's time falls behind the others' (the batch
+    does not expose the warning counters themselves: measured, they stay 0).
 
     Args:
         plants: reset to their flights' starts, sharing a ``batch_key``.
@@ -116,9 +118,9 @@ class MujocoBatch:
         self._ctrl = self.batch.bind("ctrl")
         self._force = self.batch.bind("xfrc_applied")[:, body]
         self._ncon = self.batch.bind("ncon").reshape(-1)
-        bad = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
-                                mujoco.mjtWarning.mjWARN_BADQVEL)]
-        self._bad = np.array(bad)
+        self._time = self.batch.bind("time")
+        self._clock = float(first.data.time)  # every simulation's time, added up as MuJoCo adds it
+        self._timestep = float(first.model.opt.timestep)
 
     def read(self, out: np.ndarray) -> np.ndarray:
         return thesis_states(self._qpos, self._qvel, out)
@@ -130,7 +132,9 @@ class MujocoBatch:
         self._ctrl[rows, :4] = thrusts
         zdot = self._qvel[rows, 2].tolist()  # the descent speeds before any touchdown in this step
         self.batch.step(rows if len(rows) < len(self.plants) else None, nstep=nsteps)
-        warned = (self.batch.warning[rows][:, self._bad, 0] != 0).any(axis=1) | (self._ncon[rows] != 0)
+        for _ in range(nsteps):
+            self._clock += self._timestep
+        warned = (self._time[rows] != self._clock) | (self._ncon[rows] != 0)
         faults: dict[int, PlantFault] = {}
         for w in np.flatnonzero(warned).tolist():
             i = int(rows[w])
