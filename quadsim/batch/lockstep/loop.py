@@ -1,18 +1,19 @@
 """The closed loop of many flights at once: ``quadsim.sim.loop.flight_loop``'s sample, over a batch.
 
 Flights that share a plant layout, sample and physics steps, mixer and length (``flight_key``; each keeps its own
-control rate) fly in lockstep: every sample reads all
-their states in one operation, checks them as the single loop does (``quadsim.sim.endings``), updates the affine
-laws of models 1-4 and 6 as one product (``quadsim.controllers.affine.AffineBatch``; any other controller, the
-MPC's and a user's, is called once per flight per update), allocates the wrenches through the mixer as one
-operation (a request out of the rotors' reach is saturated flight by flight), and steps all the plants together
-(``quadsim.batch.lockstep.plants``). A flight that ends leaves the batch; the others fly on. Each flight's Run is
-what it would be flown alone, to the order in which matrix products sum (tested: rows to 1e-12), except its wall
-and solve times, which are its share of the batch's.
+control rate) fly in lockstep: every sample reads all their states in one operation, checks them as the single
+loop does (``quadsim.sim.endings``), updates the affine laws of models 1-4 and 6 as one product
+(``quadsim.controllers.affine.AffineBatch``; any other controller, the MPC's and a user's, is called once per
+flight per update), allocates the wrenches through the mixer as one operation (a request out of the rotors'
+reach is saturated flight by flight), and steps all the plants together (``quadsim.batch.lockstep.plants``). A
+flight that ends leaves the batch; the others fly on. Each flight's Run is what it would be flown alone, to the
+order in which matrix products sum (tested: rows to 1e-12), except its wall and solve times, which are its share
+of the batch's.
 
 Which flights (``batchable``): exact, complete sensing handed on as read (the default ``measured`` estimator), no
-IMU, no rotor faults or battery, no controller latency, and a plant the batch steps (MuJoCo without an airframe of
-ours, or the linear model). Any other flight flies alone (``quadsim.batch.lockstep.groups``).
+IMU, no rotor faults or battery, no controller latency, and a plant the batch steps (any of the three without an
+airframe of ours: no rotor speeds, no aerodynamics). Any other flight flies alone
+(``quadsim.batch.lockstep.groups``).
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ def batchable(flight: Flight) -> str | None:
     if flight.controller is None:
         return "it has no controller"
     if batch_key(flight.plant) is None:
-        return f"its {flight.plant.kind} plant is not stepped in batches (rotor speeds or aerodynamics, or the ODE)"
+        return f"its {flight.plant.kind} plant steps its own rotors (rotor speeds or aerodynamics)"
     if not (sensing.exact and type(flight.estimator) is Measured and len(sensing.schedules) == len(S.CHANNELS)):
         return "its sensors are noisy, late, slow or partial, or it has an estimator"
     if sensing.imu is not None:
@@ -148,8 +149,6 @@ class _Lockstep:
             self.law_of[members], self.in_law[members] = g, np.arange(len(members))
         self.askers = [_asker(c, f.controller_name or "the caller", f.controller_source == "built-in")
                        for c, f in zip(self.contracts, flights)]
-        self.thrust_commands = [c.as_thrusts for c in self.contracts]
-        self.counts_fallbacks = [c.counts_fallbacks for c in self.contracts]
         self.wind_changes = [_changes(f.wind) for f in flights]
         self.rows = np.zeros(B, dtype=np.int64)
         self._regroup()
@@ -256,6 +255,14 @@ class _Lockstep:
                     _checked(W[w], j, self.flights[i].controller_name, False)
             self._mix(W, flights, j, k)
             self.solve[j, flights] = (clock() - asked) * 1e-9 / len(rows)
+        if self.alone:
+            self._ask_alone(k, x, t)
+        if len(self.active) != int(self.flying.sum()):
+            self._regroup()
+
+    def _ask_alone(self, k: int, x: np.ndarray, t: float) -> None:
+        """Sample k's updates of the flights whose controllers are asked one by one (states x, time t s)."""
+        clock = time.perf_counter_ns
         seen = x.view()
         seen.flags.writeable = False
         asked_alone: dict[int, tuple[list[int], list[Any]]] = {}  # by update index: the flights asked alone whose
@@ -264,16 +271,16 @@ class _Lockstep:
             if k % every:
                 continue
             j = k // every
-            f = self.flights[i]
+            f, contract = self.flights[i], self.contracts[i]
             asked = clock()
             try:
                 command = self.askers[i](j, t, seen[i])
                 self.solve[j, i] = (clock() - asked) * 1e-9
-                as_thrusts = self.thrust_commands[i]
+                as_thrusts = contract.as_thrusts
                 if j == 0:
                     command = _checked(command, j, f.controller_name, as_thrusts)
-                if self.counts_fallbacks[i]:
-                    self.fallbacks[j, i] = self.contracts[i].controller.fallbacks
+                if contract.counts_fallbacks:
+                    self.fallbacks[j, i] = contract.controller.fallbacks
                 if as_thrusts:
                     self._clip(_checked(command, j, f.controller_name, True), i, j, k)
                 else:
@@ -298,16 +305,13 @@ class _Lockstep:
                     self._end(i, None, error)
                     continue
                 self._mix(wrench[None, :], np.array([i]), j, k)
-        if len(self.active) != int(self.flying.sum()):
-            self._regroup()
 
-    def _mix(self, W: np.ndarray, flights: np.ndarray, j: int, k: int) -> bool:
+    def _mix(self, W: np.ndarray, flights: np.ndarray, j: int, k: int) -> None:
         """Allocate the wrenches W (len(flights), 4) of update j at sample k into the flights' held thrusts; a
-        flight whose wrench is not finite ends (False if any did)."""
+        flight whose wrench is not finite ends."""
         T = np.empty(W.shape)
         out_of_reach = self.mixer.allocate_rows(W, T)
         saturated = np.zeros(len(flights), dtype=bool)
-        ok = True
         if len(out_of_reach):
             T_bytes = byte_view(T)
             for w in out_of_reach.tolist():
@@ -316,23 +320,21 @@ class _Lockstep:
                     saturated[w] = self.mixer.allocate_into(W[w], T_bytes, w * 32)
                 except ValueError:  # a non-finite wrench
                     self._end(i, non_finite_command(k * self.dt))
-                    ok = False
         keep = self.flying[flights]
         kept = flights[keep]
         self.thrusts[kept] = T[keep]
         self.u[kept] = W[keep]
         self.saturated[j, kept] = saturated[keep]
-        return ok
 
-    def _clip(self, command: np.ndarray, i: int, j: int, k: int) -> bool:
-        """Rotor thrusts from flight i's controller, clipped to the rotors' limits (``_Actuators._mix``)."""
+    def _clip(self, command: np.ndarray, i: int, j: int, k: int) -> None:
+        """Rotor thrusts from flight i's controller, clipped to the rotors' limits (``_Actuators._mix``); a
+        command that is not finite ends the flight."""
         if not np.isfinite(command.sum()):
             self._end(i, non_finite_command(k * self.dt))
-            return False
+            return
         row = np.clip(command, self.mixer.thrust_min, self.mixer.thrust_max)
         self.saturated[j, i] = bool(np.any(row != command))
         self.thrusts[i], self.u[i] = row, self.mixer.wrench(command)
-        return True
 
     def _outcomes(self, wall: float) -> list[Outcome]:
         """Each flight's Run from the batch arrays (or its error)."""

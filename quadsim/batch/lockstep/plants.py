@@ -39,7 +39,7 @@ def batch_key(plant: Plant) -> tuple | None:
     """What flights must share to be stepped together (their plants' kind, physics step and the layout of their
     state; the ODE's rotor lag or none, and mixer), or None for a plant no batch steps: one that steps its own
     rotors and air (``quadsim.sim.airframe``)."""
-    if isinstance(plant, MujocoPlant) and plant.observe_air() is None and plant._airframe is None:
+    if isinstance(plant, MujocoPlant) and plant._airframe is None:
         m = plant.model
         return ("mujoco", m.nq, m.nv, m.na, m.nu, m.nbody, m.ngeom, m.nsensordata, m.opt.timestep,
                 plant._qadr, plant._vadr, plant._body)
