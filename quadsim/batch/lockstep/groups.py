@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import cast
 
 from quadsim.batch.lockstep.loop import Outcome, batchable, flight_key, fly_batch
 from quadsim.sim.flight import Flight
@@ -53,7 +54,8 @@ def fly_all(flights: Sequence[Flight], threads: int = 1, progress: Callable[[int
                 continue
             for i, outcome in zip(part, fly_batch([flights[i] for i in part], threads, progress)):
                 outcomes[i] = outcome
-    return [o for o in outcomes if o is not None]
+    assert all(o is not None for o in outcomes)  # every flight flown, alone or in its batch
+    return cast(list[Outcome], outcomes)
 
 
 def _alone(flight: Flight, progress: Callable[[int, int], None] | None) -> Outcome:

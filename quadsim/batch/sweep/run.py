@@ -57,18 +57,23 @@ def _row(task: SampleTask, outcome: Any) -> dict[str, Any]:
     row: dict[str, Any] = {"sample": task.index, "controller": task.controller, **task.parameters, "row_end": 1}
     if isinstance(outcome, str):
         return {**row, "status": "error", "reason": outcome}
+    if isinstance(outcome, BaseException):
+        return {**row, "status": "error", "reason": _said(outcome)}
     try:
-        if isinstance(outcome, BaseException):
-            raise outcome
         m = metrics(outcome)
     except Exception as exc:  # a failing run is a result of the sweep
-        return {**row, "status": "error", "reason": f"{type(exc).__name__}: {exc}".replace("\n", " ")}
+        return {**row, "status": "error", "reason": _said(exc)}
     return {
         **row, "status": m["status"], "reason": m["reason"], "rmse_position": m["rmse"].get("position"),
         "max_position_error": m["max_abs_error"].get("position"), "final_position_error": m["final_position_error_m"],
         "max_tilt_deg": m["max_tilt_deg"], "saturation_fraction": m["saturation_fraction"],
         "energy_J": m["energy_J"], "mpc_fallbacks": m.get("mpc_fallbacks"), "flight_wall_s": m["wall_time_s"],
     }
+
+
+def _said(exc: BaseException) -> str:
+    """An exception as an error row's one-line reason."""
+    return f"{type(exc).__name__}: {exc}".replace("\n", " ")
 
 
 def batches(todo: list[SampleTask], batch: int, workers: int, samples: int) -> list[list[SampleTask]]:
