@@ -154,11 +154,7 @@ class Mixer:
         """
         if type(wrench) is np.ndarray:
             wrench = wrench.tolist()
-        T, tau_x, tau_y, tau_z = wrench
-        quarter, yaw = 0.25 * T, tau_z * self._per_yaw
-        (p13x, p13y), (p24x, p24y) = self._per13, self._per24
-        a, b = tau_x * p13x + tau_y * p13y, tau_x * p24x + tau_y * p24y
-        t1, t2, t3, t4 = quarter - yaw + a, quarter + yaw + b, quarter - yaw - a, quarter + yaw - b
+        t1, t2, t3, t4 = self._exact(*wrench)
         lo, hi = self.thrust_min, self.thrust_max
         if lo <= t1 <= hi and lo <= t2 <= hi and lo <= t3 <= hi and lo <= t4 <= hi:  # NaN fails the test
             THRUSTS.pack_into(buffer, offset, t1, t2, t3, t4)
@@ -167,18 +163,18 @@ class Mixer:
         THRUSTS.pack_into(buffer, offset, *thrusts)
         return saturated
 
-    def allocate_rows(self, wrenches: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """``allocate_into`` of many wrenches (B, 4) into ``out`` (B, 4), the exact thrusts by the same float
-        operations in the same order; returns the indices of the rows whose exact thrusts leave the limits (or are
-        not finite), which are left for ``allocate_into`` to saturate one by one."""
-        T, tau_x, tau_y, tau_z = wrenches.T
+    def _exact(self, T, tau_x, tau_y, tau_z):
+        """The four thrusts that give a wrench exactly, limits aside (floats, or arrays of wrenches' entries)."""
         quarter, yaw = 0.25 * T, tau_z * self._per_yaw
         (p13x, p13y), (p24x, p24y) = self._per13, self._per24
         a, b = tau_x * p13x + tau_y * p13y, tau_x * p24x + tau_y * p24y
-        out[:, 0] = quarter - yaw + a
-        out[:, 1] = quarter + yaw + b
-        out[:, 2] = quarter - yaw - a
-        out[:, 3] = quarter + yaw - b
+        return quarter - yaw + a, quarter + yaw + b, quarter - yaw - a, quarter + yaw - b
+
+    def allocate_rows(self, wrenches: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``allocate_into`` of many wrenches (B, 4) into ``out`` (B, 4), the exact thrusts by the same float
+        operations (``_exact``); returns the indices of the rows whose exact thrusts leave the limits (or are
+        not finite), which are left for ``allocate_into`` to saturate one by one."""
+        out[:, 0], out[:, 1], out[:, 2], out[:, 3] = self._exact(*wrenches.T)
         inside = ((out >= self.thrust_min) & (out <= self.thrust_max)).all(axis=1)  # NaN fails the test
         return np.flatnonzero(~inside)
 
