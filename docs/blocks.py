@@ -42,11 +42,12 @@ def fenced(text: str) -> str:
     return f"```\n{text.rstrip()}\n```"
 
 
-def benchmark(script: str, *args: str) -> str:
-    """A benchmark's printed output, run in a fresh process as a user would run it."""
+def benchmark(script: str, *args: str, markdown: bool = False) -> str:
+    """A benchmark's printed output, run in a fresh process as a user would run it: fenced, or as it is when it
+    prints markdown (a table)."""
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *args], capture_output=True, text=True,
                           check=True, cwd=ROOT)
-    return fenced(proc.stdout)
+    return proc.stdout.strip() if markdown else fenced(proc.stdout)
 
 
 def _compare(scenario, controllers=None, plants=None, vehicle: str | None = None):
@@ -764,17 +765,11 @@ def speed_sweep() -> str:
 
 
 def speed_batch() -> str:
-    """``benchmarks/batch_speed.py``'s table (markdown), as printed."""
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "batch_speed.py")], capture_output=True,
-                          text=True, check=True, cwd=ROOT)
-    return proc.stdout.strip()
+    return benchmark("batch_speed.py", markdown=True)
 
 
 def speed_batch_mpc() -> str:
-    """``benchmarks/batch_mpc.py``'s table (markdown), as printed."""
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "batch_mpc.py")], capture_output=True,
-                          text=True, check=True, cwd=ROOT)
-    return proc.stdout.strip()
+    return benchmark("batch_mpc.py", markdown=True)
 
 
 BATCH_BASE = "63267e8"
