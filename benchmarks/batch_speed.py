@@ -81,6 +81,8 @@ def main() -> None:
                 specs["mujoco"], "--workers", "1", "--threads", "2"),
             "nonlinear, batched (the default)": lambda: sweep_wall(specs["nonlinear"]),
             "nonlinear, --batch 1": lambda: sweep_wall(specs["nonlinear"], "--batch", "1"),
+            "nonlinear, batched in one process (--workers 1)": lambda: sweep_wall(specs["nonlinear"], "--workers",
+                                                                              "1"),
             "import floor (a fresh interpreter importing the sweep's modules)": import_floor,
         }
         names = list(jobs)
