@@ -165,12 +165,10 @@ def lookup(name: str) -> ControllerEntry:
     for entry in BUILT_IN:
         if entry.matches(name):
             return entry
-    from quadsim.export.folder import is_export
+    from quadsim.export.manifest import is_export
 
     if is_export(name):  # a folder ``quadsim export`` wrote: its C flies
-        from quadsim.export.flown import export_entry
-
-        return export_entry(name)
+        return _export_entry(name)
     for point in _plugin_points():
         if point.name.casefold() == name.casefold():
             return _load_plugin(point)
@@ -182,6 +180,15 @@ def lookup(name: str) -> ControllerEntry:
     listing = ", ".join(e.name + (f" ({', '.join(e.aliases)})" if e.aliases else "") for e in known)
     raise UserError(f"unknown controller {name!r}{did_you_mean(name, spellings)}; available: {listing}; or an "
                     "import path module:factory")
+
+
+def _export_entry(folder: str) -> ControllerEntry:
+    """The entry of an export folder: its C built and flown (``quadsim.export.flown``)."""
+    from quadsim.export.flown import ExportFactory
+
+    factory = ExportFactory(folder)
+    return ControllerEntry(folder, factory, None, factory.default_rate_hz, factory.summary, (), False, "export",
+                           tuple(factory.manifest["measures"]))
 
 
 def _import_path(path: str) -> ControllerEntry:

@@ -19,8 +19,9 @@ import pytest
 import quadsim
 from quadsim.cli import main
 from quadsim.errors import UserError
-from quadsim.export.folder import MANIFEST, export
+from quadsim.export.folder import export
 from quadsim.export.law import exported_law
+from quadsim.export.manifest import MANIFEST
 from quadsim.vehicle import state as S
 
 pytestmark = [pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"),

@@ -110,23 +110,17 @@ def _circles(graph: dict[str, set[str]]) -> list[set[str]]:
     return found
 
 
-KNOWN_CIRCLE = {"quadsim.controllers.registry", "quadsim.export.flown", "quadsim.export.folder", "quadsim.sim.plan",
-                "quadsim.sim.flight", "quadsim.sim.preflight", "quadsim.sim.build_cache",
-                "quadsim.estimators.registry"}
-"""The one circle left (issue 39): the registry resolves an export folder's name (``export.flown``, lazily), and
-an export folder is written from a planned and built flight (``export.folder``), whose planning looks names up in
-the registry."""
-
-
-def test_the_results_and_the_outputs_import_each_other_at_most_one_way():
-    """At run time, with lazy imports counted: the outputs are given a ``Run`` (a type, imported for the type
-    checker only) and a ``Run`` writes itself through them (``Run.metrics``, ``Run.write``); no other circle than
-    the one known appears in the package's imports."""
+def test_the_package_imports_without_a_circle():
+    """At run time, with lazy imports counted, no module reaches itself through the package's imports: the outputs
+    are given a ``Run`` (a type, imported for the type checker only) and a ``Run`` writes itself through them
+    (``Run.metrics``, ``Run.write``); the registry reads an export folder's manifest (``export.manifest``) and flies
+    it (``export.flown``), and neither reaches back to the writing of one (``export.folder``), which builds a
+    flight."""
     known = dict(modules())
     graph = {m: {t for t in _runtime_imports(ast.parse(p.read_text())) if t in known and t != m}
              for m, p in known.items()}
     assert not any(t == "quadsim.sim.run" for m in graph if m.startswith("quadsim.outputs") for t in graph[m])
-    assert _circles(graph) == [KNOWN_CIRCLE]
+    assert _circles(graph) == []
 
 
 def _fallbacks(tree: ast.AST) -> set[int]:

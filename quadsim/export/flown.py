@@ -1,7 +1,7 @@
 """An export folder flown as a controller: its C built for this machine and called through ctypes.
 
 ``quadsim run SCENARIO --controller DIR`` (and compare, sweeps, ``quadsim.fly``) accept a folder ``quadsim export``
-wrote: the registry hands it to ``export_entry``, whose factory builds the C once (cached by content,
+wrote: the registry makes its entry of an ``ExportFactory``, which builds the C once (cached by content,
 ``quadsim.export.toolchain``) and flies it. What flies is the code that will fly on the vehicle, not its design.
 """
 
@@ -14,7 +14,7 @@ import numpy as np
 
 from quadsim.controllers.base import Controller, DesignContext, ReferenceSamples
 from quadsim.errors import DesignError, UserError
-from quadsim.export.folder import read_manifest
+from quadsim.export.manifest import read_manifest
 from quadsim.export.toolchain import host_library
 from quadsim.vehicle import state as S
 
@@ -105,12 +105,3 @@ class ExportFactory:
             raise DesignError(f"exported for a reference whose free entries are {exported}; this scenario's are "
                               f"{names} (export again for it)")
         return ExportedController(self.folder, m)
-
-
-def export_entry(folder: str | Path):
-    """The registry's entry for an export folder."""
-    from quadsim.controllers.registry import ControllerEntry
-
-    factory = ExportFactory(folder)
-    return ControllerEntry(str(folder), factory, None, factory.default_rate_hz, factory.summary, (), False,
-                           "export", tuple(factory.manifest["measures"]))

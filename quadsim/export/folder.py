@@ -21,11 +21,9 @@ import numpy as np
 from quadsim.errors import UserError
 from quadsim.export.csource import HEADER, SOURCE, CSources, render
 from quadsim.export.law import ExportedLaw, exported_law
+from quadsim.export.manifest import FORMAT, MANIFEST, is_export
 from quadsim.vehicle import state as S
 
-MANIFEST = "export.json"
-FORMAT = 1
-"""The manifest's format version."""
 ARENA_PROBE_BYTES = 1 << 22
 """The arena the MPC's DAQP setup is measured in (4 MiB), before the export is sized to what it used."""
 
@@ -38,24 +36,6 @@ class Export:
     law: ExportedLaw
     sources: CSources
     manifest: dict[str, Any]
-
-
-def is_export(path: str | Path) -> bool:
-    """Whether ``path`` is a folder ``quadsim export`` wrote."""
-    p = Path(path)
-    return p.is_dir() and (p / MANIFEST).is_file()
-
-
-def read_manifest(folder: Path) -> dict[str, Any]:
-    """The manifest of an export folder; UserError naming the file when it is not one quadsim can read."""
-    path = folder / MANIFEST
-    try:
-        manifest = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise UserError(f"{path}: not a quadsim export manifest ({exc})") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise UserError(f"{path}: format: expected {FORMAT} (written by another quadsim version; export again)")
-    return manifest
 
 
 def export(scenario, controller: str, out: str | Path, rate_hz: float | None = None,
