@@ -17,7 +17,7 @@ from pathlib import Path
 from quadsim.outputs.files import RunOutputs
 from quadsim.scenario import load_scenario
 from quadsim.sim.flight import prepare_flight
-from quadsim.sim.loop import fly
+from quadsim.sim.loop import Hooks, fly
 
 
 def main() -> None:
@@ -34,7 +34,7 @@ def main() -> None:
     flight = prepare_flight(scenario, controller="model3", plant="mujoco")
     with tempfile.TemporaryDirectory() as out:
         outputs = RunOutputs.for_flight(Path(out), flight, record=not args.no_recording)
-        run = fly(flight, on_block=outputs.on_block)
+        run = fly(flight, Hooks(on_block=outputs.on_block))
         metrics, written = outputs.finish(run)
         size = sum(p.stat().st_size for p in written) / 1e6
     wall = time.perf_counter() - start

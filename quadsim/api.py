@@ -30,9 +30,9 @@ from typing import Any
 from quadsim.errors import FlightWarning, UserError
 from quadsim.scenario import Scenario, load_scenario
 from quadsim.sim.flight import Flight, build_flight
-from quadsim.sim.loop import Progress
+from quadsim.sim.loop import Hooks, Progress
 from quadsim.sim.loop import fly as _fly
-from quadsim.sim.plan import ControllerSpec, FlightPlan, Sources, plan_flight
+from quadsim.sim.plan import ControllerSpec, FlightPlan, FlightRequest, Sources, plan_flight
 from quadsim.sim.plant import COMPARED_PLANTS, MujocoPlant
 from quadsim.sim.run import Run
 
@@ -71,8 +71,8 @@ def fly(scenario: str | Path | Scenario, controller: ControllerSpec = None, plan
         UserError: bad input (one line naming its source), or a controller that broke its contract.
         OutputError: a file of ``out`` could not be written (the others were; the error holds what was).
     """
-    plan = plan_flight(_scenario(scenario), controller, plant, rate_hz, seed, options, sources, estimator)
-    return _fly_plan(plan, out, record, progress, viewer, sources)
+    request = FlightRequest(_scenario(scenario), controller, plant, rate_hz, seed, options, estimator, sources)
+    return _fly_plan(plan_flight(request), out, record, progress, viewer, sources)
 
 
 def fly_plan(plan: FlightPlan, *, out: str | Path | None = None, record: bool = True,
@@ -93,7 +93,7 @@ def _fly_plan(plan: FlightPlan, out: str | Path | None, record: bool, progress: 
     for warning in flight.warnings:
         warnings.warn(warning, FlightWarning, stacklevel=3)
     if out is None and not viewer:
-        return _fly(flight, progress)
+        return _fly(flight, Hooks(progress=progress))
     from quadsim.outputs.files import RunOutputs
 
     outputs = RunOutputs.for_flight(Path(out), flight, record=record) if out is not None else None
@@ -104,8 +104,8 @@ def _fly_plan(plan: FlightPlan, out: str | Path | None, record: bool, progress: 
 
             assert isinstance(flight.plant, MujocoPlant)  # _check_viewer
             live = LiveViewer(flight.plant.model, flight.plant.data, flight.sample_dt)
-        run = _fly(flight, progress, on_block=outputs.on_block if outputs is not None else None,
-                   on_sample=live.sample if live is not None else None)
+        run = _fly(flight, Hooks(progress=progress, on_block=outputs.on_block if outputs is not None else None,
+                                 on_sample=live.sample if live is not None else None))
     except BaseException:
         if outputs is not None:
             outputs.abandon()
@@ -186,8 +186,8 @@ def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpe
     sc = _scenario(scenario)
     chosen = list(controllers) if controllers is not None else registry.names()
     kinds = list(plants) if plants is not None else list(PLANTS)
-    specs = comparison(sc, chosen, kinds, rate_hz=rate_hz, seed=seed, options=options, sources=sources,
-                       estimator=estimator)
+    requests = comparison(sc, chosen, kinds, rate_hz=rate_hz, seed=seed, options=options, sources=sources,
+                          estimator=estimator)
     outputs = None
     if out is not None:
         from quadsim.outputs.files import CompareOutputs
@@ -208,7 +208,7 @@ def compare(scenario: str | Path | Scenario, controllers: Sequence[ControllerSpe
             on_run(run)
 
     try:
-        runs = _compare(specs, on_run=landed, sink=outputs.sink if outputs else None, workers=workers)
+        runs = _compare(requests, on_run=landed, sink=outputs.sink if outputs else None, workers=workers)
     except BaseException:
         if outputs is not None:
             outputs.abandon()

@@ -204,12 +204,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from quadsim.errors import FlightWarning
     from quadsim.outputs.report import run_summary
     from quadsim.scenario import load_scenario
-    from quadsim.sim.plan import Sources, plan_flight
+    from quadsim.sim.plan import FlightRequest, Sources, plan_flight
 
     scenario = _with_vehicle(load_scenario(args.scenario), args.vehicle)
     flags = Sources(**RUN_FLAGS)
-    plan = plan_flight(scenario, args.controller, args.plant, args.rate, args.seed, _options(args.option), flags,
-                       args.estimator)
+    plan = plan_flight(FlightRequest(scenario, args.controller, args.plant, args.rate, args.seed, _options(args.option),
+                                     args.estimator, flags))
     out = _out_dir(args, f"{scenario.title}-{plan.controller_name}-{plan.scenario.plant.kind}"
                          f"{_vehicle_suffix(args.vehicle)}")
     n, sample_dt = plan.timing.n_samples, plan.timing.sample_dt

@@ -248,7 +248,8 @@ def test_a_law_that_is_not_known_has_no_computed_margin(trial):
     """An open loop, a plain object with ``update`` and a Controller that does not say its law: no loop to compute
     (the margin is then only flown); a flight on another plant than the linear one is refused, naming it."""
     from quadsim.controllers.base import Controller
-    from quadsim.sim.flight import prepare_open_loop
+    from quadsim.sim.flight import build_flight
+    from quadsim.sim.plan import FlightRequest, plan_open_loop
 
     class Hover(Controller):
         def __init__(self, ctx):
@@ -261,7 +262,7 @@ def test_a_law_that_is_not_known_has_no_computed_margin(trial):
         def update(self, j, t, y):
             return np.zeros(4)
 
-    assert D.HoverLoop.of(prepare_open_loop(trial, "linear")) is None
+    assert D.HoverLoop.of(build_flight(plan_open_loop(FlightRequest(trial, plant="linear")))) is None
     assert D.HoverLoop.of(prepare_flight(trial, Hover, "linear")) is None
     assert D.HoverLoop.of(prepare_flight(trial, Plain(), "linear")) is None
     with pytest.raises(ValueError, match="^the computed delay margin is of the linear plant, not nonlinear$"):

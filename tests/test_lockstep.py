@@ -23,7 +23,7 @@ from quadsim.resources import scenarios_dir
 from quadsim.scenario import load_scenario
 from quadsim.sim.build_cache import BuildCache
 from quadsim.sim.flight import prepare_flight
-from quadsim.sim.loop import fly
+from quadsim.sim.loop import Hooks, fly
 from quadsim.sim.run import Run
 from quadsim.sim.status import Status
 
@@ -173,7 +173,7 @@ def test_an_interrupt_ends_every_flight_in_the_air_at_the_same_sample_as_alone()
         return progress
 
     cache = BuildCache()
-    alone = [fly(f, progress=stop_at(900)) for f in sweep_flights("mass", 2, ["model3"], cache=cache)]
+    alone = [fly(f, Hooks(progress=stop_at(900))) for f in sweep_flights("mass", 2, ["model3"], cache=cache)]
     batched = fly_batch(sweep_flights("mass", 2, ["model3"], cache=cache), progress=stop_at(900))
     for a, b in zip(alone, batched, strict=True):
         assert a.status is Status.INTERRUPTED and len(a.t) == 900

@@ -49,15 +49,15 @@ def test_each_flight_of_a_comparison_is_prepared_once(monkeypatch):
     from quadsim.scenario import load_scenario
 
     prepared = []
-    real = batch.prepare_flight
+    real = batch.build_flight
 
-    def counting(*args, **kwargs):
-        prepared.append(kwargs["controller"])
-        return real(*args, **kwargs)
+    def counting(plan, cache=None):
+        prepared.append(plan.controller_name)
+        return real(plan, cache)
 
-    monkeypatch.setattr(batch, "prepare_flight", counting)
-    specs = batch.comparison(load_scenario("hover").with_overrides(duration=1.0), ["model3", "model4"],
-                             ["linear", "nonlinear"])
+    monkeypatch.setattr(batch, "build_flight", counting)
+    requests = batch.comparison(load_scenario("hover").with_overrides(duration=1.0), ["model3", "model4"],
+                                ["linear", "nonlinear"])
     assert prepared == []  # checking the input prepares nothing
-    runs = batch.compare(specs, workers=1)
+    runs = batch.compare(requests, workers=1)
     assert prepared == ["model3", "model3", "model4", "model4"] and len(runs) == 4

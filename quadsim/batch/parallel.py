@@ -1,10 +1,10 @@
 """Flying many flights at once: in this process, on a local process pool, or on a Dask cluster.
 
-A ``FlightSpec`` is everything a worker needs to prepare and fly one flight (a validated scenario, the
-controller, the plant and overrides); it is small and picklable, and the worker builds the plant and the
-controller itself. ``run_all`` hands specs to workers and calls back with each result as it arrives;
-results are returned in the order of the specs, so nothing depends on the number of workers or the order in
-which they finish.
+A ``quadsim.sim.plan.FlightRequest`` is everything a worker needs to plan, build and fly one flight (a validated
+scenario, the controller, the plant and overrides); it is small and picklable, and the worker builds the plant and
+the controller itself (``fly_request``). ``run_all`` hands tasks to workers and calls back with each result as it
+arrives; results are returned in the order of the tasks, so nothing depends on the number of workers or the order
+in which they finish.
 
 A stop signal (Ctrl-C, SIGTERM, SIGHUP: ``quadsim.interrupts``), to this process or to its whole process group, is
 handled by this process alone: pool workers and the fork server they come from ignore them. While the pool runs,
@@ -34,26 +34,14 @@ import time
 import uuid
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from quadsim.interrupts import STOP_SIGNALS, held, ignored_by_children
-from quadsim.scenario import Scenario
 from quadsim.sim.status import Status
 
-
-@dataclass(frozen=True)
-class FlightSpec:
-    """One flight to plan, build and fly, as its input (see ``quadsim.sim.plan.plan_flight`` for the fields): the
-    parent plans it to check it, and the worker plans it again from this (cheap: nothing is built) and builds it."""
-
-    scenario: Scenario
-    controller: str
-    plant: str
-    rate_hz: float | None = None
-    seed: int | None = None
-    options: dict[str, Any] = field(default_factory=dict)
-    estimator: Any = None
+if TYPE_CHECKING:
+    from quadsim.sim.plan import FlightRequest
+    from quadsim.sim.run import Run
 
 
 _stop = None
@@ -176,16 +164,15 @@ def _on_cluster(work: Callable[[Any], Any], item: Any, stop_name: str) -> Any:
         _task_stop.flag = None
 
 
-def fly_spec(spec: FlightSpec):
-    """Prepare (with the worker's ``worker_cache``) and fly one spec in this worker process; returns the Run
+def fly_request(request: FlightRequest) -> Run:
+    """Plan, build (with the worker's ``worker_cache``) and fly one request in this worker process; returns the Run
     (interrupted if the pool is stopping)."""
-    from quadsim.sim.flight import prepare_flight
-    from quadsim.sim.loop import fly
+    from quadsim.sim.flight import build_flight
+    from quadsim.sim.loop import Hooks, fly
+    from quadsim.sim.plan import plan_flight
 
     one_blas_thread()  # on a Dask worker too, which has no initializer of ours
-    return fly(prepare_flight(spec.scenario, controller=spec.controller, plant=spec.plant, rate_hz=spec.rate_hz,
-                              seed=spec.seed, options=spec.options, cache=worker_cache(), estimator=spec.estimator),
-               progress=stop_if_requested)
+    return fly(build_flight(plan_flight(request), worker_cache()), Hooks(progress=stop_if_requested))
 
 
 def default_workers() -> int:

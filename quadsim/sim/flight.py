@@ -25,7 +25,7 @@ from quadsim.estimators.base import ChannelFigures, Estimator, EstimatorContext
 from quadsim.scenario import Scenario
 from quadsim.sim.build_cache import BuildCache, VehicleFile
 from quadsim.sim.endings import Envelope
-from quadsim.sim.plan import ControllerSpec, FlightPlan, Sources, plan_flight, plan_open_loop
+from quadsim.sim.plan import ControllerSpec, FlightPlan, FlightRequest, Sources, plan_flight
 from quadsim.sim.plant import Plant, make_plant
 from quadsim.sim.preflight import check_sensors, feasibility_warnings, rate_warnings
 from quadsim.sim.reference import Trajectory, build_reference
@@ -46,7 +46,7 @@ class Flight:
 
     Attributes:
         scenario: the validated scenario (with command-line overrides applied).
-        controller_name: the controller's name ("" for an open loop, ``prepare_open_loop``).
+        controller_name: the controller's name ("" for an open loop, ``quadsim.sim.plan.plan_open_loop``).
         plant: the simulated vehicle; controller: designed on ``params`` (None for an open loop); mixer: nominal
         rotor limits.
         params: the nominal vehicle parameters.
@@ -281,22 +281,7 @@ def prepare_flight(
     cache: BuildCache | None = None,
     estimator: Any = None,
 ) -> Flight:
-    """Everything a flight needs, from a scenario and optional overrides: ``build_flight(plan_flight(...),
-    cache)`` (arguments as ``quadsim.sim.plan.plan_flight``)."""
-    return build_flight(plan_flight(scenario, controller, plant, rate_hz, seed, options, sources, estimator), cache)
-
-
-def validate_flight(scenario: Scenario, controller: ControllerSpec = None, plant: str | None = None,
-                    rate_hz: float | None = None, seed: int | None = None,
-                    options: Mapping[str, Any] | None = None, sources: Sources = Sources(),
-                    estimator: Any = None) -> None:
-    """Refuse (UserError) what is wrong with a flight's input, building nothing (``plan_flight``, its plan
-    discarded)."""
-    plan_flight(scenario, controller, plant, rate_hz, seed, options, sources, estimator)
-
-
-def prepare_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float | None = None,
-                      seed: int | None = None, sources: Sources = Sources(), estimator: Any = None) -> Flight:
-    """A flight with no controller, for a loop the caller writes (``quadsim.Simulator``): ``build_flight`` of
-    ``plan_open_loop`` (the control rate is ``rate_hz``, else the scenario's, else 100 Hz)."""
-    return build_flight(plan_open_loop(scenario, plant, rate_hz, seed, sources, estimator))
+    """A flight planned and built in one call, for scripts and tests: ``build_flight(plan_flight(FlightRequest(
+    scenario, controller, ...)), cache)`` (the arguments are ``quadsim.sim.plan.FlightRequest``'s fields)."""
+    request = FlightRequest(scenario, controller, plant, rate_hz, seed, options, estimator, sources)
+    return build_flight(plan_flight(request), cache)

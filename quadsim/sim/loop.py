@@ -18,6 +18,7 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable, Generator
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -127,15 +128,44 @@ class _Buffers:
         )
 
 
-def fly(
-    flight: Flight,
-    progress: Progress | None = None,
-    progress_every: int = 0,
-    on_block: BlockSink | None = None,
-    block_samples: int = 1000,
-    on_sample: Callable[[int], None] | None = None,
-) -> Run:
-    """Fly a prepared flight (``fly_unlimited``'s arguments) with linear algebra on one thread.
+class Reading(NamedTuple):
+    """A sensor reading as the estimator is handed it: t (s) when it was taken, its channel (one of
+    ``quadsim.state.CHANNELS``, or ``"imu"``) and its value (the channel's three entries of the 12-state; for the
+    IMU, six: body rates in rad/s then specific force in m/s^2, body frame)."""
+
+    t: float
+    channel: str
+    value: np.ndarray
+
+
+@dataclass(frozen=True)
+class Hooks:
+    """What a flight tells its caller as it flies; each is optional, and a flight with none runs the fast path.
+
+    Attributes:
+        progress: called as ``progress(samples_done, samples_total)`` every ``progress_every`` samples and once at
+            the end.
+        progress_every: samples between progress calls (0: about 1% of the flight).
+        on_block: called as ``on_block(run_so_far, first_new_row)`` every ``block_samples`` samples and once at
+            the end (``BlockSink``: a recording streamed as the flight goes).
+        block_samples: samples between blocks.
+        on_sample: called with the sample index after every sample (a live viewer).
+        on_reading: called with every sensor reading as it is delivered to the estimator (``Reading``).
+    """
+
+    progress: Progress | None = None
+    progress_every: int = 0
+    on_block: BlockSink | None = None
+    block_samples: int = 1000
+    on_sample: Callable[[int], None] | None = None
+    on_reading: Callable[[Reading], None] | None = None
+
+
+NO_HOOKS = Hooks()
+
+
+def fly(flight: Flight, hooks: Hooks = NO_HOOKS) -> Run:
+    """Fly a prepared flight (as ``fly_unlimited``) with linear algebra on one thread.
 
     The loop's matrices are small: threads cost more than they save, and the order in which several threads sum
     a product changes its last digits, so that a flight would depend on how many cores its process was given.
@@ -143,31 +173,21 @@ def fly(
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):
-        return fly_unlimited(flight, progress, progress_every, on_block, block_samples, on_sample)
+        return fly_unlimited(flight, hooks)
 
 
-def fly_unlimited(
-    flight: Flight,
-    progress: Progress | None = None,
-    progress_every: int = 0,
-    on_block: BlockSink | None = None,
-    block_samples: int = 1000,
-    on_sample: Callable[[int], None] | None = None,
-) -> Run:
+def fly_unlimited(flight: Flight, hooks: Hooks = NO_HOOKS) -> Run:
     """Fly a prepared flight with its controller to its end (or until it fails) and return the Run.
 
     Args:
-        flight: from ``quadsim.sim.flight.prepare_flight``.
-        progress: called as ``progress(samples_done, samples_total)`` every ``progress_every`` samples.
-        progress_every: samples between progress calls (default: about 1% of the flight).
-        on_block: called with the Run so far every ``block_samples`` samples and once at the end.
-        on_sample: called with the sample index after every sample (a live viewer); None on the fast path.
+        flight: from ``quadsim.sim.flight.build_flight``.
+        hooks: what to tell the caller as it flies (``Hooks``).
     Raises:
         ControllerError: the controller raised, or its first command is not 4 finite numbers.
     """
     if flight.controller is None:
-        raise ValueError("this flight has no controller (prepare_open_loop): step it with quadsim.Simulator")
-    loop = flight_loop(flight, progress, progress_every, on_block, block_samples, on_sample)
+        raise ValueError("this flight has no controller (plan_open_loop): step it with quadsim.Simulator")
+    loop = flight_loop(flight, hooks)
     try:
         next(loop)  # with a controller of its own the loop never yields: it runs to the end
     except StopIteration as done:
@@ -182,27 +202,20 @@ Command = tuple[np.ndarray, bool, float | None]
 to time it as the wall time between asking and being answered)."""
 
 
-def flight_loop(
-    flight: Flight,
-    progress: Progress | None = None,
-    progress_every: int = 0,
-    on_block: BlockSink | None = None,
-    block_samples: int = 1000,
-    on_sample: Callable[[int], None] | None = None,
-    on_reading: Callable[[Reading], None] | None = None,
-) -> Generator[Request, Command, Run]:
+def flight_loop(flight: Flight, hooks: Hooks = NO_HOOKS) -> Generator[Request, Command, Run]:
     """The closed loop of a prepared flight, as a generator: the one loop of quadsim.
 
     It returns the Run (as ``StopIteration.value``) when the flight ends, however it ends. A flight with a
     controller (``fly``) asks it for every command itself and never yields. A flight without one
     (``quadsim.Simulator``) yields a ``Request`` at every control update and is sent a ``Command``; a
-    KeyboardInterrupt or ``StopFlight`` thrown in ends the flight as interrupted. Arguments as ``fly_unlimited``;
-    ``on_reading`` is called with every sensor reading as it is delivered to the estimator (``Reading``).
+    KeyboardInterrupt or ``StopFlight`` thrown in ends the flight as interrupted. ``hooks``: what it tells its
+    caller as it flies (``Hooks``).
 
     Each sample, in order: read the state (and check it, ``quadsim.sim.endings``); hand the estimator the readings
     that arrive (``quadsim.sim.sensing``); tell the plant of a change of wind or air; at a control update, ask the
     estimator for the state to hand on, ask for a command and actuate it (``_Actuators``), else hold the thrusts;
-    record; advance the physics; report (``_Events``).
+    record; advance the physics; report (``_Events``). A sample at which a check ends the flight is recorded as
+    held (its state, the thrusts in effect) and not flown on, unless the state itself is lost (``diverged``).
     """
     n, every, steps = flight.n_samples, flight.updates_every, flight.physics_steps
     plant, controller = flight.plant, flight.controller
@@ -212,7 +225,7 @@ def flight_loop(
     apart = not (sensing.exact and type(estimator) is Measured and len(sensing.schedules) == len(S.CHANNELS))
     # ... and then, with nobody listening to the readings, the default estimator would hand on the state it is
     # given, entry for entry: the loop hands on the state itself (the same flight to the bit, without the calls)
-    through = not apart and on_reading is None
+    through = not apart and hooks.on_reading is None
     b = _Buffers(flight, measurement_is_state=not apart)
     X, Y, U = b.x, b.y, b.u
     seen = Y.view()  # what the controller is handed: the recorded measurement, read-only (the state, if noiseless)
@@ -228,8 +241,8 @@ def flight_loop(
     plant.reset(flight.x0, hover)
     sensing.start()
     fix, estimate, imu_call = _estimator_calls(flight)
-    if on_reading is not None:
-        fix, imu_call = _tapped(fix, imu_call, on_reading)
+    if hooks.on_reading is not None:
+        fix, imu_call = _tapped(fix, imu_call, hooks.on_reading)
     imu = sensing.imu
     take_at = imu.next_take if imu is not None else -1  # the sample of the IMU's next reading
     estimate_checked = False
@@ -249,7 +262,8 @@ def flight_loop(
     supplied = supply.deliver if supply is not None else None
     b.supplied(supply)
     act = _Actuators(flight, b, hover) if not flight.delay else _DelayedActuators(flight, b, hover, flight.delay)
-    events = _Events(flight, b, progress, progress_every, on_block, block_samples)
+    events = _Events(flight, b, hooks)
+    on_sample = hooks.on_sample
     name = flight.controller_name or "the caller"
     ask = _asker(contract, name, flight.controller_source == "built-in")
     counts_fallbacks = contract is not None and contract.counts_fallbacks
@@ -265,29 +279,25 @@ def flight_loop(
         for k in range(n):
             up = read_into(X_bytes, k * row_bytes)
             x = X[k]
+            last = False  # whether a check ends the flight at this sample
             if not up > 0.0 or (k % RUNAWAY_CHECK_EVERY == 0 and (not x.dot(x) < limit2 or left(k, x))):  # the gate
                 ended = diverged(up, x, k * dt) or tipped_over(up, k * dt) or envelope.lost(k, x, k * dt)
                 assert ended is not None  # the gate trips for one of the three
                 ending = ended
-                if ending.status is not Status.DIVERGED:  # a state to keep: this last sample, as it was held
-                    U[k] = act.u
-                    act.hold(k)
-                    if apart:
-                        Y[k] = y
-                    if E is not None:
-                        E[k] = reader.estimate
-                    rows = k + 1
-                break
-            if k == take_at:
-                sensing.take_imu(*plant.imu())
-                take_at = imu.next_take if imu is not None else -1  # (take_at >= 0 only with an IMU)
-            if k == sensing.next and not through:
-                deliver(X, k, fix, imu_call)
-            if k in wind_changes:
-                plant.set_wind(wind[k])
-            if k in air_changes:
-                plant.set_air(air[k])
-            if k % every == 0:  # a control update: measure, ask, actuate
+                if ending.status is Status.DIVERGED:  # no state to keep: the Run ends at the sample before
+                    break
+                last = True  # a state to keep: this last sample, recorded as held
+            else:
+                if k == take_at:
+                    sensing.take_imu(*plant.imu())
+                    take_at = imu.next_take if imu is not None else -1  # (take_at >= 0 only with an IMU)
+                if k == sensing.next and not through:
+                    deliver(X, k, fix, imu_call)
+                if k in wind_changes:
+                    plant.set_wind(wind[k])
+                if k in air_changes:
+                    plant.set_air(air[k])
+            if k % every == 0 and not last:  # a control update: measure, ask, actuate
                 j = k // every
                 if not through:
                     handed = estimate(j, k * dt, pending)
@@ -320,6 +330,8 @@ def flight_loop(
             if E is not None:
                 E[k] = reader.estimate
             rows = k + 1
+            if last:
+                break
             advance(act.thrusts if supplied is None else supplied(k, act.thrusts), steps)
             if observe is not None:
                 observe(k, plant)
@@ -400,16 +412,6 @@ def _estimator_calls(flight: Flight) -> tuple[Fix, Callable[[int, float, Pending
         guarded(imu_, "imu", t, t, gyro, accel)
 
     return fix, estimate, (imu if imu_ is not None else None)
-
-
-class Reading(NamedTuple):
-    """A sensor reading as the estimator is handed it: t (s) when it was taken, its channel (one of
-    ``quadsim.state.CHANNELS``, or ``"imu"``) and its value (the channel's three entries of the 12-state; for the
-    IMU, six: body rates in rad/s then specific force in m/s^2, body frame)."""
-
-    t: float
-    channel: str
-    value: np.ndarray
 
 
 def _tapped(fix: Fix, imu: ImuCall | None,
@@ -519,12 +521,11 @@ class _Events:
     ``next`` is the row count at which the loop calls ``report`` next (beyond the flight if neither is asked for).
     """
 
-    def __init__(self, flight: Flight, b: _Buffers, progress: Progress | None, progress_every: int,
-                 on_block: BlockSink | None, block_samples: int):
+    def __init__(self, flight: Flight, b: _Buffers, hooks: Hooks):
         self.flight, self.b, self.n = flight, b, flight.n_samples
-        self.progress, self.on_block = progress, on_block
-        self.progress_every = progress_every or max(1, self.n // 100)
-        self.block_samples = block_samples
+        self.progress, self.on_block = hooks.progress, hooks.on_block
+        self.progress_every = hooks.progress_every or max(1, self.n // 100)
+        self.block_samples = hooks.block_samples
         self.block_start = 0
         self.start = time.perf_counter()
         self.next = self._next(0)

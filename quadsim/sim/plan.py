@@ -149,6 +149,34 @@ controller already built (an object with ``update``)."""
 
 
 @dataclass(frozen=True)
+class FlightRequest:
+    """A flight as its caller asks for it, nothing resolved or checked yet (``plan_flight`` does both); small and
+    picklable, so that a batch hands one to the worker that plans and flies it.
+
+    Attributes:
+        scenario: the validated scenario.
+        controller: what flies (``ControllerSpec``); None: the scenario's ``controller.name`` (for an open loop,
+            ``plan_open_loop``: no controller at all).
+        plant: "mujoco", "nonlinear" or "linear"; None: the scenario's ``plant.kind``.
+        rate_hz: control rate, Hz; None: the scenario's ``controller.rate``, else the controller's own default.
+        seed: random seed; None: the scenario's.
+        options: controller options, ``key`` or ``controller.key`` -> value (over the scenario's tables).
+        estimator: the estimator's name or import path, or its factory (``quadsim.estimators``); None: the
+            scenario's ``estimator.kind``.
+        sources: where each override came from, for the errors (an argument's name, or a flag's).
+    """
+
+    scenario: Scenario
+    controller: ControllerSpec = None
+    plant: str | None = None
+    rate_hz: float | None = None
+    seed: int | None = None
+    options: Mapping[str, Any] | None = None
+    estimator: Any = None
+    sources: Sources = Sources()
+
+
+@dataclass(frozen=True)
 class Choice:
     """A flight's controller and rate, resolved: a registry entry, or an object already built."""
 
@@ -250,33 +278,13 @@ class FlightPlan:
         return self.entry.source if self.entry is not None else "object" if self.built is not None else "built-in"
 
 
-def plan_flight(
-    scenario: Scenario,
-    controller: ControllerSpec = None,
-    plant: str | None = None,
-    rate_hz: float | None = None,
-    seed: int | None = None,
-    options: Mapping[str, Any] | None = None,
-    sources: Sources = Sources(),
-    estimator: Any = None,
-) -> FlightPlan:
-    """A flight's plan, refusing (``UserError``) what is wrong with the input: the plant, the seed, the controller's
-    name and options, the sensors it reads (when known before its design), the rate, the estimator, the vehicle
-    file.
-
-    Args:
-        scenario: the validated scenario.
-        controller: what flies (``ControllerSpec``); default the scenario's ``controller.name``.
-        plant: "mujoco", "nonlinear" or "linear"; default the scenario's ``plant.kind``.
-        rate_hz: control rate, Hz; default the scenario's ``controller.rate``, else the controller's own default.
-        seed: random seed; default the scenario's.
-        options: controller options, ``key`` or ``controller.key`` -> value (over the scenario's tables).
-        sources: where the overrides came from, for the errors.
-        estimator: the estimator's name or import path, or its factory (``quadsim.estimators``); default the
-            scenario's ``estimator.kind``.
-    """
-    scenario = overridden(scenario, plant, seed, sources)
-    choice = choose(scenario, controller, rate_hz, options, sources)
+def plan_flight(request: FlightRequest) -> FlightPlan:
+    """A flight's plan, refusing (``UserError``, naming the request's ``sources``) what is wrong with its input:
+    the plant, the seed, the controller's name and options, the sensors it reads (when known before its design),
+    the rate, the estimator, the vehicle file."""
+    sources, options, estimator = request.sources, request.options, request.estimator
+    scenario = overridden(request.scenario, request.plant, request.seed, sources)
+    choice = choose(scenario, request.controller, request.rate_hz, options, sources)
     parsed = None
     if choice.entry is not None:
         parsed = controller_options(scenario, choice.entry, options or {}, sources)
@@ -326,19 +334,22 @@ def _same(entry: EstimatorEntry, name: str) -> bool:
         return False
 
 
-def plan_open_loop(scenario: Scenario, plant: str | None = None, rate_hz: float | None = None,
-                   seed: int | None = None, sources: Sources = Sources(), estimator: Any = None) -> FlightPlan:
+def plan_open_loop(request: FlightRequest) -> FlightPlan:
     """The plan of a flight with no controller, for a loop the caller writes (``quadsim.Simulator``): the control
-    rate is ``rate_hz``, else the scenario's, else 100 Hz."""
-    scenario = overridden(scenario, plant, seed, sources)
-    if rate_hz:
-        rate, rate_from = float(rate_hz), sources.rate
+    rate is the request's ``rate_hz``, else the scenario's, else 100 Hz; a request that names a controller is a
+    mistake of the caller's (``ValueError``)."""
+    if request.controller is not None:
+        raise ValueError("an open loop flies no controller: its request names none")
+    sources = request.sources
+    scenario = overridden(request.scenario, request.plant, request.seed, sources)
+    if request.rate_hz:
+        rate, rate_from = float(request.rate_hz), sources.rate
     elif scenario.controller.rate:
         rate, rate_from = float(scenario.controller.rate), f"{scenario.where}: controller.rate"
     else:
         rate, rate_from = 100.0, "the default rate of a Simulator"
     return FlightPlan(scenario, "", None, None, None, rate, rate_from, timing(scenario, rate, rate_from),
-                      _vehicle_path(scenario), *choose_estimator(scenario, estimator, sources))
+                      _vehicle_path(scenario), *choose_estimator(scenario, request.estimator, sources))
 
 
 def _vehicle_path(scenario: Scenario) -> Path:

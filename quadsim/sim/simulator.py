@@ -24,8 +24,9 @@ from numpy.typing import ArrayLike
 
 from quadsim.controllers.base import ReferenceSamples
 from quadsim.scenario import Scenario, load_scenario
-from quadsim.sim.flight import Flight, prepare_open_loop
-from quadsim.sim.loop import Command, Reading, Request, StopFlight, flight_loop
+from quadsim.sim.flight import Flight, build_flight
+from quadsim.sim.loop import Command, Hooks, Reading, Request, StopFlight, flight_loop
+from quadsim.sim.plan import FlightRequest, plan_open_loop
 from quadsim.sim.run import Run
 from quadsim.vehicle.params import VehicleParams
 
@@ -56,8 +57,8 @@ class Simulator:
         self._heard: list[Reading] = []
 
     def _prepare(self, seed: int | None) -> Flight:
-        flight = prepare_open_loop(self.scenario, plant=self._plant, rate_hz=self._rate, seed=seed,
-                                   estimator=self._estimator)
+        flight = build_flight(plan_open_loop(FlightRequest(self.scenario, plant=self._plant, rate_hz=self._rate,
+                                                           seed=seed, estimator=self._estimator)))
         return dataclasses.replace(flight, controller_name=self._name, controller_source="caller")
 
     @property
@@ -122,7 +123,7 @@ class Simulator:
             self._flight = self._prepare(seed)
         self._run = None
         self._heard = []
-        self._loop = loop = flight_loop(self._flight, on_reading=self._heard.append)
+        self._loop = loop = flight_loop(self._flight, Hooks(on_reading=self._heard.append))
         try:
             self._request = next(loop)
             self._take_readings()

@@ -7,7 +7,7 @@ from typing import cast
 
 from quadsim.batch.lockstep.loop import Outcome, batchable, flight_key, fly_batch
 from quadsim.sim.flight import Flight
-from quadsim.sim.loop import fly
+from quadsim.sim.loop import Hooks, fly
 
 BATCH = 64
 """The most flights flown in lockstep at once by default (``benchmarks/batch_speed.py``: beyond a few tens of
@@ -60,6 +60,6 @@ def fly_all(flights: Sequence[Flight], threads: int = 1, progress: Callable[[int
 
 def _alone(flight: Flight, progress: Callable[[int, int], None] | None) -> Outcome:
     try:
-        return fly(flight, progress=progress)
+        return fly(flight, Hooks(progress=progress))
     except Exception as error:  # the flight's result, as in a batch
         return error

@@ -16,7 +16,7 @@ from quadsim.batch.sweep.spec import Sweep
 from quadsim.errors import UserError
 from quadsim.interrupts import held
 from quadsim.sim.build_cache import BuildCache
-from quadsim.sim.plan import plan_flight
+from quadsim.sim.plan import FlightRequest, plan_flight
 
 
 def run_tasks(tasks: list[SampleTask], cache: BuildCache | None = None, threads: int = 1,
@@ -148,7 +148,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int = 1, cluster: str | None
     # in this process, the flights share a cache of this sweep's own (a worker process keeps one for its life)
     in_process = workers <= 1 and cluster is None
     work = partial(run_tasks, cache=BuildCache() if in_process else None, threads=threads, batch=batch)
-    most_samples = max(plan_flight(sweep.scenario, controller=c).timing.n_samples for c in sweep.spec.controllers)
+    most_samples = max(plan_flight(FlightRequest(sweep.scenario, c)).timing.n_samples for c in sweep.spec.controllers)
     results = run_all(batches(todo, batch, 1 if in_process else workers, most_samples), work, workers, landed,
                       cluster)
     complete = not interrupted and all(r is not None for r in results)
