@@ -29,6 +29,22 @@ def flown(scenario: str | Path | Scenario, **kw):
     return fly(prepare_flight(sc, **kw))
 
 
+def first_samples(run, rows: int):
+    """A Run cut to its first ``rows`` samples, as a flight stopped there records them (every per-sample array
+    cut to ``rows``, every per-update one to the updates among them)."""
+    import dataclasses
+
+    import numpy as np
+
+    updates = int(np.count_nonzero(run.update_rows < rows))
+    per_sample = ("t", "x", "x_ref", "y", "u", "thrust", "wind", "estimate", "air", "airspeed", "rotor_speed",
+                  "rotor_aero", "delivered", "battery")
+    per_update = ("update_rows", "saturated", "solve_time_s", "fallbacks")
+    cut = {name: None if getattr(run, name) is None else getattr(run, name)[:rows] for name in per_sample}
+    cut.update({name: getattr(run, name)[:updates] for name in per_update})
+    return dataclasses.replace(run, **cut)
+
+
 def quadsim(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
     """``quadsim ARGS`` as a command of its own (``python -m quadsim``): for what needs a process (its exit status
     as the shell sees it, signals, a fresh interpreter, plugins found from the current folder)."""

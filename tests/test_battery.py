@@ -13,9 +13,10 @@ import math
 
 import numpy as np
 import pytest
-from helpers import flown
+from helpers import first_samples, flown
 from scipy.integrate import solve_ivp
 
+from quadsim.outputs.metrics import metrics
 from quadsim.scenario import load_scenario
 from quadsim.vehicle.battery import Battery, BatteryEmpty, cell_voltage
 
@@ -72,6 +73,9 @@ def test_the_energy_drawn_is_the_rotors_power_over_the_efficiency(params):
     charge = np.sum(run.battery[:, 2] / voltage) * run.sample_dt / 3600  # A h drawn
     assert 1.0 - soc[-1] == pytest.approx(charge / 2.1, rel=1e-9)
     assert run.metrics["battery"]["final_soc"] == soc[-1] and run.metrics["battery"]["min_voltage_V"] == voltage.min()
+    empty = metrics(first_samples(run, 0))["battery"]  # stopped before its first sample: nothing drawn, nothing known
+    assert set(empty) == {"final_soc", "min_voltage_V", "energy_drawn_J"} and empty["energy_drawn_J"] == 0.0
+    assert math.isnan(empty["final_soc"]) and math.isnan(empty["min_voltage_V"])
 
 
 def test_a_sagging_pack_caps_the_thrust(params):

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import flown
+from helpers import first_samples, flown
 
 from quadsim.outputs.metrics import metrics
 from quadsim.scenario import load_scenario
@@ -110,21 +110,49 @@ def test_the_document_has_its_documented_keys_and_values(run):
 
 
 def test_a_run_without_samples_scores_nan_not_an_error(run):
-    """A flight stopped before its first sample (Ctrl-C at take-off) still has a metrics document: NaN where
-    there is nothing to score."""
+    """A flight stopped before its first sample (Ctrl-C at take-off) still has a metrics document, with every key:
+    NaN where there is nothing to score, and a real-time factor of infinity for no wall time at all."""
     import dataclasses
 
-    empty = dataclasses.replace(run, t=run.t[:0], x=run.x[:0], x_ref=run.x_ref[:0], y=run.y[:0], u=run.u[:0],
-                                thrust=run.thrust[:0], wind=run.wind[:0], update_rows=run.update_rows[:0],
-                                saturated=run.saturated[:0], solve_time_s=run.solve_time_s[:0],
-                                fallbacks=run.fallbacks[:0],
-                                estimate=None if run.estimate is None else run.estimate[:0])
+    empty = dataclasses.replace(first_samples(run, 0), wall_time_s=0.0)
     m = metrics(empty)
     assert m["duration_s"] == 0.0 and "position" not in m["rmse"] and "position" not in m["max_abs_error"]
     assert all(math.isnan(v) for v in m["rmse"].values()) and all(math.isnan(v) for v in m["max_abs_error"].values())
     for key in ("final_position_error_m", "max_tilt_deg", "rotor_thrust_min_N", "rotor_thrust_max_N"):
         assert math.isnan(m[key]), key
     assert m["saturation_fraction"] == 0.0 and m["thrust_variation_N"] == 0.0 and m["energy_J"] == 0.0
+    assert set(m["solve_time_ms"]) == {"median", "p99", "max"}
     assert all(math.isnan(v) for v in m["solve_time_ms"].values())
+    assert set(m["measurement_rmse"]) == {"position", "attitude"}
     assert all(math.isnan(v) for v in m["measurement_rmse"].values())
     assert m["estimate_rmse"] is None
+    assert m["realtime_factor"] == math.inf
+
+
+def test_a_heading_a_turn_away_is_the_same_heading_and_a_position_error_is_a_length(run):
+    """The yaw error is the shortest turn between the two headings (a heading reported 2 pi away is the same
+    heading), while a position error is never folded: 4 m off is 4 m, not 4 - 2 pi."""
+    import dataclasses
+
+    x = run.x.copy()
+    x[:, S.PSI] += 2 * math.pi
+    x[:, S.X] += 4.0
+    m, moved = metrics(run), metrics(dataclasses.replace(run, x=x))
+    if "psi" in run.referenced:
+        assert moved["rmse"]["psi"] == pytest.approx(m["rmse"]["psi"], rel=1e-9)
+    e = x[:, S.X] - run.x_ref[:, S.X]
+    assert moved["rmse"]["x"] == pytest.approx(np.sqrt(np.mean(e**2)), rel=1e-12) and moved["rmse"]["x"] > 3.5
+
+
+def test_saturation_and_thrust_variation_count_what_the_updates_did(run):
+    """The saturation fraction is the share of updates whose command was clipped; the thrust variation is the mean
+    change between consecutive updates' rotor thrusts, none for a flight of a single update."""
+    import dataclasses
+
+    saturated = np.arange(run.saturated.size) % 4 == 0
+    fraction = metrics(dataclasses.replace(run, saturated=saturated))["saturation_fraction"]
+    assert fraction == pytest.approx(saturated.mean(), rel=1e-12) and 0.2 < fraction < 0.3
+    every = int(run.update_rows[1])
+    assert metrics(first_samples(run, 1))["thrust_variation_N"] == 0.0
+    change = np.abs(run.thrust[every] - run.thrust[0]).mean()
+    assert change > 0 and metrics(first_samples(run, every + 1))["thrust_variation_N"] == pytest.approx(change)

@@ -61,8 +61,8 @@ def final_position_error(run: Run) -> float:
 
 def tilt_deg(run: Run) -> np.ndarray:
     """(K,) angle between body z and world z, degrees."""
-    c = np.cos(run.x[:, S.PHI]) * np.cos(run.x[:, S.THETA])
-    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+    c = np.cos(run.x[:, S.PHI]) * np.cos(run.x[:, S.THETA])  # within [-1, 1] as computed: a product of two cosines
+    return np.degrees(np.arccos(c))
 
 
 def rotor_power(run: Run) -> np.ndarray:
@@ -89,7 +89,7 @@ def battery(run: Run) -> dict[str, float] | None:
 
 def thrust_variation(run: Run) -> float:
     """Mean absolute change of the rotor commands between consecutive control updates, N."""
-    commands = run.thrust[run.update_rows[run.update_rows < run.samples]]
+    commands = run.thrust[run.update_rows]
     return float(np.mean(np.abs(np.diff(commands, axis=0)))) if len(commands) > 1 else 0.0
 
 
@@ -99,7 +99,7 @@ def _update_errors(run: Run, values: np.ndarray) -> tuple[np.ndarray, np.ndarray
     Scored at the update instants, where the controller formed them: between updates they are held while the
     vehicle moves on, and that staleness is not an estimation or sensor error.
     """
-    rows = run.update_rows[run.update_rows < run.samples]
+    rows = run.update_rows
     dp = values[rows][:, S.POSITION] - run.x[rows][:, S.POSITION]
     da = values[rows][:, S.ATTITUDE] - run.x[rows][:, S.ATTITUDE]
     da[:, 2] = yaw_difference(values[rows][:, S.PSI], run.x[rows][:, S.PSI])

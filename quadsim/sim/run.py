@@ -36,7 +36,7 @@ class Run:
         u: (K, 4) wrench the controller asked for [T, tau_x, tau_y, tau_z] (N, N m).
         thrust: (K, 4) rotor thrust commands after the mixer (N).
         wind: (K, 3) world-frame wind force (N).
-        update_rows: (M,) row index of each control update.
+        update_rows: (M,) row index of each control update (every one below the run's sample count).
         saturated: (M,) whether the mixer clipped at each control update.
         solve_time_s: (M,) wall time of each controller update, s.
         fallbacks: (M,) the controller's cumulative count of fallback commands after each update (zeros for
