@@ -29,13 +29,11 @@ class StateFeedback(AffineLaw):
 
     Attributes:
         K: (4, 12) gain on the thesis state error, wrench units (N, N m) per state unit.
-        rate_hz: update rate.
     """
 
     def __init__(self, K: np.ndarray, ctx: DesignContext):
         super().__init__(K, ctx.free, law_frame(ctx.options), WrenchPair(*ctx.params.inertia[:2]))
         self.K = np.ascontiguousarray(K)
-        self.rate_hz = ctx.rate_hz
 
     def reset(self, x0: np.ndarray, reference: ReferenceSamples) -> None:
         self.bind(self._feedforward, reference.x, reference.u)
