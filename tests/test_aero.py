@@ -402,6 +402,30 @@ def test_the_linear_plant_says_it_lags_both_ways_with_the_mean():
     assert not prepare_flight(same, "model3").plant.mismatch.asymmetric  # one time constant given twice
 
 
+def test_the_motors_deliver_small_thrusts_as_commanded_and_a_rotor_without_a_spin_down_lag_drops_at_once():
+    """Without a lag a rotor delivers its command, however small (a Crazyflie's rotor hovers on 0.07 N), as thrust
+    and as the speed sqrt(T / k_eta) on either motor model (the speed model's thrust being k_eta W^2); with a lag up
+    and none down, a rotor commanded down delivers its command within the step while one commanded up lags."""
+    from quadsim.vehicle.motors import Motors
+
+    h, k = 0.002, PARAMS.motor_constant
+    asked = [0.07, 0.3, 0.5, 0.9]
+    for model in ("thrust", "speed"):
+        motors = Motors(model, 0.0, k, PARAMS.thrust_max, h)
+        motors.reset([0.3] * 4)
+        motors.command(asked)
+        end = motors.profile()[2]
+        assert motors.thrusts(end) == pytest.approx(asked, rel=1e-12), model
+        assert motors.speeds(end) == pytest.approx([math.sqrt(c / k) for c in asked], rel=1e-12), model
+    drops = Motors("thrust", UP, k, PARAMS.thrust_max, h, tau_down=0.0)
+    drops.reset([3.0] * 4)
+    drops.command([1.0, 1.0, 4.0, 3.0])
+    _, middle, end = drops.profile()
+    assert middle[:2] == end[:2] == [1.0, 1.0] and end[2] == pytest.approx(4.0 - math.exp(-h / UP), rel=1e-15)
+    drops.step()
+    assert drops.profile()[0][:2] == [1.0, 1.0]
+
+
 def test_the_motors_midpoints_and_ends_are_the_closed_form_each_way():
     """What the nonlinear plant's Runge-Kutta stages are given: at the start, the middle and the end of a step, the
     lagged quantity ``c + (v - c) exp(-t / tau)`` with tau_up for a rotor commanded up, tau_down for one commanded

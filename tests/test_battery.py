@@ -62,6 +62,17 @@ def test_an_empty_pack_and_an_impossible_load_are_refused():
         Battery(**PACK).draw(1e6, 0.01)
 
 
+def test_a_pack_delivers_right_up_to_its_greatest_power():
+    """The terminal voltage solves V^2 - Voc V + R P = 0 (its upper root): just below the greatest power Voc^2 / 4R,
+    where the discriminant is 0.25 V^2, the pack still delivers, at V = (Voc + 0.5) / 2; above it, it cannot."""
+    pack = Battery(**PACK)
+    voc = pack.open_circuit()
+    pack.draw((voc**2 - 0.25) / (4 * PACK["resistance"]), 1e-6)
+    assert pack.voltage == pytest.approx(0.5 * (voc + 0.5), rel=1e-12)
+    with pytest.raises(BatteryEmpty, match="cannot deliver"):
+        Battery(**PACK).draw((voc**2 + 0.25) / (4 * PACK["resistance"]), 1e-6)
+
+
 def test_the_energy_drawn_is_the_rotors_power_over_the_efficiency(params):
     run = flown(load_scenario("figure8").with_overrides(battery=PACK), controller="model3")
     assert run.status.value == "completed" and run.battery is not None and run.delivered is not None

@@ -111,3 +111,19 @@ def test_a_weak_rotor_that_then_sticks_holds_what_it_delivered(hover):
     assert np.array_equal(run.delivered[:, 3], run.thrust[:, 3] * 0.9)  # from the first sample on
     assert np.array_equal(run.delivered[k2:k4, 1], run.thrust[k2:k4, 1] * 0.5)
     assert np.all(run.delivered[k4:, 1] == run.thrust[k4, 1] * 0.5)
+
+
+def test_a_later_fault_on_a_stuck_rotor_frees_it():
+    """A fault replaces the one before it on the same rotor: a rotor stuck at 1 s and given an effectiveness of 0.5
+    at 2 s delivers half of each command from then on, no longer the thrust it was stuck at."""
+    from types import SimpleNamespace
+
+    from quadsim.sim.faults import RotorFaults
+
+    faults = [SimpleNamespace(t=1.0, rotor=2, effectiveness=1.0, stuck=True),
+              SimpleNamespace(t=2.0, rotor=2, effectiveness=0.5, stuck=False)]
+    rotors = RotorFaults(faults, 0.5, 6)
+    commands = [np.full(4, 1.0 + k) for k in range(6)]  # 1, 2, ... N: each sample asks for more
+    delivered = [rotors.deliver(k, c).copy() for k, c in enumerate(commands)]
+    assert [d[1] for d in delivered] == [1.0, 2.0, 3.0, 3.0, 2.5, 3.0]  # stuck at 3 N from 1 s, then half of 5, 6
+    assert all(d[0] == c[0] for d, c in zip(delivered, commands))  # the other rotors untouched
