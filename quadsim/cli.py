@@ -539,7 +539,7 @@ def cmd_vehicles(args: argparse.Namespace) -> int:
     for v in CATALOGUE:
         report = describe(resolve_model(v.name))
         print(f"\n{v.name}: {v.summary}{' (the default)' if v is CATALOGUE[0] else ''}")
-        for line in report.lines:
+        for line in report:
             print(f"  {line}")
         print(f"  to fly it as the real vehicle: plant.motor_model = \"speed\", plant.motor_tau = {v.motor_tau:g}, "
               f"aero = \"{v.aero}\"")
@@ -559,7 +559,7 @@ def cmd_vehicle_check(args: argparse.Namespace) -> int:
     except VehicleModelError as exc:
         raise UserError(f"{path}: {exc}") from None
     print(f"{path}: quadsim can fly this vehicle. What it reads from the file:")
-    for line in report.lines:
+    for line in report:
         print(f"  {line}")
     return 0
 

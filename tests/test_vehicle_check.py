@@ -121,3 +121,18 @@ def test_a_bad_vehicle_flag_is_one_line_naming_it(tmp_path, capsys, vehicle, mes
     err = capsys.readouterr().err
     assert err.startswith(f"quadsim: error: {message}") and err.count("\n") == 1
     assert not (tmp_path / "out").exists()  # nothing written
+
+
+def test_check_reports_a_plus_vehicle_rotor_by_rotor(tmp_path, capsys):
+    """The Hummingbird's rotors sit on the body axes (each line's x and y differ), its mixer under its header, and a
+    least thrust above zero counted in the hover's share of the range: (0.68 * 9.81 / 4 - 0.5) / (6.003 - 0.5)
+    = 21 %."""
+    path = tmp_path / "floored.xml"
+    path.write_text(resolve_model("hummingbird").read_text().replace('ctrlrange="0 6.003"', 'ctrlrange="0.5 6.003"'))
+    assert main(["vehicle", "check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert ("  rotor1 at body (-0.17, +0, +0.025) m, reaction torque -Cd T (spins counter-clockwise seen from above)"
+            in out)
+    assert "  rotor2 at body (+0, +0.17, +0.025) m, reaction torque +Cd T (spins clockwise seen from above)" in out
+    assert "thrust per rotor 0.5 .. 6.003 N; hover 1.668 N per rotor (21 % of the range)" in out
+    assert "\n  mixer, wrench [T, tau_x, tau_y, tau_z] = M @ [T1, T2, T3, T4]:\n" in out

@@ -74,7 +74,7 @@ GROUPS = [
           ("tests/test_faults.py", "tests/test_battery.py", "tests/test_aero.py")),
     Group("vehicles", ("quadsim/vehicle/params.py", "quadsim/sim/vehicle_file.py", "quadsim/vehicle/catalogue.py"),
           ("tests/test_model.py", "tests/test_mixer.py", "tests/test_vehicle_check.py", "tests/test_vehicles.py",
-           "tests/test_crazyflie_rotorpy.py")),
+           "tests/test_crazyflie_rotorpy.py", "tests/test_vehicle_params.py")),
     Group("export", ("quadsim/export/law.py", "quadsim/export/csource.py", "quadsim/export/toolchain.py",
                      "quadsim/export/flown.py", "quadsim/export/folder.py", "quadsim/export/manifest.py",
                      "quadsim/export/daqp_source.py"),

@@ -10,7 +10,6 @@ rotor-speed motors are refused).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -42,17 +41,9 @@ def load_vehicle(path: Path) -> tuple[mujoco.MjModel, VehicleParams]:
     return world, VehicleParams.from_model(world)
 
 
-@dataclass(frozen=True)
-class VehicleReport:
-    """What quadsim reads from a vehicle file, as text lines (``lines``) and the parameters they come from."""
-
-    path: Path
-    params: VehicleParams
-    lines: tuple[str, ...]
-
-
-def describe(path: Path) -> VehicleReport:
-    """The report of a vehicle file (raises as ``load_vehicle``)."""
+def describe(path: Path) -> tuple[str, ...]:
+    """The report of a vehicle file, line by line: every number quadsim reads from it, what it leaves out, its
+    mixer and the default design's fastest pole (raises as ``load_vehicle``)."""
     from quadsim.controllers.base import DesignContext
     from quadsim.controllers.design import BrysonWeights
     from quadsim.controllers.lqr import full_state_lqr_gain
@@ -87,4 +78,4 @@ def describe(path: Path) -> VehicleReport:
     fastest = float(np.abs(np.linalg.eigvals(model.A - model.B @ K)).max())
     lines.append(f"hover model: m g = {p.hover_thrust:.4g} N; open loop 12 poles at 0 (double integrators); the "
                  f"default full-state LQR (model3) closes it with its fastest pole at {fastest:.3g} rad/s")
-    return VehicleReport(Path(path), p, tuple(lines))
+    return tuple(lines)
