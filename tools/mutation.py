@@ -39,6 +39,8 @@ class Group:
     name: str
     modules: tuple[str, ...]
     tests: tuple[str, ...]
+    leave_out: str = ""
+    """A pytest ``-k`` expression of tests left out of the group's runs (each named with why in ``GROUPS``)."""
 
 
 GROUPS = [
@@ -68,7 +70,10 @@ GROUPS = [
     Group("contract", ("controllers/contract.py",), ("tests/test_contract.py", "tests/test_plugins.py")),
     Group("lockstep", ("quadsim/batch/lockstep/loop.py", "quadsim/batch/lockstep/plants.py",
                        "quadsim/batch/lockstep/groups.py", "quadsim/batch/sweep/run.py"),
-          ("tests/test_lockstep.py", "tests/test_sweep.py")),
+          ("tests/test_lockstep.py", "tests/test_sweep.py"),
+          # every flight of both shipped sweeps, flown both ways (two CPU minutes), for each of some 800 mutants
+          # would take a day; the first flights of a shipped sweep and the single cases reach the same code
+          leave_out="not every_flight_of_every_shipped_sweep"),
     Group("rotors", ("quadsim/sim/faults.py", "quadsim/sim/supply.py", "quadsim/vehicle/battery.py",
                      "quadsim/vehicle/motors.py"),
           ("tests/test_faults.py", "tests/test_battery.py", "tests/test_aero.py")),
@@ -114,11 +119,12 @@ def prepare(work: Path, group: Group) -> Path:
             copied.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source, copied)
     modules = ["quadsim/" + m if m.startswith("controllers/") else m for m in group.modules]
+    selection = [*group.tests, "-m", "not slow or extended", *(["-k", group.leave_out] if group.leave_out else [])]
     config = "\n".join([
         "", "[tool.mutmut]",
         'source_paths = ["quadsim"]',
         f"only_mutate = {json.dumps(modules)}",
-        f"pytest_add_cli_args_test_selection = {json.dumps([*group.tests, '-m', 'not slow or extended'])}",
+        f"pytest_add_cli_args_test_selection = {json.dumps(selection)}",
         'pytest_add_cli_args = ["-n", "0"]',  # mutmut runs its tests in its own process: no xdist workers
         # a mutant that loops for ever is cut at 6x its tests' CPU time (mutmut's default, 30x, spends a quarter of
         # an hour on one whose tests fly for thirty seconds); the flights are deterministic, and CPU time does not
@@ -183,7 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     chosen = [by_name[g] for g in args.groups] or GROUPS
     if args.list:
         for g in chosen:
-            print(f"{g.name}: {' '.join(g.modules)}\n  tests: {' '.join(g.tests)}")
+            print(f"{g.name}: {' '.join(g.modules)}\n  tests: {' '.join(g.tests)}"
+                  + (f" (-k {g.leave_out!r})" if g.leave_out else ""))
         return 0
     marked = equivalent()
     left = 0
