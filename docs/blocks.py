@@ -824,12 +824,14 @@ def export_footprint() -> str:
 
 # ------------------------------------------------------------------------------------------------- testing
 def mutation_counts() -> str:
-    """The mutation tool's counts per group (``tools/mutation.py``; it runs for about an hour). With
-    ``QUADSIM_MUTATION_REUSE=1`` the last run in the tool's work folder (``QUADSIM_MUTATION_WORK``, default
-    ``/tmp/quadsim-mutation``) is reported instead of run again; ``QUADSIM_MUTATION_GROUPS=mpc,interrupts``
-    measures those groups only and keeps the other rows of the table as last generated (their groups' own run)."""
+    """The mutation tool's counts per group (``tools/mutation.py``; it runs for hours) and when each group's run
+    ended (UTC, its last mutant's result). With ``QUADSIM_MUTATION_REUSE=1`` the last run in the tool's work folder
+    (``QUADSIM_MUTATION_WORK``, default ``/tmp/quadsim-mutation``) is reported instead of run again;
+    ``QUADSIM_MUTATION_GROUPS=mpc,interrupts`` measures those groups only and keeps the other rows of the table as
+    last generated (their groups' own run)."""
     import os
     from collections import Counter
+    from datetime import UTC, datetime
 
     sys.path.insert(0, str(ROOT / "tools"))
     try:
@@ -844,7 +846,8 @@ def mutation_counts() -> str:
     for group in M.GROUPS:
         if only and group.name not in only:
             modules = ", ".join(f"`{m}`" for m in group.modules)
-            rows.append(kept.get(group.name, [group.name, modules, "not measured yet", "", "", "", "", ""]))
+            row = kept.get(group.name, [group.name, modules, "not measured yet", "", "", "", "", "", ""])
+            rows.append(row + ["earlier, not dated"] * (9 - len(row)))  # a row from before the table had dates
             continue
         target = work / group.name
         if os.environ.get("QUADSIM_MUTATION_REUSE") != "1" or not (target / "mutants").is_dir():
@@ -853,11 +856,12 @@ def mutation_counts() -> str:
         results = M.outcomes(target)
         counts = Counter(results.values())
         equivalent = sum(1 for n, o in results.items() if o == "survived" and n in marked)
+        ended = max(meta.stat().st_mtime for meta in (target / "mutants").rglob("*.py.meta"))
         rows.append([group.name, ", ".join(f"`{m}`" for m in group.modules), str(len(results)), str(counts["killed"]),
                      str(counts["survived"] - equivalent), str(equivalent), str(counts["no tests"]),
-                     str(counts["timeout"])])
-    return markdown_table(["group", "modules", "mutants", "killed", "survived", "equivalent", "no tests", "timeout"],
-                          rows, "llrrrrrr")
+                     str(counts["timeout"]), datetime.fromtimestamp(ended, UTC).strftime("%Y-%m-%d %H:%M")])
+    return markdown_table(["group", "modules", "mutants", "killed", "survived", "equivalent", "no tests", "timeout",
+                           "measured"], rows, "llrrrrrrl")
 
 
 

@@ -235,3 +235,25 @@ def test_rotor_pairs_on_one_line_are_refused(tmp_path):
     with pytest.raises(VehicleModelError, match=r"^the rotor pairs \(1, 3\) and \(2, 4\) lie on one line: they "
                                                 r"cannot give both roll and pitch torque$"):
         VehicleParams.from_model(build_world(path))
+
+
+def test_a_batch_of_wrenches_is_allocated_as_each_alone():
+    """``allocate_rows`` (the batched loop's allocation) gives each row's exact thrusts bit for bit as ``allocate``
+    does for that wrench alone, and names exactly the rows the rotors cannot deliver exactly (out of their limits,
+    either way, or not finite), which ``allocate`` would saturate."""
+    from quadsim.sim.vehicle_file import load_vehicle
+
+    _, params = load_vehicle(resolve_model("crazyflie"))  # an x layout: every rotor in every torque
+    mixer = Mixer.from_params(params)
+    hover = params.hover_thrust
+    wrenches = np.array([[hover, 0.0, 0.0, 0.0], [hover, 1e-3, -2e-3, 5e-4], [0.1 * hover, 0.0, 0.0, 0.0],
+                         [4.0 * hover, 0.0, 0.0, 0.0], [hover, 0.0, 0.0, 0.5], [np.nan, 0.0, 0.0, 0.0],
+                         [hover, -1e-3, 0.0, -2e-4]])
+    out = np.empty((len(wrenches), 4))
+    outside = mixer.allocate_rows(wrenches, out)
+    alone = [mixer.allocate(w) for w in wrenches[[0, 1, 6]]]
+    assert all(not saturated for _, saturated in alone)
+    for row, (thrusts, _) in zip((0, 1, 6), alone):
+        assert out[row].tobytes() == np.asarray(thrusts, dtype=float).tobytes()
+    assert outside.tolist() == [3, 4, 5]  # too much thrust, too much yaw, NaN
+    assert np.all(out[2] >= mixer.thrust_min) and mixer.allocate(wrenches[2])[1] is False  # low but within

@@ -117,3 +117,29 @@ def test_a_world_with_mismatch_is_the_model_compiled_with_it(vehicle_path):
         states.append(data.qpos.copy())
     assert np.array_equal(*states)
     assert build_world(vehicle_path).body_mass[1] == pytest.approx(0.68)  # the cached model itself is untouched
+
+
+def test_a_batch_of_vehicles_steps_as_each_vehicle_alone():
+    """``RigidBodyBatch.rk4_step`` over arrays (the batched loop's ODE) gives each vehicle the step its own
+    ``RigidBodyODE`` takes alone, for three vehicles whose masses, inertias (every axis its own) and gravities all
+    differ, in a tumbling state under different wrenches and winds (to rounding: numpy's sine against the math
+    module's)."""
+    import dataclasses
+
+    from quadsim.sim.vehicle_file import load_vehicle
+    from quadsim.sim.world import resolve_model
+    from quadsim.vehicle.dynamics import RigidBodyBatch, RigidBodyODE
+
+    _, base = load_vehicle(resolve_model("hummingbird"))
+    vehicles = [base, dataclasses.replace(base, mass=0.9, inertia=(0.006, 0.009, 0.014)),
+                dataclasses.replace(base, mass=0.5, inertia=(0.011, 0.005, 0.008), gravity=9.0)]
+    rng = np.random.default_rng(7)
+    states = rng.uniform(-1.0, 1.0, (12, 3))
+    wrenches = [rng.uniform([3.0, -0.1, -0.1, -0.05], [9.0, 0.1, 0.1, 0.05], (3, 4)).T for _ in range(3)]
+    wind = rng.uniform(-0.5, 0.5, (3, 3))
+    h = 0.002
+    batch = RigidBodyBatch(vehicles).rk4_step(tuple(states), *(tuple(w) for w in wrenches), tuple(wind), h)
+    for i, vehicle in enumerate(vehicles):
+        alone = RigidBodyODE(vehicle).rk4_step(tuple(states[:, i]), *(tuple(w[:, i]) for w in wrenches),
+                                              tuple(wind[:, i]), h)
+        np.testing.assert_allclose([b[i] for b in batch], alone, rtol=1e-13, atol=1e-15)
