@@ -55,3 +55,22 @@ def test_subsystems_are_the_thesis_models_with_signs_fixed(params):
     assert list(tr.state_index) == [S.X, S.XDOT, S.Y, S.YDOT, S.Z, S.ZDOT]
     with pytest.raises(ValueError, match="already discrete"):
         discretize(discretize(hover_model(params), 0.1), 0.1)
+
+
+@pytest.mark.parametrize("heading", [0.3, -2.0])
+def test_the_hover_model_at_a_heading_is_mujocos_linearization_there(world, params, heading):
+    """At a yaw other than 0 the tilts act along the turned axes: xddot = g (cos psi theta + sin psi phi), yddot =
+    g (sin psi theta - cos psi phi); independent source: MuJoCo's finite differences at that heading."""
+    model = hover_model(params, heading)
+    A_mj, B_mj = mujoco_hover_model(world, heading=heading)
+    assert np.abs(A_mj - model.A).max() < 1e-6 * np.abs(model.A).max()
+    assert np.abs(B_mj - model.B).max() < 1e-6 * np.abs(model.B).max()
+    assert model.x_op[S.PSI] == heading and model.outputs == S.STATE_NAMES
+
+
+def test_discretizing_refuses_a_model_already_discrete_or_a_period_that_is_not_positive(params):
+    model = hover_model(params)
+    with pytest.raises(ValueError, match=r"^sample period must be > 0 s, got 0.0$"):
+        discretize(model, 0.0)
+    with pytest.raises(ValueError, match=r"^model is already discrete$"):
+        discretize(discretize(model, 0.01), 0.01)

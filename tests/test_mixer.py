@@ -257,3 +257,18 @@ def test_a_batch_of_wrenches_is_allocated_as_each_alone():
         assert out[row].tobytes() == np.asarray(thrusts, dtype=float).tobytes()
     assert outside.tolist() == [3, 4, 5]  # too much thrust, too much yaw, NaN
     assert np.all(out[2] >= mixer.thrust_min) and mixer.allocate(wrenches[2])[1] is False  # low but within
+
+
+def test_the_scalar_wrench_of_an_x_vehicle_is_the_mixer_matrix_and_a_negative_zero_comes_out_positive():
+    """``wrench_of`` (the hot loops' scalar form) is ``matrix @ thrusts`` for the Crazyflie, whose pairs each reach
+    both roll and pitch; a zero term comes out +0.0, as the thesis's formulas have it (``_unsigned_zero``)."""
+    import math
+
+    from quadsim.sim.vehicle_file import load_vehicle
+    from quadsim.vehicle.mixer import _unsigned_zero
+
+    _, params = load_vehicle(resolve_model("crazyflie"))
+    mixer = Mixer.from_params(params)
+    thrusts = np.array([0.05, 0.09, 0.07, 0.11])
+    np.testing.assert_allclose(mixer.wrench_of(*thrusts), mixer.matrix @ thrusts, rtol=1e-12, atol=1e-16)
+    assert math.copysign(1.0, _unsigned_zero(-0.0)) == 1.0

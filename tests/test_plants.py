@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -136,7 +137,7 @@ def test_mujoco_ground_holds_a_resting_vehicle_and_a_drop_is_a_crash(vehicle_pat
 
 
 def test_unknown_plant_kind_is_refused(vehicle_path):
-    with pytest.raises(ValueError, match="unknown plant kind 'quantum'"):
+    with pytest.raises(ValueError, match=r"^unknown plant kind 'quantum' \(expected one of mujoco, nonlinear, linear\)$"):
         make_plant("quantum", vehicle_path)
 
 
@@ -162,3 +163,82 @@ def test_the_written_out_rk4_step_is_the_textbook_step_to_the_bit(params):
         w0, wh, w1 = (tuple(rng.uniform(-1.0, 1.0, 4) * scale) for _ in range(3))
         force = tuple(rng.uniform(-2.0, 2.0, 3))
         assert ode.rk4_step(s, w0, wh, w1, force, 0.002) == textbook_rk4(ode, s, w0, wh, w1, force, 0.002)
+
+
+def test_the_ode_is_mujocos_physics_for_a_vehicle_whose_three_inertias_differ():
+    """The gyroscopic coupling terms ((Jy - Jz)/Jx q r, and so on) vanish about an axis of symmetry: the Crazyflie,
+    whose Jx, Jy and Jz all differ, exercises every one against MuJoCo (RK4 at the same step)."""
+    from quadsim.sim.vehicle_file import load_vehicle
+    from quadsim.sim.world import resolve_model
+
+    path = resolve_model("crazyflie")
+    _, params = load_vehicle(path)
+    assert len(set(params.inertia)) == 3
+    mj = MujocoPlant(path)
+    mj.model.opt.integrator = 1  # mjINT_RK4
+    a = doublet(mj, 2e-4, params, force=(0.003, -0.002, 0.001))
+    b = doublet(NonlinearPlant(params), 2e-4, params, force=(0.003, -0.002, 0.001))
+    assert np.abs(a[:, S.ATTITUDE]).max() > 0.05 and np.abs(a[:, S.PSIDOT]).max() > 0.05  # a real tumble
+    assert np.abs(a - b).max() < 1e-8
+
+
+def test_a_body_force_is_turned_into_the_world_by_the_attitude(params):
+    """``derivative_body`` (the ODE under the airframe's body-frame forces): a body force (bx, by, bz) accelerates
+    the vehicle by R(phi, theta, psi) (bx, by, bz) / m, R from ``quadsim.vehicle.state.rotation_matrix`` (the
+    attitude's own definition), plus a world force / m and gravity; its other entries are ``derivative``'s."""
+    ode = RigidBodyODE(params)
+    s = (0.1, -0.2, 1.0, 0.3, -0.1, 0.2, 0.3, -0.2, 0.7, 0.4, -0.3, 0.5)
+    force_B, moment_B, force_W = (0.4, -0.7, 6.0), (0.01, -0.02, 0.005), (0.2, -0.3, 0.1)
+    d = ode.derivative_body(s, force_B, moment_B, force_W)
+    R = S.rotation_matrix(s[6], s[7], s[8])
+    expected = (R @ np.array(force_B) + np.array(force_W)) / params.mass - np.array([0.0, 0.0, params.gravity])
+    np.testing.assert_allclose(d[3:6], expected, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(d, ode.derivative(s, (0.0, *moment_B), force_W)[:3] + tuple(d[3:6])
+                               + ode.derivative(s, (0.0, *moment_B), force_W)[6:], rtol=1e-12, atol=1e-14)
+
+
+def test_an_unstable_mujoco_step_ends_the_flight_as_diverged_saying_what_mujoco_reported(vehicle_path, params):
+    """A state MuJoCo cannot integrate (a non-finite velocity) trips its warnings; the plant ends the flight with
+    them named (``PlantFault``: diverged), rather than flying on from MuJoCo's reset."""
+    plant = MujocoPlant(vehicle_path)
+    x0 = np.zeros(12)
+    x0[S.Z], x0[S.XDOT] = 1.0, np.inf
+    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
+    with pytest.raises(PlantFault) as fault:
+        plant.advance(np.full(4, params.hover_rotor_thrust), 5)
+    assert fault.value.status is Status.DIVERGED
+    assert re.fullmatch(r"MuJoCo reported mjWARN_BAD(QACC|QPOS|QVEL)(, mjWARN_BAD(QPOS|QVEL))* \(unstable simulation\)",
+                        fault.value.reason), fault.value.reason
+
+
+def test_the_wind_force_and_its_gusts_are_scaled_together_for_another_vehicle():
+    """``wind.sized_for``: every force (the steady one and each gust while it blows) times the factor, the same
+    accelerations on a vehicle of another mass."""
+    from quadsim.scenario import WindSpec
+    from quadsim.sim.wind import force_samples
+
+    wind = WindSpec(force=[0.2, -0.1, 0.0], gusts=[{"t": 0.5, "duration": 0.25, "force": [0.0, 0.4, 0.1]}])
+    t = np.arange(10) * 0.1
+    scaled = force_samples(wind, t, 0.25)
+    gusting = (t >= 0.5) & (t < 0.75)
+    np.testing.assert_allclose(scaled[~gusting], np.tile([0.05, -0.025, 0.0], (int((~gusting).sum()), 1)), rtol=1e-15)
+    np.testing.assert_allclose(scaled[gusting], np.tile([0.05, 0.075, 0.025], (int(gusting.sum()), 1)), rtol=1e-15)
+    assert scaled.dtype == np.float64
+
+
+@pytest.mark.parametrize("kind", ["mujoco", "nonlinear", "linear"])
+def test_a_plant_reads_how_upright_it_is_and_writes_only_into_a_state_array(vehicle_path, params, kind):
+    """``read_into`` returns the body z axis's world z component, cos(phi) cos(theta) (what the loop's gate reads
+    to tell a vehicle tipped over); ``read_state`` writes into a contiguous float64 array of 12, and refuses any
+    other."""
+    plant = make_plant(kind, vehicle_path, nominal=params)
+    x0 = np.zeros(12)
+    x0[S.Z], x0[S.PHI], x0[S.THETA], x0[S.PSI] = 1.0, 0.5, 0.3, 1.2
+    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
+    row = np.empty((1, 12))
+    up = plant.read_into(memoryview(row).cast("B"), 0)
+    assert up == pytest.approx(math.cos(0.5) * math.cos(0.3), rel=1e-9)
+    np.testing.assert_allclose(row[0], x0, atol=1e-9)
+    for wrong in (np.zeros(12, dtype=np.float32), np.zeros(24)[::2], np.zeros(13)):
+        with pytest.raises(ValueError, match=r"^read_state writes into a contiguous float64 array of 12$"):
+            plant.read_state(wrong)

@@ -37,7 +37,6 @@ class RigidBodyODE:
     """
 
     def __init__(self, params: VehicleParams):
-        self.params = params
         # floats here, arrays over the vehicles in a batch (``RigidBodyBatch``)
         self._m: Any = params.mass
         self._g: Any = params.gravity
@@ -211,7 +210,6 @@ class RigidBodyBatch(RigidBodyODE):
     """
 
     def __init__(self, params: Sequence[VehicleParams]):
-        self.params = params[0]
         inertia = np.array([p.inertia for p in params], dtype=float).T  # (3, B)
         Jx, Jy, Jz = inertia
         self._m = np.array([p.mass for p in params], dtype=float)
