@@ -74,3 +74,16 @@ def test_discretizing_refuses_a_model_already_discrete_or_a_period_that_is_not_p
         discretize(model, 0.0)
     with pytest.raises(ValueError, match=r"^model is already discrete$"):
         discretize(discretize(model, 0.01), 0.01)
+
+
+def test_a_linear_model_refuses_matrices_and_names_that_do_not_fit_and_names_its_outputs():
+    from quadsim.vehicle.linear import LinearModel
+
+    A, B, C = np.zeros((2, 2)), np.ones((2, 1)), np.eye(2)
+    model = LinearModel(A, B, C, 0.0, np.zeros(2), np.zeros(1), ("a", "b"), ("u",), ())
+    assert model.outputs == ("y0", "y1") and (model.nx, model.nu) == (2, 1)
+    with pytest.raises(ValueError, match=r"^inconsistent shapes A\(2, 3\) B\(2, 1\) C\(2, 2\)$"):
+        LinearModel(np.zeros((2, 3)), B, C, 0.0, np.zeros(2), np.zeros(1), ("a", "b"), ("u",), ())
+    for states, inputs in ((("a",), ("u",)), (("a", "b"), ("u", "v"))):
+        with pytest.raises(ValueError, match=r"^state/input names do not match the matrices$"):
+            LinearModel(A, B, C, 0.0, np.zeros(2), np.zeros(1), states, inputs, ())

@@ -242,3 +242,33 @@ def test_a_plant_reads_how_upright_it_is_and_writes_only_into_a_state_array(vehi
     for wrong in (np.zeros(12, dtype=np.float32), np.zeros(24)[::2], np.zeros(13)):
         with pytest.raises(ValueError, match=r"^read_state writes into a contiguous float64 array of 12$"):
             plant.read_state(wrong)
+
+
+@pytest.mark.parametrize("kind", ["mujoco", "nonlinear"])
+def test_an_ideal_imu_reads_the_body_rates_and_the_thrust_over_the_mass(vehicle_path, params, kind):
+    """A vehicle tilted and turning, rotors at hover: its gyroscope reads the body rates of its Euler rates, its
+    accelerometer the specific force, thrust / m along body z whatever the tilt (gravity is not felt in free
+    flight; independent source: MuJoCo's own sensors at the site at the centre of mass, on the mujoco plant)."""
+    plant = make_plant(kind, vehicle_path, nominal=params, imu=True)
+    x0 = np.zeros(12)
+    x0[S.Z], x0[S.PHI], x0[S.THETA], x0[S.PSI] = 1.0, 0.2, -0.1, 0.5
+    x0[S.PHIDOT], x0[S.THETADOT], x0[S.PSIDOT] = 0.3, -0.2, 0.1
+    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
+    gyro, accel = plant.imu()
+    rates = S.euler_rates_to_body_rates(0.2, -0.1, 0.3, -0.2, 0.1)
+    np.testing.assert_allclose(gyro, rates, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(accel, [0.0, 0.0, params.gravity], rtol=1e-6, atol=1e-9)
+
+
+def test_turbulence_of_any_intensity_blows_from_the_first_sample_and_none_leaves_the_mean_wind():
+    """Dryden turbulence of 1 m/s (the intensity is its standard deviation) moves the air from its first sample on,
+    even in a flight of one sample; an intensity of 0 leaves the air at the mean wind, a calm one included."""
+    from quadsim.scenario import WindSpec
+    from quadsim.sim.wind import air_samples
+
+    gusty = WindSpec(velocity=[3.0, 0.0, 0.0], turbulence={"intensity": 1.0})
+    air = air_samples(gusty, 40000, 0.01, seed=3)  # 400 s: some 120 of its time constants, L / V = 3.3 s
+    assert 0.75 < air[:, 0].std() < 1.25 and air.dtype == np.float64
+    assert not np.array_equal(air_samples(gusty, 1, 0.01, seed=3), [[3.0, 0.0, 0.0]])
+    calm = WindSpec(velocity=[0.0, 0.0, 0.0], turbulence={"intensity": 0.0})
+    assert np.array_equal(air_samples(calm, 5, 0.01, seed=3), np.zeros((5, 3)))
