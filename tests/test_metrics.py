@@ -114,8 +114,12 @@ def test_a_run_without_samples_scores_nan_not_an_error(run):
     NaN where there is nothing to score, and a real-time factor of infinity for no wall time at all."""
     import dataclasses
 
+    import warnings
+
     empty = dataclasses.replace(first_samples(run, 0), wall_time_s=0.0)
-    m = metrics(empty)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # nothing to score is said as NaN, not as numpy's "mean of empty slice"
+        m = metrics(empty)
     assert m["duration_s"] == 0.0 and "position" not in m["rmse"] and "position" not in m["max_abs_error"]
     assert all(math.isnan(v) for v in m["rmse"].values()) and all(math.isnan(v) for v in m["max_abs_error"].values())
     for key in ("final_position_error_m", "max_tilt_deg", "rotor_thrust_min_N", "rotor_thrust_max_N"):
