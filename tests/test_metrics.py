@@ -113,7 +113,6 @@ def test_a_run_without_samples_scores_nan_not_an_error(run):
     """A flight stopped before its first sample (Ctrl-C at take-off) still has a metrics document, with every key:
     NaN where there is nothing to score, and a real-time factor of infinity for no wall time at all."""
     import dataclasses
-
     import warnings
 
     empty = dataclasses.replace(first_samples(run, 0), wall_time_s=0.0)

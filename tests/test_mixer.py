@@ -272,3 +272,76 @@ def test_the_scalar_wrench_of_an_x_vehicle_is_the_mixer_matrix_and_a_negative_ze
     thrusts = np.array([0.05, 0.09, 0.07, 0.11])
     np.testing.assert_allclose(mixer.wrench_of(*thrusts), mixer.matrix @ thrusts, rtol=1e-12, atol=1e-16)
     assert math.copysign(1.0, _unsigned_zero(-0.0)) == 1.0
+
+
+def _floored(params):
+    """The vehicle with rotors that idle at 0.5 N (a least thrust above zero: the range is no longer [0, Tmax])."""
+    import dataclasses
+
+    return Mixer.from_params(dataclasses.replace(params, thrust_min=0.5))
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_torque_out_of_reach_takes_its_pairs_whole_range_either_way(params, sign):
+    """Roll beyond reach: the pair (2, 4) gives its whole range, T2 - T4 = +/-(Tmax - Tmin), with rotors that idle
+    above zero too; pitch beyond reach the same on the pair (1, 3) (the plus layout, thesis Eq. 2.28-2.29:
+    tau_x = d (T2 - T4), tau_y = d (T1 - T3)); both said as saturated, every rotor within its limits."""
+    mixer = _floored(params)
+    lo, hi, mid = mixer.thrust_min, mixer.thrust_max, 2.0 * (mixer.thrust_min + mixer.thrust_max)
+    for axis, (i, j) in ((1, (1, 3)), (2, (0, 2))):
+        wrench = np.array([mid, 0.0, 0.0, 0.0])
+        wrench[axis] = sign * 100.0
+        thrusts, saturated = mixer.allocate(wrench)
+        assert saturated and np.all(thrusts >= lo) and np.all(thrusts <= hi)
+        assert thrusts[i] - thrusts[j] == pytest.approx(sign * (hi - lo), rel=1e-12)
+
+
+def test_a_small_vehicles_torques_out_of_reach_are_clipped_the_way_they_were_asked(crazyflie):
+    """On the Crazyflie (rotor limits of 0.14 N, an x layout: every rotor in every torque) a roll or pitch torque
+    out of reach, either way, is delivered at its limit with its own sign."""
+    _, params = crazyflie
+    mixer = Mixer.from_params(params)
+    hover = params.hover_thrust
+    for axis in (1, 2):
+        for sign in (1.0, -1.0):
+            wrench = np.array([hover, 0.0, 0.0, 0.0])
+            wrench[axis] = sign * 0.1
+            thrusts, saturated = mixer.allocate(wrench)
+            delivered = mixer.wrench(thrusts)
+            assert saturated and np.sign(delivered[axis]) == sign and abs(delivered[axis]) < 0.1
+            assert np.all(thrusts >= mixer.thrust_min) and np.all(thrusts <= mixer.thrust_max)
+
+
+def test_collective_and_yaw_out_of_reach_are_clipped_and_said(params):
+    """Too much or too little collective thrust is met at the rotors' limits, too much yaw torque as far as the
+    rotors allow; each said as saturated."""
+    mixer = _floored(params)
+    lo, hi = mixer.thrust_min, mixer.thrust_max
+    for T, limit in ((100.0, hi), (-5.0, lo)):
+        thrusts, saturated = mixer.allocate(np.array([T, 0.0, 0.0, 0.0]))
+        assert saturated and np.allclose(thrusts, limit, rtol=1e-12)
+    for tau_z in (5.0, -5.0):
+        thrusts, saturated = mixer.allocate(np.array([2.0 * (lo + hi), 0.0, 0.0, tau_z]))
+        assert saturated and np.sign(mixer.wrench(thrusts)[3]) == np.sign(tau_z)
+        assert np.all(thrusts >= lo - 1e-12) and np.all(thrusts <= hi + 1e-12)
+    with pytest.raises(ValueError, match=r"^non-finite wrench \[nan, 0.0, 0.0, 0.0\]$"):
+        mixer.allocate(np.array([np.nan, 0.0, 0.0, 0.0]))
+
+
+def test_a_request_beyond_the_limits_by_round_off_is_met_at_the_limit_without_counting_as_clipped(params):
+    """``SATURATION_TOLERANCE``: thrust or a pair's difference asked for 1e-12 N beyond reach (round-off of a
+    design at the limit) is delivered at the limit and not counted as saturated; 1e-6 N beyond is."""
+    from quadsim.vehicle.mixer import SATURATION_TOLERANCE
+
+    assert SATURATION_TOLERANCE == 1e-9
+    mixer = _floored(params)
+    lo, hi, d = mixer.thrust_min, mixer.thrust_max, params.arm
+    for excess, counted in ((1e-12, False), (1e-6, True)):
+        for T in (4.0 * hi + 4.0 * excess, 4.0 * lo - 4.0 * excess):
+            thrusts, saturated = mixer.allocate(np.array([T, 0.0, 0.0, 0.0]))
+            assert saturated is counted and np.all(thrusts >= lo) and np.all(thrusts <= hi)
+        half = 0.5 * (hi - lo) + excess  # each rotor of the pair beyond its limit by the excess
+        for axis in (1, 2):
+            wrench = np.array([2.0 * (lo + hi), 0.0, 0.0, 0.0])
+            wrench[axis] = 2.0 * d * half
+            assert mixer.allocate(wrench)[1] is counted, (axis, excess)

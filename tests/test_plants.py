@@ -272,3 +272,19 @@ def test_turbulence_of_any_intensity_blows_from_the_first_sample_and_none_leaves
     assert not np.array_equal(air_samples(gusty, 1, 0.01, seed=3), [[3.0, 0.0, 0.0]])
     calm = WindSpec(velocity=[0.0, 0.0, 0.0], turbulence={"intensity": 0.0})
     assert np.array_equal(air_samples(calm, 5, 0.01, seed=3), np.zeros((5, 3)))
+
+
+def test_a_file_whose_rotor_actuators_are_out_of_order_is_refused_by_the_mujoco_plant(tmp_path):
+    """The mujoco plant writes the four thrusts into MuJoCo's first four controls, in rotor order: a file that
+    declares rotor2 before rotor1 would fly each command on the wrong rotor, and is refused instead."""
+    from quadsim.sim.world import resolve_model
+
+    text = resolve_model("hummingbird").read_text()
+    one = '<motor name="rotor1" site="rotor1" gear="0 0 1 0 0 -0.016" ctrlrange="0 6.003"/>'
+    two = '<motor name="rotor2" site="rotor2" gear="0 0 1 0 0 0.016" ctrlrange="0 6.003"/>'
+    path = tmp_path / "swapped.xml"
+    path.write_text(text.replace(f"{one}\n    {two}", f"{two}\n    {one}"))
+    assert path.read_text() != text
+    with pytest.raises(ValueError, match=r"^actuators rotor1\.\.rotor4 must be the model's first four actuators, in "
+                                         r"order$"):
+        MujocoPlant(path)
