@@ -288,3 +288,20 @@ def test_a_file_whose_rotor_actuators_are_out_of_order_is_refused_by_the_mujoco_
     with pytest.raises(ValueError, match=r"^actuators rotor1\.\.rotor4 must be the model's first four actuators, in "
                                          r"order$"):
         MujocoPlant(path)
+
+
+def test_the_linear_plants_imu_reads_its_rates_and_its_own_acceleration(vehicle_path, params):
+    """The linear plant's IMU: body rates of its Euler rates, and R^T (a + g e3) of the hover model's acceleration
+    a; level and turning at hover thrust, a is zero and the accelerometer reads g along body z; tilted by theta, the
+    model accelerates along x by g theta (xddot = g theta), which the turned accelerometer reads."""
+    plant = make_plant("linear", vehicle_path, nominal=params, imu=True)
+    x0 = np.zeros(12)
+    x0[S.Z], x0[S.PSI], x0[S.PHIDOT], x0[S.THETADOT], x0[S.PSIDOT] = 1.0, 0.5, 0.3, -0.2, 0.1
+    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
+    gyro, accel = plant.imu()
+    np.testing.assert_allclose(gyro, S.euler_rates_to_body_rates(0.0, 0.0, 0.3, -0.2, 0.1), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(accel, [0.0, 0.0, params.gravity], rtol=1e-9, atol=1e-9)
+    x0[S.THETA], x0[S.PSI] = 0.1, 0.0
+    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
+    expected = S.rotation_matrix(0.0, 0.1, 0.0).T @ np.array([params.gravity * 0.1, 0.0, params.gravity])
+    np.testing.assert_allclose(plant.imu()[1], expected, rtol=1e-9, atol=1e-9)
