@@ -87,3 +87,16 @@ def test_a_linear_model_refuses_matrices_and_names_that_do_not_fit_and_names_its
     for states, inputs in ((("a",), ("u",)), (("a", "b"), ("u", "v"))):
         with pytest.raises(ValueError, match=r"^state/input names do not match the matrices$"):
             LinearModel(A, B, C, 0.0, np.zeros(2), np.zeros(1), states, inputs, ())
+
+
+def test_a_discretized_or_sub_model_keeps_the_operating_point_and_names_it_came_from(params):
+    """``x_next = A (x - x_op) + B (u - u_op) + x_op`` needs the operating point of the model it was made from: a
+    zero-order hold keeps the hover's (at its heading), and the translation subsystem takes the hover's states and,
+    for its tilt inputs, their operating values (level: 0)."""
+    model = hover_model(params, 0.4)
+    zoh = discretize(model, 0.01)
+    assert np.array_equal(zoh.x_op, model.x_op) and zoh.x_op[S.PSI] == 0.4 and zoh.outputs == model.outputs
+    xy = xy_model(params)
+    full = hover_model(params)
+    assert np.array_equal(xy.x_op, full.x_op[list(xy.state_index)]) and xy.outputs == xy.states
+    assert xy.inputs == ("phi", "theta") and np.array_equal(xy.u_op, [0.0, 0.0]) and xy.dt == full.dt == 0.0
