@@ -80,6 +80,7 @@ def test_a_module_that_cannot_be_imported_is_refused_saying_where_it_was_looked_
                                         rf"No module named '{unique}'; looked on sys.path and in the current folder "
                                         rf"{tmp_path}\); a file flies as path/to/{unique}\.py:factory$"):
         resolve(f"{unique}:f", "controller", "")
+    assert str(tmp_path) not in sys.path  # a folder without the module is not put on the path
     (tmp_path / unique).mkdir()
     (tmp_path / unique / "__init__.py").write_text("")
     with pytest.raises(UserError, match=rf"^controller '{unique}.gone:f': cannot import '{unique}.gone' "
@@ -105,3 +106,19 @@ def test_a_plugin_is_loaded_with_its_distribution_named_and_a_broken_one_said_in
     with pytest.raises(UserError, match=r"^estimator plugin 'mine' \(mine\.ctrl:make\) failed to load: ImportError: "
                                         "its module is gone$"):
         load_entry_point(bad, "estimator")
+
+
+def test_a_file_in_a_folder_with_a_colon_in_its_name_is_split_at_the_last_colon(tmp_path, unique):
+    folder = tmp_path / "run:3"
+    folder.mkdir()
+    (folder / f"{unique}.py").write_text("GAIN = 7\n")
+    assert resolve(f"{folder / f'{unique}.py'}:GAIN", "controller", "") == 7
+
+
+def test_a_file_named_like_a_built_in_module_is_refused_saying_so(tmp_path):
+    """``sys.py`` would be imported as ``sys``, which is built in (no file of its own): refused, naming it."""
+    shadow = tmp_path / "sys.py"
+    shadow.write_text("X = 1\n")
+    with pytest.raises(UserError, match=rf"^controller '{shadow}:X': a module named 'sys' is already imported from "
+                                        r"elsewhere \(built in\); rename sys\.py$"):
+        resolve(f"{shadow}:X", "controller", "")

@@ -6,7 +6,7 @@
     python tools/mutation.py --list              # the groups, their modules and their tests
 
 Not part of CI: it runs a group's tests once per mutant (mutmut 3 runs only the tests that reach the mutated
-function), from minutes for a small module to an hour for the whole list on two cores. Each group is run in a copy
+function), from minutes for a small module to hours for the whole list on two cores. Each group is run in a copy
 of the checkout under ``--work`` (default ``/tmp/quadsim-mutation``) with mutmut configured for the group's modules and
 the tests that are meant to pin them (``[tool.mutmut]`` written into the copy's pyproject.toml), so the checkout is
 never touched. Slow tests are left out, except the ``extended`` ones (in-process, out of the fast subset for their
