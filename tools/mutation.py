@@ -94,8 +94,9 @@ GROUPS = [
 """What is mutated, and by which tests."""
 
 OUTCOMES = {1: "killed", 0: "survived", 33: "no tests", 36: "timeout", -24: "timeout", 24: "timeout",
-            None: "not run"}
-"""mutmut's exit codes per mutant (its ``.meta`` files), as words."""
+            -11: "killed", None: "not run"}
+"""mutmut's exit codes per mutant (its ``.meta`` files), as words; -11 is the tests' process crashing under the
+mutant (a slice that sends MuJoCo out of its arrays): the tests did not pass, so it is killed."""
 
 
 def equivalent() -> dict[str, str]:
