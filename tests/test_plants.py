@@ -301,7 +301,62 @@ def test_the_linear_plants_imu_reads_its_rates_and_its_own_acceleration(vehicle_
     gyro, accel = plant.imu()
     np.testing.assert_allclose(gyro, S.euler_rates_to_body_rates(0.0, 0.0, 0.3, -0.2, 0.1), rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(accel, [0.0, 0.0, params.gravity], rtol=1e-9, atol=1e-9)
-    x0[S.THETA], x0[S.PSI] = 0.1, 0.0
-    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
-    expected = S.rotation_matrix(0.0, 0.1, 0.0).T @ np.array([params.gravity * 0.1, 0.0, params.gravity])
+    x0[S.THETA], x0[S.PSI] = 0.1, 0.5  # tilted at a heading: xddot = g theta cos psi, yddot = g theta sin psi
+    plant.reset(x0, np.full(4, 1.1 * params.hover_rotor_thrust))  # and 10 % above hover: zddot = 0.1 g
+    g = params.gravity
+    a = np.array([g * 0.1 * math.cos(0.5), g * 0.1 * math.sin(0.5), 0.1 * g])
+    expected = S.rotation_matrix(0.0, 0.1, 0.5).T @ (a + [0.0, 0.0, g])
     np.testing.assert_allclose(plant.imu()[1], expected, rtol=1e-9, atol=1e-9)
+
+
+def test_the_ode_turns_by_eulers_equations_on_a_vehicle_whose_three_inertias_differ():
+    """Euler's rotation equations, J w' = tau - w x (J w), for the Crazyflie's three distinct inertias, in both the
+    thrust form (``derivative``) and the body-force form (``derivative_body``) of the ODE."""
+    from quadsim.sim.vehicle_file import load_vehicle
+    from quadsim.sim.world import resolve_model
+
+    _, params = load_vehicle(resolve_model("crazyflie"))
+    Jx, Jy, Jz = params.inertia
+    ode = RigidBodyODE(params)
+    p, q, r = 3.0, -2.0, 1.5
+    s = (0.0, 0.0, 1.0, 0.1, 0.0, 0.0, 0.2, -0.1, 0.3, p, q, r)
+    tau = (1e-4, -2e-4, 5e-5)
+    expected = [(tau[0] + (Jy - Jz) * q * r) / Jx, (tau[1] + (Jz - Jx) * r * p) / Jy,
+                (tau[2] + (Jx - Jy) * p * q) / Jz]
+    np.testing.assert_allclose(ode.derivative(s, (0.3, *tau))[9:], expected, rtol=1e-12)
+    np.testing.assert_allclose(ode.derivative_body(s, (0.0, 0.0, 0.3), tau)[9:], expected, rtol=1e-12)
+
+
+def test_the_ode_plants_imu_reads_the_wind_and_the_thrust_it_delivers(vehicle_path, params):
+    """On the ODE plant an accelerometer feels every force but gravity: the delivered thrust (here 90 % of the
+    command, plant.thrust_scale) along body z and the wind force turned into the body frame, over the mass; the
+    plant's own mixer is the simulated vehicle's (what a batch of such plants allocates with)."""
+    plant = make_plant("nonlinear", vehicle_path, Mismatch(mass_scale=1.2, thrust_scale=0.9), nominal=params,
+                       imu=True)
+    x0 = np.zeros(12)
+    x0[S.Z], x0[S.PHI], x0[S.THETA], x0[S.PSI] = 1.0, 0.2, -0.1, 0.5
+    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
+    wind = np.array([0.3, -0.2, 0.1])
+    plant.set_wind(wind)
+    m = 1.2 * params.mass
+    expected = S.rotation_matrix(0.2, -0.1, 0.5).T @ wind / m + [0.0, 0.0, 0.9 * params.hover_thrust / m]
+    np.testing.assert_allclose(plant.imu()[1], expected, rtol=1e-12)
+    assert plant.mixer.matrix.tolist() == Mixer.from_params(plant.params).matrix.tolist()
+
+
+def test_the_mujoco_plants_imu_is_its_own_two_sensors_after_the_files_own(tmp_path, params):
+    """A vehicle file with a sensor of its own: the IMU build_world adds comes after it, and the plant reads the
+    gyroscope and the accelerometer it added, not the file's."""
+    from quadsim.sim.world import resolve_model
+
+    text = resolve_model("hummingbird").read_text().replace(
+        "</actuator>", '</actuator>\n  <sensor><framepos name="mine" objtype="site" objname="imu"/></sensor>')
+    path = tmp_path / "sensed.xml"
+    path.write_text(text)
+    plant = make_plant("mujoco", path, nominal=params, imu=True)
+    x0 = np.zeros(12)
+    x0[S.Z], x0[S.PHIDOT] = 1.0, 0.4
+    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
+    gyro, accel = plant.imu()
+    np.testing.assert_allclose(gyro, [0.4, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(accel, [0.0, 0.0, params.gravity], rtol=1e-6)
