@@ -189,23 +189,27 @@ def test_drag_pushes_a_hovering_vehicle_downwind():
 
 @pytest.mark.parametrize("kind", ["mujoco", "nonlinear"])
 def test_the_wind_force_and_the_aerodynamic_forces_add_on_every_axis(kind):
-    """A wind force (N, world frame) acts beside the aerodynamics: in a 3 m/s air along +x, level at hover rotor
-    speed, the first step's acceleration is the drag and lift evaluated by hand plus the wind force, each axis its
-    own, over the mass, on both plants that step the airframe."""
-    plant = make_plant(kind, MODEL, Mismatch(aero=HB), physics_dt=1e-4)
-    x0 = np.zeros(12)
-    x0[S.Z] = 1.0
-    hover = np.full(4, PARAMS.hover_rotor_thrust)
-    plant.reset(x0, hover)
-    plant.set_air(np.array([3.0, 0.0, 0.0]))
-    force = np.array([0.05, -0.08, 0.03])
-    plant.set_wind(force)
-    plant.advance(hover, 1)
-    x = np.zeros(12)
-    plant.read_state(x)
+    """A wind force (N, world frame) acts beside the aerodynamics: in a 3 m/s air along +x (then +y), level at hover
+    rotor speed, the first step's acceleration is the drag and lift evaluated by hand plus the wind force, each axis
+    its own, over the mass, on both plants that step the airframe."""
     W = math.sqrt(PARAMS.hover_rotor_thrust / PARAMS.motor_constant)
-    expected = np.array([4 * HB.k_d * W * 3.0 + HB.c_D[0] * 9.0, 0.0, 4 * HB.k_h * 9.0]) + force
-    np.testing.assert_allclose(x[S.VELOCITY] / 1e-4, expected / PARAMS.mass, rtol=2e-3)
+    force = np.array([0.05, -0.08, 0.03])
+    for axis in (0, 1):  # the air along world x, then along world y
+        plant = make_plant(kind, MODEL, Mismatch(aero=HB), physics_dt=1e-4)
+        x0 = np.zeros(12)
+        x0[S.Z] = 1.0
+        hover = np.full(4, PARAMS.hover_rotor_thrust)
+        plant.reset(x0, hover)
+        air = np.zeros(3)
+        air[axis] = 3.0
+        plant.set_air(air)
+        plant.set_wind(force)
+        plant.advance(hover, 1)
+        x = np.zeros(12)
+        plant.read_state(x)
+        expected = force + [0.0, 0.0, 4 * HB.k_h * 9.0]
+        expected[axis] += 4 * HB.k_d * W * 3.0 + HB.c_D[axis] * 9.0
+        np.testing.assert_allclose(x[S.VELOCITY] / 1e-4, expected / PARAMS.mass, rtol=2e-3)
 
 
 def test_ground_effect_gain():

@@ -57,7 +57,7 @@ def test_subsystems_are_the_thesis_models_with_signs_fixed(params):
         discretize(discretize(hover_model(params), 0.1), 0.1)
 
 
-@pytest.mark.parametrize("heading", [0.3, -2.0])
+@pytest.mark.parametrize("heading", [0.3, 1.0, -2.0])
 def test_the_hover_model_at_a_heading_is_mujocos_linearization_there(world, params, heading):
     """At a yaw other than 0 the tilts act along the turned axes: xddot = g (cos psi theta + sin psi phi), yddot =
     g (sin psi theta - cos psi phi); independent source: MuJoCo's finite differences at that heading."""
@@ -84,6 +84,9 @@ def test_a_linear_model_refuses_matrices_and_names_that_do_not_fit_and_names_its
     assert model.outputs == ("y0", "y1") and (model.nx, model.nu) == (2, 1)
     with pytest.raises(ValueError, match=r"^inconsistent shapes A\(2, 3\) B\(2, 1\) C\(2, 2\)$"):
         LinearModel(np.zeros((2, 3)), B, C, 0.0, np.zeros(2), np.zeros(1), ("a", "b"), ("u",), ())
+    with pytest.raises(ValueError, match=r"^inconsistent shapes A\(2, 2\) B\(3, 1\) C\(2, 2\)$"):
+        LinearModel(A, np.ones((3, 1)), C, 0.0, np.zeros(2), np.zeros(1), ("a", "b"), ("u",), ())
+    assert LinearModel(A, B, np.ones((1, 2)), 0.0, np.zeros(2), np.zeros(1), ("a", "b"), ("u",), ()).outputs == ("y0",)
     for states, inputs in ((("a",), ("u",)), (("a", "b"), ("u", "v"))):
         with pytest.raises(ValueError, match=r"^state/input names do not match the matrices$"):
             LinearModel(A, B, C, 0.0, np.zeros(2), np.zeros(1), states, inputs, ())

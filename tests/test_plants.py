@@ -360,3 +360,12 @@ def test_the_mujoco_plants_imu_is_its_own_two_sensors_after_the_files_own(tmp_pa
     gyro, accel = plant.imu()
     np.testing.assert_allclose(gyro, [0.4, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(accel, [0.0, 0.0, params.gravity], rtol=1e-6)
+
+
+def test_the_ode_plants_step_at_the_files_own_time_step(tmp_path, params):
+    """A vehicle file's ``<option timestep>`` is the physics step of every plant, not only MuJoCo's."""
+    from quadsim.sim.world import resolve_model
+
+    path = tmp_path / "fine.xml"
+    path.write_text(resolve_model("hummingbird").read_text().replace('timestep="0.002"', 'timestep="0.001"'))
+    assert [make_plant(kind, path).physics_dt for kind in ("mujoco", "nonlinear", "linear")] == [0.001] * 3

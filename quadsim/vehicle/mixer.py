@@ -69,7 +69,6 @@ class Mixer:
     yaw_signs: tuple[float, float, float, float]
     thrust_min: float
     thrust_max: float
-    _inverse: np.ndarray = field(init=False, repr=False, compare=False)
     _solve13: Pair = field(init=False, repr=False, compare=False)  # unit normal to v24, 1
     _solve24: Pair = field(init=False, repr=False, compare=False)  # unit normal to v13, 1
     _twice13: float = field(init=False, repr=False, compare=False)  # 2 v13 . n13, m
@@ -114,7 +113,6 @@ class Mixer:
         n13 = _normal(self.pair24, self.pair13)
         n24 = _normal(self.pair13, self.pair24)
         twice13, twice24 = 2.0 * (ax * n13[0] + ay * n13[1]), 2.0 * (bx * n24[0] + by * n24[1])
-        object.__setattr__(self, "_inverse", np.linalg.inv(self.matrix))
         object.__setattr__(self, "_solve13", n13)
         object.__setattr__(self, "_solve24", n24)
         object.__setattr__(self, "_twice13", twice13)
