@@ -846,7 +846,9 @@ def mutation_counts() -> str:
     for group in M.GROUPS:
         if only and group.name not in only:
             modules = ", ".join(f"`{m}`" for m in group.modules)
-            row = kept.get(group.name, [group.name, modules, "not measured yet", "", "", "", "", "", ""])
+            row = kept.get(group.name, [])
+            if len(row) < 3 or row[2] == "not measured yet":
+                row = [group.name, modules, "not measured yet", "", "", "", "", "", ""]
             rows.append(row + ["earlier, not dated"] * (9 - len(row)))  # a row from before the table had dates
             continue
         target = work / group.name
