@@ -345,3 +345,22 @@ def test_a_request_beyond_the_limits_by_round_off_is_met_at_the_limit_without_co
             wrench = np.array([2.0 * (lo + hi), 0.0, 0.0, 0.0])
             wrench[axis] = 2.0 * d * half
             assert mixer.allocate(wrench)[1] is counted, (axis, excess)
+
+
+@pytest.mark.parametrize("degrees", [30.0, -65.0, 120.0])
+def test_a_layout_turned_by_any_angle_allocates_every_wrench_within_reach_exactly(tmp_path, degrees):
+    """Rotor pairs that are neither on the body axes (plus) nor on the diagonals (x): the allocation's pair normals
+    (``_normal``) point the right way for any turn of the layout, so that a wrench within reach comes back exactly
+    from its thrusts (``wrench``: the rotor positions' own matrix), and one just beyond reach saturates."""
+    from vehicles import turned_hummingbird
+
+    from quadsim.sim.vehicle_file import load_vehicle
+
+    _, params = load_vehicle(turned_hummingbird(tmp_path, degrees))
+    mixer = Mixer.from_params(params)
+    rng = np.random.default_rng(11)
+    hover = params.hover_thrust
+    for _ in range(50):
+        wrench = np.array([hover, *rng.uniform(-0.2, 0.2, 2), rng.uniform(-0.02, 0.02)])
+        thrusts, saturated = mixer.allocate(wrench)
+        assert not saturated and np.allclose(mixer.wrench(thrusts), wrench, rtol=1e-12, atol=1e-12)

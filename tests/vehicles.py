@@ -33,14 +33,18 @@ def _text(values) -> str:
 
 def x_layout_hummingbird(folder: Path) -> Path:
     """The shipped Hummingbird with its four rotors (sites and discs) turned 45 degrees about body z."""
+    return turned_hummingbird(folder, 45.0, "hummingbird_x.xml")
+
+
+def turned_hummingbird(folder: Path, degrees: float, name: str = "") -> Path:
+    """The shipped Hummingbird with its four rotors (sites and discs) turned ``degrees`` about body z."""
     tree = ET.parse(resolve_model("hummingbird"))
-    c = s = math.sqrt(0.5)
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
     for element in tree.getroot().iter():
-        name = element.get("name", "")
-        if element.tag in ("site", "geom") and name.startswith("rotor"):
+        if element.tag in ("site", "geom") and element.get("name", "").startswith("rotor"):
             x, y, z = _numbers(element.get("pos", "0 0 0"))
             element.set("pos", _text((c * x - s * y, s * x + c * y, z)))
-    path = folder / "hummingbird_x.xml"
+    path = folder / (name or f"hummingbird_turned_{degrees:g}.xml")
     tree.write(path)
     return path
 
