@@ -369,3 +369,18 @@ def test_the_ode_plants_step_at_the_files_own_time_step(tmp_path, params):
     path = tmp_path / "fine.xml"
     path.write_text(resolve_model("hummingbird").read_text().replace('timestep="0.002"', 'timestep="0.001"'))
     assert [make_plant(kind, path).physics_dt for kind in ("mujoco", "nonlinear", "linear")] == [0.001] * 3
+
+
+def test_feet_that_collide_one_way_are_still_landing_gear(tmp_path, params):
+    """MuJoCo collides two geoms when either's contype meets the other's conaffinity: feet with conaffinity 0
+    still stand on the floor, and a vehicle resting on them has not crashed (a hull that touched would have)."""
+    from quadsim.sim.world import resolve_model
+
+    text = resolve_model("hummingbird").read_text()
+    feet = text.replace('class="collision" type="sphere"', 'class="collision" conaffinity="0" type="sphere"')
+    assert feet.count('class="collision" conaffinity="0"') == 4
+    path = tmp_path / "one_way_feet.xml"
+    path.write_text(feet)
+    plant = MujocoPlant(path)
+    plant.reset(np.zeros(12), np.full(4, 0.5 * params.hover_rotor_thrust))  # standing, rotors at half hover
+    plant.advance(np.full(4, 0.5 * params.hover_rotor_thrust), 50)  # resting on its feet: no fault
