@@ -197,18 +197,33 @@ def test_a_body_force_is_turned_into_the_world_by_the_attitude(params):
                                + ode.derivative(s, (0.0, *moment_B), force_W)[6:], rtol=1e-12, atol=1e-14)
 
 
-def test_an_unstable_mujoco_step_ends_the_flight_as_diverged_saying_what_mujoco_reported(vehicle_path, params):
-    """A state MuJoCo cannot integrate (a non-finite velocity) trips its warnings; the plant ends the flight with
-    them named (``PlantFault``: diverged), rather than flying on from MuJoCo's reset."""
-    plant = MujocoPlant(vehicle_path)
-    x0 = np.zeros(12)
-    x0[S.Z], x0[S.XDOT] = 1.0, np.inf
-    plant.reset(x0, np.full(4, params.hover_rotor_thrust))
-    with pytest.raises(PlantFault) as fault:
-        plant.advance(np.full(4, params.hover_rotor_thrust), 5)
-    assert fault.value.status is Status.DIVERGED
-    assert re.fullmatch(r"MuJoCo reported mjWARN_BAD(QACC|QPOS|QVEL)(, mjWARN_BAD(QPOS|QVEL))* \(unstable simulation\)",
-                        fault.value.reason), fault.value.reason
+@pytest.mark.parametrize(("entry", "value", "wind", "warning"), [
+    (S.X, np.nan, 0.0, "BADQPOS"), (S.XDOT, np.inf, 0.0, "BADQVEL"), (S.XDOT, 1e11, 0.0, "BADQVEL"),
+    (S.X, 0.0, 1e12, "BADQACC")])
+def test_an_unstable_mujoco_step_ends_the_flight_as_diverged_saying_what_mujoco_reported(tmp_path, params, entry,
+                                                                                          value, wind, warning):
+    """A state MuJoCo cannot integrate (a non-finite position, a velocity that is not finite or beyond MuJoCo's
+    1e10, a force that makes the acceleration so) trips one of its warnings, each on its own; the plant ends the
+    flight with it named (``PlantFault``: diverged), rather than flying on from MuJoCo's reset. On the shipped file
+    the reset pose stands on the floor, whose contact would also stop the step; a file whose body sits 1 m up
+    resets into the air, so the warning alone must end it."""
+    from quadsim.sim.world import resolve_model
+
+    for raised in (False, True):
+        text = resolve_model("hummingbird").read_text()
+        if raised:
+            text = text.replace('<body name="quad" childclass="quad">', '<body name="quad" childclass="quad" pos="0 0 1">')
+        path = tmp_path / f"raised_{raised}.xml"
+        path.write_text(text)
+        plant = MujocoPlant(path)
+        x0 = np.zeros(12)
+        x0[S.Z], x0[entry] = 1.0, value
+        plant.reset(x0, np.full(4, params.hover_rotor_thrust))
+        plant.set_wind(np.array([wind, 0.0, 0.0]))
+        with pytest.raises(PlantFault) as fault:
+            plant.advance(np.full(4, params.hover_rotor_thrust), 5)
+        assert fault.value.status is Status.DIVERGED
+        assert fault.value.reason == f"MuJoCo reported mjWARN_{warning} (unstable simulation)"
 
 
 def test_the_wind_force_and_its_gusts_are_scaled_together_for_another_vehicle():
