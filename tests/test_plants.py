@@ -119,8 +119,14 @@ def test_more_inertia_turns_slower(vehicle_path, params, kind):
     assert phi == pytest.approx(0.5 * 0.01 / (2 * params.inertia[0]) * 0.1**2, rel=0.02)
 
 
-def test_mujoco_ground_holds_a_resting_vehicle_and_a_drop_is_a_crash(vehicle_path):
-    plant = MujocoPlant(vehicle_path)
+@pytest.mark.parametrize("airframe", [False, True])
+def test_mujoco_ground_holds_a_resting_vehicle_and_a_drop_is_a_crash(vehicle_path, airframe):
+    """Standing on its feet with the rotors off it rests; dropped from 1 m it touches down too fast: a crash, with
+    the rotors' own aerodynamics stepped too (the airframe's path through MuJoCo reads the vertical speed itself)."""
+    from quadsim.vehicle.aero import HUMMINGBIRD, AeroCoefficients
+
+    plant = MujocoPlant(vehicle_path, Mismatch(aero=AeroCoefficients(**HUMMINGBIRD))) if airframe else \
+        MujocoPlant(vehicle_path)
     plant.reset(np.zeros(12), np.zeros(4))
     plant.advance(np.zeros(4), 500)  # 1 s with rotors off, standing on its feet
     x = np.zeros(12)
@@ -356,6 +362,9 @@ def test_the_ode_plants_imu_reads_the_wind_and_the_thrust_it_delivers(vehicle_pa
     expected = S.rotation_matrix(0.2, -0.1, 0.5).T @ wind / m + [0.0, 0.0, 0.9 * params.hover_thrust / m]
     np.testing.assert_allclose(plant.imu()[1], expected, rtol=1e-12)
     assert plant.mixer.matrix.tolist() == Mixer.from_params(plant.params).matrix.tolist()
+    plant.advance(np.full(4, 1.2 * params.hover_rotor_thrust), 1)  # no lag: the new command is delivered at once
+    expected = S.rotation_matrix(0.2, -0.1, 0.5).T @ wind / m + [0.0, 0.0, 0.9 * 1.2 * params.hover_thrust / m]
+    np.testing.assert_allclose(plant.imu()[1], expected, rtol=1e-9)  # equal thrusts: no torque, the same attitude
 
 
 def test_the_mujoco_plants_imu_is_its_own_two_sensors_after_the_files_own(tmp_path, params):
