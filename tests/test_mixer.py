@@ -345,6 +345,9 @@ def test_a_request_beyond_the_limits_by_round_off_is_met_at_the_limit_without_co
             wrench = np.array([2.0 * (lo + hi), 0.0, 0.0, 0.0])
             wrench[axis] = 2.0 * d * half
             assert mixer.allocate(wrench)[1] is counted, (axis, excess)
+        for sign in (1.0, -1.0):  # yaw: tau_z = 4 Cd s2 delta, each pair shifted by delta from the mid collective
+            wrench = np.array([2.0 * (lo + hi), 0.0, 0.0, sign * 4.0 * params.yaw_coeff * params.yaw_signs[1] * half])
+            assert mixer.allocate(wrench)[1] is counted, ("yaw", sign, excess)
 
 
 @pytest.mark.parametrize("degrees", [30.0, -65.0, 120.0])
@@ -364,3 +367,40 @@ def test_a_layout_turned_by_any_angle_allocates_every_wrench_within_reach_exactl
         wrench = np.array([hover, *rng.uniform(-0.2, 0.2, 2), rng.uniform(-0.02, 0.02)])
         thrusts, saturated = mixer.allocate(wrench)
         assert not saturated and np.allclose(mixer.wrench(thrusts), wrench, rtol=1e-12, atol=1e-12)
+
+
+def test_a_torque_out_of_reach_keeps_the_collective_thrust_there_is_room_for(params):
+    """Pitch beyond reach on a vehicle whose rotors idle at 0.5 N, at a collective below mid-range: the pair (1, 3)
+    gives its whole range and the collective asked for is still delivered, the other pair making up the rest
+    (the priorities of ``allocate``: roll and pitch, then thrust, then yaw)."""
+    mixer = _floored(params)
+    lo, hi = mixer.thrust_min, mixer.thrust_max
+    T = 10.0  # N: below the mid-range 4 (lo + hi) / 2 = 13.0 N, above what the pitch pair alone gives
+    thrusts, saturated = mixer.allocate(np.array([T, 0.0, 2.0, 0.0]))
+    assert saturated and thrusts[0] - thrusts[2] == pytest.approx(hi - lo, rel=1e-12)
+    assert thrusts.sum() == pytest.approx(T, rel=1e-12) and thrusts[1] == pytest.approx(thrusts[3], rel=1e-12)
+
+
+@pytest.mark.parametrize("vehicle", ["hummingbird", "crazyflie"])
+def test_the_saturating_path_agrees_with_the_exact_one_at_the_limits(vehicle):
+    """Where the exact thrusts touch a rotor limit, the prioritized allocation (``_saturate``, which takes a
+    request out of reach) gives the same thrusts to rounding (1e-14 N) and does not count it as saturated: which
+    of the two a request exactly at a limit takes changes nothing a flight could show."""
+    from quadsim.sim.vehicle_file import load_vehicle
+
+    _, params = load_vehicle(resolve_model(vehicle))
+    mixer = Mixer.from_params(params)
+    lo, hi = mixer.thrust_min, mixer.thrust_max
+    rng = np.random.default_rng(5)
+    touching = 0
+    for _ in range(3000):
+        f = rng.uniform(lo, hi, 4)
+        f[rng.integers(4)] = hi if rng.random() < 0.5 else lo
+        wrench = mixer.wrench(f)
+        exact = mixer._exact(*wrench)
+        if not all(lo <= t <= hi for t in exact) or not any(t in (lo, hi) for t in exact):
+            continue
+        touching += 1
+        thrusts, saturated = mixer._saturate(wrench)
+        assert not saturated and np.allclose(thrusts, exact, rtol=0.0, atol=1e-14)
+    assert touching > 500
