@@ -146,3 +146,31 @@ def test_through_a_gnss_outage_the_position_holds_within_half_a_metre():
         error = np.linalg.norm(run.y[rows][:, S.POSITION] - run.x[rows][:, S.POSITION], axis=1)
         assert error.max() < 0.5, design
         assert len(run.lost_readings["position"]) == 20
+
+
+def test_a_still_vehicle_read_as_still_stays_where_it_is_and_a_fix_pulls_the_estimate_its_way():
+    """The EKF of the mocap_ekf scenario driven by hand, without a flight: reset hovering 1 m up at a heading of
+    0.4 rad, fed for 1 s what an ideal IMU at rest reads (no rotation; the specific force g along body z), it hands
+    on the truth (position, velocity, attitude and rates) while its position variance grows; a position fix 0.1 m
+    off in x then moves the estimate by the Kalman gain of its own covariance, P (P + R)^-1 (R: the channel's
+    noise, 1 mm), and shrinks that variance to (P^-1 + R^-1)^-1 (the update itself is checked against filterpy
+    above)."""
+    flight = prepare_flight(load_scenario("mocap_ekf"), "model3", "mujoco")
+    ekf = flight.estimator
+    assert isinstance(ekf, Ekf)
+    x0 = np.zeros(S.NX)
+    x0[S.Z], x0[S.PSI] = 1.0, 0.4
+    ekf.reset(x0)
+    g = flight.params.gravity
+    for k in range(501):  # 500 Hz
+        ekf.imu(k / 500.0, np.zeros(3), np.array([0.0, 0.0, g]))
+    np.testing.assert_allclose(ekf.estimate(0, 1.0, ()), x0, atol=1e-9)
+    before = ekf.covariance()
+    P = before[np.ix_(S.POSITION, S.POSITION)]
+    assert np.all(np.isnan(before[S.RATE, S.RATE])) and P[0, 0] > 1e-6  # grown from the fix noise's 1e-6 m^2
+    R = np.eye(3) * 0.001**2
+    ekf.fix(1.0, "position", np.array([0.1, 0.0, 1.0]))
+    moved = ekf.estimate(1, 1.0, ())[S.POSITION] - x0[S.POSITION]
+    np.testing.assert_allclose(moved, P @ np.linalg.solve(P + R, [0.1, 0.0, 0.0]), rtol=1e-9, atol=1e-12)
+    after = ekf.covariance()[np.ix_(S.POSITION, S.POSITION)]
+    np.testing.assert_allclose(after, np.linalg.inv(np.linalg.inv(P) + np.linalg.inv(R)), rtol=1e-6)
