@@ -69,6 +69,7 @@ def test_the_hover_model_at_a_heading_is_mujocos_linearization_there(world, para
 
 
 def test_discretizing_refuses_a_model_already_discrete_or_a_period_that_is_not_positive(params):
+    """A zero-order hold needs a continuous model and a positive period; each refusal says which."""
     model = hover_model(params)
     with pytest.raises(ValueError, match=r"^sample period must be > 0 s, got 0.0$"):
         discretize(model, 0.0)
@@ -77,6 +78,8 @@ def test_discretizing_refuses_a_model_already_discrete_or_a_period_that_is_not_p
 
 
 def test_a_linear_model_refuses_matrices_and_names_that_do_not_fit_and_names_its_outputs():
+    """A model whose A, B and C do not share its state count, or whose names do not match them, is refused with
+    the shapes; a model given no output names calls C's rows y0, y1, ..."""
     from quadsim.vehicle.linear import LinearModel
 
     A, B, C = np.zeros((2, 2)), np.ones((2, 1)), np.eye(2)

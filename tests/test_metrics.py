@@ -141,8 +141,8 @@ def test_a_heading_a_turn_away_is_the_same_heading_and_a_position_error_is_a_len
     x[:, S.PSI] += 2 * math.pi
     x[:, S.X] += 4.0
     m, moved = metrics(run), metrics(dataclasses.replace(run, x=x))
-    if "psi" in run.referenced:
-        assert moved["rmse"]["psi"] == pytest.approx(m["rmse"]["psi"], rel=1e-9)
+    assert "psi" in run.referenced  # both runs reference the heading
+    assert moved["rmse"]["psi"] == pytest.approx(m["rmse"]["psi"], rel=1e-9)
     e = x[:, S.X] - run.x_ref[:, S.X]
     assert moved["rmse"]["x"] == pytest.approx(np.sqrt(np.mean(e**2)), rel=1e-12) and moved["rmse"]["x"] > 3.5
 

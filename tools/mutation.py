@@ -1,4 +1,4 @@
-"""Mutation testing of quadsim's physics, control and metrics modules with mutmut: which small changes to the code
+"""Mutation testing of quadsim's modules, group by group (``GROUPS``), with mutmut: which small changes to the code
 (a flipped sign, a changed constant, a dropped term) the tests let through.
 
     python tools/mutation.py                     # every group below, then the survivors
