@@ -65,7 +65,7 @@ GROUPS = [
     Group("estimators", ("quadsim/estimators/base.py", "quadsim/estimators/measured.py",
                          "quadsim/estimators/predicted.py", "quadsim/estimators/registry.py"),
           ("tests/test_estimators.py", "tests/test_latency.py")),
-    Group("ekf", ("quadsim/estimators/ekf.py",), ("tests/test_ekf.py",)),
+    Group("ekf", ("quadsim/estimators/ekf.py",), ("tests/test_ekf.py", "tests/test_ekf_steps.py")),
     Group("delay_margin", ("quadsim/batch/delay_margin.py",), ("tests/test_delay_margin.py",)),
     Group("contract", ("controllers/contract.py",), ("tests/test_contract.py", "tests/test_plugins.py")),
     Group("lockstep", ("quadsim/batch/lockstep/loop.py", "quadsim/batch/lockstep/plants.py",
