@@ -114,7 +114,7 @@ def test_what_it_needs_is_refused_before_take_off():
     with pytest.raises(UserError, match=r"estimator ekf: corrects with position fixes: it needs the position channel"):
         prepare_flight(hover.with_overrides(sensors={"channels": ["velocity"], "imu": {}}), "mpc", "linear",
                        estimator="ekf")
-    with pytest.raises(UserError, match=r"hover.toml: estimator.align: "):
+    with pytest.raises(UserError, match=r"hover.toml: estimator.align: must be a valid boolean, got .yes.$"):
         prepare_flight(hover.with_overrides(sensors={"imu": {}}, estimator={"kind": "ekf", "align": "yes"}),
                        "model3", "linear")
 

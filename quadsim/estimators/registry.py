@@ -50,11 +50,6 @@ class EstimatorEntry:
     provides: tuple[str, ...] | None = None
 
 
-BUILT_IN: tuple[EstimatorEntry, ...] = (
-    EstimatorEntry("measured", Measured, None, Measured.summary),
-    EstimatorEntry("predicted", Predicted, None, Predicted.summary),
-    EstimatorEntry("ekf", Ekf, None, Ekf.summary, provides=Ekf.provides),
-)
 
 
 def entry_for(factory: Any, name: str, source: str) -> EstimatorEntry:
@@ -74,6 +69,11 @@ def entry_for(factory: Any, name: str, source: str) -> EstimatorEntry:
         raise UserError(f"estimator {name!r} ({source}): provides must name channels of {', '.join(ALL_CHANNELS)}, "
                         f"got {provides!r}")
     return EstimatorEntry(name, factory, options, summary, source, None if provides is None else tuple(provides))
+
+
+BUILT_IN: tuple[EstimatorEntry, ...] = tuple(entry_for(factory, name, "built-in") for name, factory in
+                                              (("measured", Measured), ("predicted", Predicted), ("ekf", Ekf)))
+"""quadsim's own estimators, their options, summaries and channels read as any factory's."""
 
 
 @functools.cache
