@@ -5,9 +5,9 @@ Independent sources: scipy's ``Rotation`` (quaternion products, rotation vectors
 code we did not write) for the attitude arithmetic and for the Euler angles' sensitivity to a small body-frame
 rotation; the motion under a held reading written out from its physics (a held specific force and rate); the
 stationary variance of a first-order Gauss-Markov bias, K^2 tau / 2, and the variance of white noise sampled at
-rate r, N^2 r (both standard results of inertial sensor modelling); a filter fed the same readings and fixes in the
-order they were taken, for the late fixes. The update's arithmetic itself is checked against filterpy in
-tests/test_ekf.py.
+rate r, N^2 r (both standard results of inertial sensor modelling); filterpy's KalmanFilter for a reading's
+covariance prediction; a filter fed the same readings and fixes in the order they were taken, for the late fixes.
+The update's arithmetic itself is checked against filterpy in tests/test_ekf.py.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 import pytest
+from filterpy.kalman import KalmanFilter
 from scipy.spatial.transform import Rotation
 
 from quadsim.errors import DesignError
@@ -254,6 +255,23 @@ def test_it_hands_on_its_belief_and_aligns_on_the_first_reading(params):
     np.testing.assert_allclose(out[S.POSITION], x0[S.POSITION], atol=0)
 
 
+def test_each_reading_carries_the_covariance_as_a_kalman_prediction(params):
+    """The covariance after a reading is filterpy's prediction (P -> F P F^T + Q) with the interval's own F and Q
+    (the filter's Jacobian and noise, each checked above)."""
+    ekf = Ekf(context(params))
+    ekf.reset(a_start())
+    gyro, accel = np.array([0.2, -0.1, 0.3]), np.array([0.3, -0.2, 9.6])
+    ekf.imu(0.0, gyro, accel)
+    before, P = ekf.x, ekf.P.copy()  # a reading makes a new state: this one stays as it was
+    ekf.imu(0.005, gyro, accel)
+    _, F, Q = ekf.filter.step(before, gyro, accel, 0.005)
+    kf = KalmanFilter(dim_x=N_ERROR, dim_z=3)
+    kf.P, kf.F, kf.Q = P, F, Q
+    kf.predict()
+    np.testing.assert_allclose(ekf.P, kf.P, rtol=1e-12, atol=1e-18)
+    assert np.trace(ekf.P) > np.trace(P)  # the noise adds: a prediction alone never makes it surer
+
+
 def a_flight_of_readings(n: int) -> list[tuple[float, np.ndarray, np.ndarray]]:
     """n IMU readings at 200 Hz of a vehicle turning and accelerating (each (t, gyro, accel)), varying in time."""
     t = np.arange(n) / IMU_RATE
@@ -295,6 +313,30 @@ def test_a_late_fix_is_fused_at_the_time_it_was_taken(params):
     late, timely, blind = filters
     assert_same_belief(late, timely)
     assert np.linalg.norm(late.x.p - blind.x.p) > 0.01
+
+
+def test_fixes_arriving_out_of_the_order_they_were_taken_are_all_kept(params):
+    """A late position fix (13 ms) taken before a prompt velocity fix that arrived first, and a second late fix
+    taken inside the span the first one replayed: the filter ends where the same fixes handed on in the order they
+    were taken leave it (none of them lost to the other's replay)."""
+    x0, readings = a_start(), a_flight_of_readings(80)
+    position = np.array([0.4, -0.15, 1.45])
+    arrived = [(20, readings[20][0], "velocity", np.array([0.55, 0.05, -0.25])),
+               (22, readings[18][0], "position", position),
+               (40, readings[30][0], "position", position + 0.05),
+               (45, readings[25][0], "position", position - 0.05)]
+    taken = [(18, *arrived[1][1:]), (20, *arrived[0][1:]), (25, *arrived[3][1:]), (30, *arrived[2][1:])]
+    late, timely = Ekf(context(params)), Ekf(context(params))
+    for ekf, schedule in ((late, arrived), (timely, taken)):
+        ekf.reset(x0)
+        fly_readings(ekf, readings, schedule)
+    assert_same_belief(late, timely)
+    before, early = Ekf(context(params)), Ekf(context(params))  # a fix taken before the first reading, kept too
+    for ekf, schedule in ((before, [(5, -0.01, "position", position), (9, 0.0, "position", position + 0.05)]),
+                          (early, [(0, -0.01, "position", position), (0, 0.0, "position", position + 0.05)])):
+        ekf.reset(x0)
+        fly_readings(ekf, readings[:30], schedule)
+    assert_same_belief(before, early)
 
 
 def test_a_fix_older_than_the_kept_history_is_fused_at_the_oldest_state_kept(params):

@@ -28,6 +28,7 @@ the reading's white noise.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -85,9 +86,6 @@ class Nominal:
 
     def __init__(self, p: np.ndarray, v: np.ndarray, q: np.ndarray, bg: np.ndarray, ba: np.ndarray):
         self.p, self.v, self.q, self.bg, self.ba = p, v, q, bg, ba
-
-    def copy(self) -> Nominal:
-        return Nominal(self.p.copy(), self.v.copy(), self.q.copy(), self.bg.copy(), self.ba.copy())
 
     def boxplus(self, dx: np.ndarray) -> Nominal:
         """The state moved by an error dx (15,): the correction injected."""
@@ -232,11 +230,14 @@ class Ekf(Estimator):
         phi, theta, psi = (float(v) for v in x0[S.ATTITUDE])
         self.x = Nominal(x0[S.POSITION].astype(float), x0[S.VELOCITY].astype(float),
                          np.array(S.euler_to_quat(phi, theta, psi)), np.zeros(3), np.zeros(3))
-        spread = np.concatenate([np.full(3, self._fix_var.get("position", 1e-6)),
+        spread = np.concatenate([np.full(3, self._fix_var["position"]),
                                  np.full(3, max(self._fix_var.get("velocity", 0.0), 1e-4)),
                                  np.full(3, INITIAL_ATTITUDE_STD**2), self._bias_var[0], self._bias_var[1]])
         self.P = np.diag(spread)
         self._history: deque[tuple[float, np.ndarray, Nominal, np.ndarray]] = deque(maxlen=self._keep)
+        """(t, reading, the state predicted to t before the fixes taken then, its covariance) of each kept reading"""
+        self._fixes: list[tuple[float, str, np.ndarray]] = []
+        """(t, channel, value) of each fix fused at a kept reading, in the order taken"""
         self._gyro = np.array(S.euler_rates_to_body_rates(phi, theta, *(float(v) for v in x0[S.RATE])))
         self._t: float | None = None
 
@@ -253,39 +254,55 @@ class Ekf(Estimator):
         if self._t is None and self._align:
             self._aligned(reading)
         if self._t is not None:
-            self._predict(t - self._t, reading)
+            self.x, self.P = self._predicted(self.x, self.P, t - self._t, reading)
         self._t = t
         self._gyro = reading[:3]
+        evicting = len(self._history) == self._keep
         self._history.append((t, reading, self.x, self.P))
+        if evicting:  # the fixes fused at the reading let go are in every state kept, for good
+            oldest = self._history[0][0] - 1e-12
+            while self._fixes and self._fixes[0][0] < oldest:
+                self._fixes.pop(0)
 
-    def _predict(self, dt: float, reading: np.ndarray) -> None:
-        self.x, F, Q = self.filter.step(self.x, reading[:3], reading[3:], dt)
-        self.P = F @ self.P @ F.T + Q
+    def _predicted(self, x: Nominal, P: np.ndarray, dt: float, reading: np.ndarray) -> tuple[Nominal, np.ndarray]:
+        moved, F, Q = self.filter.step(x, reading[:3], reading[3:], dt)
+        return moved, F @ P @ F.T + Q
 
     def fix(self, t: float, channel: str, value: np.ndarray) -> None:
         if channel not in self._fix_var:
             return
-        history = self._history
-        at = len(history) - 1
-        while at > 0 and history[at][0] > t + 1e-12:  # the state at the fix's time (the oldest kept, if older)
-            at -= 1
-        if history:
-            _, _, self.x, self.P = history[at]
-        current = self.x.p if channel == "position" else self.x.v
-        self.x, self.P = ErrorStateEKF.correct(self.x, self.P, self._H[channel], np.asarray(value) - current,
-                                               np.eye(3) * self._fix_var[channel])
-        if not history:
+        measured = (t, channel, np.asarray(value, dtype=float))
+        if not self._history:  # before the first reading: the belief it starts from, corrected
+            self.x, self.P = self._fused(self.x, self.P, measured)
             return
-        replay = list(history)[at:]
-        kept = list(history)[:at]
-        history.clear()
-        history.extend(kept)
-        previous = replay[0][0]
-        history.append((previous, replay[0][1], self.x, self.P))
-        for t_k, reading, _, _ in replay[1:]:  # the readings since, again, from the corrected state
-            self._predict(t_k - previous, reading)
-            previous = t_k
-            history.append((t_k, reading, self.x, self.P))
+        times = [entry[0] for entry in self._history]
+        self._fixes.insert(bisect.bisect_right(self._fixes, t, key=lambda f: f[0]), measured)
+        self._replay(max(bisect.bisect_right(times, t + 1e-12) - 1, 0), times)
+
+    def _fused(self, x: Nominal, P: np.ndarray, measured: tuple[float, str, np.ndarray]) -> tuple[Nominal, np.ndarray]:
+        _, channel, value = measured
+        current = x.p if channel == "position" else x.v
+        return ErrorStateEKF.correct(x, P, self._H[channel], value - current, np.eye(3) * self._fix_var[channel])
+
+    def _replay(self, at: int, times: list[float]) -> None:
+        """From the kept state at reading ``at`` (as predicted, before that reading's fixes) to now: each reading's
+        prediction again, and after it every kept fix taken between it and the next reading, in the order taken
+        (a fix older than every kept reading at the oldest)."""
+        entries = list(self._history)
+        fixes = self._fixes
+        first = 0 if at == 0 else bisect.bisect_left(fixes, times[at] - 1e-12, key=lambda f: f[0])
+        self._history = deque(entries[:at], maxlen=self._keep)
+        _, _, x, P = entries[at]
+        for k in range(at, len(entries)):
+            t_k, reading = entries[k][0], entries[k][1]
+            if k > at:
+                x, P = self._predicted(x, P, t_k - entries[k - 1][0], reading)
+            self._history.append((t_k, reading, x, P))
+            until = times[k + 1] - 1e-12 if k + 1 < len(entries) else math.inf
+            while first < len(fixes) and fixes[first][0] < until:
+                x, P = self._fused(x, P, fixes[first])
+                first += 1
+        self.x, self.P = x, P
 
     def estimate(self, j: int, t: float, pending: Pending) -> np.ndarray:
         x = self.x
