@@ -59,3 +59,48 @@ def test_a_plan_names_the_source_of_each_refusal():
     with pytest.raises(UserError, match="^seed: a seed is a whole number >= 0, got -1"):
         plan_flight(FlightRequest(scenario, "model3", seed=-1))
     assert plan_open_loop(FlightRequest(scenario)).rate_from == "the default rate of a Simulator"
+
+
+def test_an_open_loop_plan_takes_the_requests_plant_seed_rate_and_estimator_each_named_by_its_source(tmp_path):
+    """quadsim.Simulator's plan: no controller (its name ""); the request's plant and seed in the scenario; the rate
+    from the request (its refusal named by the request's source), else the scenario's controller.rate (named by
+    its key), else 100 Hz; the request's estimator, its refusals named by the request's source; a request that
+    names a controller is the caller's mistake."""
+    scenario = load_scenario("hover")
+    plan = plan_open_loop(FlightRequest(scenario, plant="linear", seed=11, rate_hz=50.0, estimator="predicted",
+                                        sources=COMMAND_LINE))
+    assert (plan.controller_name, plan.entry, plan.built, plan.options) == ("", None, None, None)
+    assert (plan.scenario.plant.kind, plan.scenario.seed, plan.rate_hz) == ("linear", 11, 50.0)
+    assert plan.rate_from == "--rate" and plan.timing.updates_every * plan.timing.sample_dt == pytest.approx(0.02)
+    assert plan.estimator.name == "predicted" and plan.estimator_where == "--estimator: estimator predicted"
+    assert plan_open_loop(FlightRequest(scenario)).scenario is scenario  # nothing overridden: the same scenario
+    with pytest.raises(UserError, match=r"^--rate: controller rate 7 Hz is not a whole number of physics steps"):
+        plan_open_loop(FlightRequest(scenario, rate_hz=7.0, sources=COMMAND_LINE))
+    with pytest.raises(UserError, match=r"^--plant: unknown plant 'ode'"):
+        plan_open_loop(FlightRequest(scenario, plant="ode", sources=COMMAND_LINE))
+    with pytest.raises(UserError, match=r"^--estimator: unknown estimator 'kalman'"):
+        plan_open_loop(FlightRequest(scenario, estimator="kalman", sources=COMMAND_LINE))
+    rated = scenario_file(tmp_path, SCENARIO.format(model="hummingbird") + "[controller]\nrate = 7.0\n")
+    with pytest.raises(UserError, match=rf"^{rated}: controller.rate: controller rate 7 Hz is not a whole number"):
+        plan_open_loop(FlightRequest(load_scenario(rated)))
+    fifty = load_scenario(rated).with_overrides(controller={"rate": 50.0})
+    assert (plan_open_loop(FlightRequest(fifty)).rate_hz, plan_open_loop(FlightRequest(fifty)).rate_from) == \
+        (50.0, f"{rated}: controller.rate")
+    with pytest.raises(ValueError, match=r"^an open loop flies no controller: its request names none$"):
+        plan_open_loop(FlightRequest(scenario, "model3"))
+
+
+def test_an_estimator_named_in_the_request_takes_the_files_options_only_when_the_file_names_it_too():
+    """The file's [estimator] options belong to the estimator its kind names: a request naming that same one
+    (by any name the registry knows it by) flies them; a request naming another flies that one's defaults,
+    also when the file's kind names no estimator at all."""
+    sensed = load_scenario("mocap_ekf")
+    unaligned = sensed.with_overrides(estimator={"kind": "ekf", "align": False})
+    assert plan_flight(FlightRequest(unaligned, "model3", estimator="ekf")).estimator_options.align is False
+    assert plan_flight(FlightRequest(unaligned, "model3")).estimator_options.align is False
+    other = plan_flight(FlightRequest(unaligned, "mpc", estimator="measured"))  # mpc estimates the rest
+    assert other.estimator.name == "measured" and other.estimator_options is None
+    unknown = sensed.with_overrides(estimator={"kind": "kalman", "align": False})  # its options, not the ekf's
+    assert plan_flight(FlightRequest(unknown, "model3", estimator="ekf")).estimator_options.align is True
+    with pytest.raises(UserError, match=rf"^{sensed.where}: estimator.kind: unknown estimator 'kalman'"):
+        plan_flight(FlightRequest(unknown, "model3"))

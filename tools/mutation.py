@@ -89,7 +89,7 @@ GROUPS = [
     Group("build_cache", ("quadsim/sim/build_cache.py",), ("tests/test_build_cache.py",)),
     Group("assembly", ("quadsim/sim/plan.py", "quadsim/sim/preflight.py"),
           ("tests/test_plan.py", "tests/test_timing.py", "tests/test_api.py", "tests/test_messages.py",
-           "tests/test_sensors.py", "tests/test_pinned.py", "tests/test_aero.py")),
+           "tests/test_sensors.py", "tests/test_pinned.py", "tests/test_aero.py", "tests/test_preflight.py")),
 ]
 """What is mutated, and by which tests."""
 
