@@ -234,10 +234,10 @@ class Ekf(Estimator):
                                  np.full(3, max(self._fix_var.get("velocity", 0.0), 1e-4)),
                                  np.full(3, INITIAL_ATTITUDE_STD**2), self._bias_var[0], self._bias_var[1]])
         self.P = np.diag(spread)
+        # (t, reading, the state predicted to t before the fixes taken then, its covariance) of each kept reading
         self._history: deque[tuple[float, np.ndarray, Nominal, np.ndarray]] = deque(maxlen=self._keep)
-        """(t, reading, the state predicted to t before the fixes taken then, its covariance) of each kept reading"""
-        self._fixes: list[tuple[float, str, np.ndarray]] = []
-        """(t, channel, value) of each fix fused at a kept reading, in the order taken"""
+        self._fixes: list[tuple[float, str, np.ndarray]] = []  # (t, channel, value) of each fix fused at a kept
+        # reading, in the order taken
         self._gyro = np.array(S.euler_rates_to_body_rates(phi, theta, *(float(v) for v in x0[S.RATE])))
         self._t: float | None = None
 

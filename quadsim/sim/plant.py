@@ -259,7 +259,8 @@ class NonlinearPlant:
         self.physics_dt = float(physics_dt)
         self.mismatch = mismatch
         self._ode = RigidBodyODE(self.params)
-        self._wrench_of = Mixer.from_params(self.params).wrench_of
+        self.mixer = Mixer.from_params(self.params)  # the simulated vehicle's (what a batch of plants shares)
+        self._wrench_of = self.mixer.wrench_of
         self._scale = mismatch.thrust_scale
         tau = mismatch.motor_tau
         self._lag_half = math.exp(-0.5 * physics_dt / tau) if tau > 0 else 0.0
@@ -271,7 +272,6 @@ class NonlinearPlant:
         if mismatch.needs_airframe:
             self._airframe = Airframe(self.params, mismatch, self.physics_dt)
             self.advance = self._advance_airframe  # type: ignore[method-assign]  # chosen once, not per sample
-        self.mixer = Mixer.from_params(self.params)  # the simulated vehicle's (what a batch of plants shares)
 
     def reset(self, x0: np.ndarray, thrusts: np.ndarray) -> None:
         self._s = rigid_state(x0)
