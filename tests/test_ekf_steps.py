@@ -364,6 +364,63 @@ def test_a_fix_older_than_the_kept_history_is_fused_at_the_oldest_state_kept(par
     assert_same_belief(ignored, flown([]))
 
 
+@pytest.mark.parametrize("offset", [0.0, 0.002])
+def test_with_a_fix_at_every_reading_one_older_than_the_history_still_lands_on_the_oldest_state(params, offset):
+    """Position fixes at every reading (taken at it, or 2 ms after), and after 1.5 s one taken at the start: it is
+    fused at the oldest state kept (the same as that fix handed on, in order, at one reading near the horizon),
+    on top of every fix since, none of the fixes let go with older readings fused twice or lost."""
+    x0, readings = a_start(), a_flight_of_readings(300)
+    horizon = math.ceil((0.013 + 0.5) * IMU_RATE)
+    old = np.array([0.9, -0.4, 1.1])
+
+    def regular(k):
+        return (k, readings[k][0] + offset, "position", np.array([0.3 + 0.001 * k, -0.2, 1.5]))
+
+    def flown(schedule) -> Ekf:
+        ekf = Ekf(context(params))
+        ekf.reset(x0)
+        fly_readings(ekf, readings, schedule)
+        return ekf
+
+    late = flown([regular(k) for k in range(300)] + [(299, 0.0, "position", old)])
+    candidates = range(299 - horizon - 2, 299 - horizon + 1)
+    matches = [k for k in candidates
+               if np.allclose(late.x.p, flown([regular(j) for j in range(k)] + [(k, readings[k][0], "position", old)]
+                                              + [regular(j) for j in range(k, 300)]).x.p, rtol=0, atol=1e-12)]
+    assert len(matches) == 1, matches
+    assert np.linalg.norm(late.x.p - flown([regular(k) for k in range(300)]).x.p) > 1e-6  # and it did count
+
+
+def test_a_fix_is_fused_at_the_reading_it_was_taken_at_and_a_prompt_one_is_the_update_of_now(params):
+    """A fix taken exactly at a reading is fused at that reading (as one taken 1 ms after it, before the next);
+    a fix taken at the latest reading and handed on at once is the Kalman update of the current belief; two fixes
+    handed on together, one of now and one late, each land at its own reading."""
+    x0, readings = a_start(), a_flight_of_readings(60)
+    value = np.array([0.45, -0.1, 1.4])
+
+    def flown(schedule) -> Ekf:
+        ekf = Ekf(context(params))
+        ekf.reset(x0)
+        fly_readings(ekf, readings, schedule)
+        return ekf
+
+    t40 = float(readings[40][0])
+    assert_same_belief(flown([(50, t40, "position", value)]), flown([(50, t40 + 0.001, "position", value)]))
+    assert not np.allclose(flown([(50, t40, "position", value)]).x.p,
+                           flown([(50, t40 - 0.001, "position", value)]).x.p, rtol=0, atol=1e-9)
+    ekf = flown([])
+    x, P = ekf.x, ekf.P
+    ekf.fix(float(readings[59][0]), "position", value)
+    H = np.eye(3, N_ERROR)
+    expected, P_expected = ErrorStateEKF.correct(x, P, H, value - x.p, np.eye(3) * 0.004**2)
+    np.testing.assert_allclose(ekf.x.p, expected.p, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(ekf.P, P_expected, rtol=1e-12, atol=1e-20)
+    velocity = np.array([0.6, 0.0, -0.1])
+    together = flown([(59, float(readings[59][0]), "velocity", velocity), (59, t40, "position", value)])
+    in_order = flown([(40, t40, "position", value), (59, float(readings[59][0]), "velocity", velocity)])
+    assert_same_belief(together, in_order)
+
+
 def test_a_fix_before_any_reading_corrects_the_belief_itself(params):
     """A position fix before the first IMU reading moves the believed position by the gain of the starting
     covariance (P_p / (P_p + R), R the channel's noise variance, both diagonal) and leaves the velocity; a velocity

@@ -10,7 +10,9 @@ function), from minutes for a small module to hours for the whole list on two co
 of the checkout under ``--work`` (default ``/tmp/quadsim-mutation``) with mutmut configured for the group's modules and
 the tests that are meant to pin them (``[tool.mutmut]`` written into the copy's pyproject.toml), so the checkout is
 never touched. Slow tests are left out, except the ``extended`` ones (in-process, out of the fast subset for their
-time alone): ``-m "not slow or extended"``.
+time alone): ``-m "not slow or extended"`` (a group whose tests are all slow for their time alone takes them all).
+A run of hours may be stopped and taken up again (``--resume``: the copy is kept when the checkout is unchanged,
+and mutmut goes on with the mutants it has not yet run).
 
 For each group it prints the counts (killed, survived, no tests, timeout) and every surviving mutant (``--diffs``:
 as a diff), except those listed in ``tools/mutation_equivalent.toml``: mutants that cannot change behaviour a user
@@ -20,6 +22,7 @@ could see, each with the reason. Needs the dev extra (``pip install -e ".[dev]"`
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import shutil
 import subprocess
@@ -41,6 +44,9 @@ class Group:
     tests: tuple[str, ...]
     leave_out: str = ""
     """A pytest ``-k`` expression of tests left out of the group's runs (each named with why in ``GROUPS``)."""
+    marks: str = "not slow or extended"
+    """The ``-m`` expression of the group's tests: the fast subset and the ``extended`` ones, unless a group's tests
+    are all slow for their time alone (said why in ``GROUPS``; "" for every test)."""
 
 
 GROUPS = [
@@ -83,7 +89,8 @@ GROUPS = [
     Group("export", ("quadsim/export/law.py", "quadsim/export/csource.py", "quadsim/export/toolchain.py",
                      "quadsim/export/flown.py", "quadsim/export/folder.py", "quadsim/export/manifest.py",
                      "quadsim/export/daqp_source.py"),
-          ("tests/test_export.py",)),
+          # every export test builds C, so the module is slow for its time alone; all of them, in-process
+          ("tests/test_export.py",), marks=""),
     Group("import_path", ("quadsim/import_path.py",), ("tests/test_import_path.py", "tests/test_api.py",
                                                        "tests/test_messages.py")),
     Group("build_cache", ("quadsim/sim/build_cache.py",), ("tests/test_build_cache.py",)),
@@ -105,13 +112,36 @@ def equivalent() -> dict[str, str]:
     return tomllib.loads(path.read_text())["equivalent"] if path.exists() else {}
 
 
-def prepare(work: Path, group: Group) -> Path:
-    """A copy of the checkout's tracked files in ``work/group``, with mutmut configured for the group."""
+FINGERPRINT = ".quadsim-mutation-source"
+"""The file in a group's copy that holds the SHA-256 of the checkout it was copied from."""
+
+
+def fingerprint(files: list[str]) -> str:
+    """SHA-256 over the checkout's files (names and contents): any change to the code or the tests changes it."""
+    digest = hashlib.sha256()
+    for name in sorted(files):
+        source = ROOT / name
+        if source.is_file() and not source.is_symlink():
+            digest.update(name.encode() + b"\0" + source.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def prepare(work: Path, group: Group, resume: bool = False) -> Path:
+    """A copy of the checkout's tracked files in ``work/group``, with mutmut configured for the group. With
+    ``resume``, a copy made from the same checkout (its fingerprint) is kept as it is, so that mutmut goes on with
+    the mutants its last run did not reach (it keeps every verdict of an unchanged function)."""
     target = work / group.name
-    shutil.rmtree(target, ignore_errors=True)
-    target.mkdir(parents=True)
     files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True,
                            text=True, check=True).stdout.split()
+    checkout = fingerprint(files)
+    stamp = target / FINGERPRINT
+    if resume and stamp.is_file() and stamp.read_text() == checkout:
+        print(f"{group.name}: resuming the run in {target} (the same checkout)", flush=True)
+        return target
+    if resume and target.exists():
+        print(f"{group.name}: the checkout changed since the copy in {target}: a fresh run", flush=True)
+    shutil.rmtree(target, ignore_errors=True)
+    target.mkdir(parents=True)
     for name in files:
         source = ROOT / name
         if source.is_file() and not source.is_symlink():  # quadsim/controllers, a link to controllers/, is laid out:
@@ -121,7 +151,8 @@ def prepare(work: Path, group: Group) -> Path:
             copied.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source, copied)
     modules = ["quadsim/" + m if m.startswith("controllers/") else m for m in group.modules]
-    selection = [*group.tests, "-m", "not slow or extended", *(["-k", group.leave_out] if group.leave_out else [])]
+    selection = [*group.tests, *(["-m", group.marks] if group.marks else []),
+                 *(["-k", group.leave_out] if group.leave_out else [])]
     config = "\n".join([
         "", "[tool.mutmut]",
         'source_paths = ["quadsim"]',
@@ -136,6 +167,7 @@ def prepare(work: Path, group: Group) -> Path:
     ])
     with open(target / "pyproject.toml", "a") as f:
         f.write(config)
+    stamp.write_text(checkout)
     return target
 
 
@@ -183,6 +215,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--children", type=int, default=2, help="mutants tested at once (default 2)")
     parser.add_argument("--report-only", action="store_true", help="report the last run in --work, run nothing")
     parser.add_argument("--diffs", action="store_true", help="print each survivor as a diff (slower)")
+    parser.add_argument("--resume", action="store_true",
+                        help="go on with a group's unfinished run in --work if the checkout has not changed since")
     args = parser.parse_args(argv)
     by_name = {g.name: g for g in GROUPS}
     unknown = [g for g in args.groups if g not in by_name]
@@ -192,6 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.list:
         for g in chosen:
             print(f"{g.name}: {' '.join(g.modules)}\n  tests: {' '.join(g.tests)}"
+                  + (f" (-m {g.marks!r})" if g.marks else " (slow ones too)")
                   + (f" (-k {g.leave_out!r})" if g.leave_out else ""))
         return 0
     marked = equivalent()
@@ -199,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     for group in chosen:
         target = args.work / group.name
         if not args.report_only:
-            target = prepare(args.work, group)
+            target = prepare(args.work, group, args.resume)
             run(target, args.children)
         left += len(report(group, target, marked, args.diffs))
     print(f"\n{left} surviving mutant{'s' if left != 1 else ''} not marked equivalent")
