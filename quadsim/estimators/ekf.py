@@ -15,8 +15,9 @@ Prediction, with every IMU reading (gyro w_m, specific force f_m, the reading at
     Q = dt diag(0, R diag(N_a^2) R^T, diag(N_g^2), diag(K_g^2), diag(K_a^2))     (the IMU's figures)
 
 A fix taken at t (position, velocity: H picks dp or dv; its noise the channel's) is fused at t: the filter keeps
-its states and readings since the oldest fix that may still arrive, goes back to the one at t, corrects it, and
-replays the readings since (PX4's EKF2 fuses on a delayed horizon for the same reason). Attitude and rate readings
+its states and readings since the oldest fix that may still arrive (and the fixes fused there), goes back to the
+state at t, corrects it, and replays the readings since with the fixes taken after t, in the order taken (PX4's
+EKF2 fuses on a delayed horizon for the same reason). Attitude and rate readings
 are not fused (the gyroscope measures the rates better). What it hands on: position, velocity, the Euler angles of
 q, and the Euler rates of the bias-corrected gyroscope.
 
