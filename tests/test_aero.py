@@ -252,6 +252,31 @@ def test_dryden_autocorrelation_is_mil_f_8785c():
             assert r == pytest.approx(expected, abs=1e-9)
 
 
+@pytest.mark.parametrize(("kind", "L", "V", "dt"), [("u", 10.0, 3.0, 0.01), ("v", 2.0, 10.0, 0.01),
+                                                   ("w", 20.0, 1.5, 0.002)])
+def test_dryden_samples_are_the_exact_sampling_of_the_shaping_filter(kind, L, V, dt):
+    """The samples are the shaping filter sampled exactly, rebuilt from the same stream's normals by another route:
+    the transition expm(A dt) and the step's noise covariance P - Phi P Phi^T (the stationary covariance P kept
+    from one sample to the next, scipy's Lyapunov solver; the samples use Van Loan's integral), a stationary
+    start from P, the output C x times the intensity. A sign or an index in the two-state recursion changes them."""
+    sigma = 0.8
+    samples = dryden(kind, sigma, L, V, dt, 3000, np.random.default_rng(11))
+    A, B, C = shaping_filter(kind, L, V)
+    P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
+    Phi = scipy.linalg.expm(A * dt)
+    Q = P - Phi @ P @ Phi.T
+    rng = np.random.default_rng(11)
+    x = np.linalg.cholesky(P) @ rng.standard_normal(A.shape[0])
+    drive = rng.standard_normal((3000, A.shape[0])) @ np.linalg.cholesky(Q).T
+    expected = np.empty(3000)
+    for i in range(3000):
+        expected[i] = sigma * float(C[0] @ x)
+        x = Phi @ x + drive[i]
+    # the rebuilt P - Phi P Phi^T cancels: its smallest entry (~dt^3 / 3 of a slow filter) to 1e-6, hence 1e-5 m/s
+    np.testing.assert_allclose(samples, expected, rtol=0, atol=1e-5)
+    assert np.std(samples) > 0.3 * sigma  # a real series, not a constant
+
+
 @pytest.mark.extended
 def test_dryden_samples_are_stationary_with_the_intensity():
     """200 000 samples: the variance is intensity^2 from the first sample on (within the statistical error of a

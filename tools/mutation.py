@@ -11,8 +11,8 @@ of the checkout under ``--work`` (default ``/tmp/quadsim-mutation``) with mutmut
 the tests that are meant to pin them (``[tool.mutmut]`` written into the copy's pyproject.toml), so the checkout is
 never touched. Slow tests are left out, except the ``extended`` ones (in-process, out of the fast subset for their
 time alone): ``-m "not slow or extended"`` (a group whose tests are all slow for their time alone takes them all).
-A run of hours may be stopped and taken up again (``--resume``: the copy is kept when the checkout is unchanged,
-and mutmut goes on with the mutants it has not yet run).
+A run of hours may be stopped and taken up again, and a run followed by new tests brought up to date, without
+starting over (``--resume``: mutmut's incremental run on the last copy, the checkout's files copied over it).
 
 For each group it prints the counts (killed, survived, no tests, timeout) and every surviving mutant (``--diffs``:
 as a diff), except those listed in ``tools/mutation_equivalent.toml``: mutants that cannot change behaviour a user
@@ -22,7 +22,6 @@ could see, each with the reason. Needs the dev extra (``pip install -e ".[dev]"`
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import shutil
 import subprocess
@@ -112,36 +111,20 @@ def equivalent() -> dict[str, str]:
     return tomllib.loads(path.read_text())["equivalent"] if path.exists() else {}
 
 
-FINGERPRINT = ".quadsim-mutation-source"
-"""The file in a group's copy that holds the SHA-256 of the checkout it was copied from."""
-
-
-def fingerprint(files: list[str]) -> str:
-    """SHA-256 over the checkout's files (names and contents): any change to the code or the tests changes it."""
-    digest = hashlib.sha256()
-    for name in sorted(files):
-        source = ROOT / name
-        if source.is_file() and not source.is_symlink():
-            digest.update(name.encode() + b"\0" + source.read_bytes() + b"\0")
-    return digest.hexdigest()
-
-
 def prepare(work: Path, group: Group, resume: bool = False) -> Path:
     """A copy of the checkout's tracked files in ``work/group``, with mutmut configured for the group. With
-    ``resume``, a copy made from the same checkout (its fingerprint) is kept as it is, so that mutmut goes on with
-    the mutants its last run did not reach (it keeps every verdict of an unchanged function)."""
+    ``resume``, the checkout's files are copied over the group's last copy, its mutants and verdicts kept: mutmut
+    then tests only the mutants its last run did not reach, those of functions that changed, and those a changed or
+    new test may decide (its incremental run: a test edited resets every verdict of the functions it covered, a new
+    one the survivors of the functions it reaches)."""
     target = work / group.name
     files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True,
                            text=True, check=True).stdout.split()
-    checkout = fingerprint(files)
-    stamp = target / FINGERPRINT
-    if resume and stamp.is_file() and stamp.read_text() == checkout:
-        print(f"{group.name}: resuming the run in {target} (the same checkout)", flush=True)
-        return target
-    if resume and target.exists():
-        print(f"{group.name}: the checkout changed since the copy in {target}: a fresh run", flush=True)
-    shutil.rmtree(target, ignore_errors=True)
-    target.mkdir(parents=True)
+    if resume and (target / "mutants").is_dir():
+        print(f"{group.name}: going on from the run in {target}", flush=True)
+    else:
+        shutil.rmtree(target, ignore_errors=True)
+        target.mkdir(parents=True)
     for name in files:
         source = ROOT / name
         if source.is_file() and not source.is_symlink():  # quadsim/controllers, a link to controllers/, is laid out:
@@ -167,7 +150,6 @@ def prepare(work: Path, group: Group, resume: bool = False) -> Path:
     ])
     with open(target / "pyproject.toml", "a") as f:
         f.write(config)
-    stamp.write_text(checkout)
     return target
 
 
@@ -216,7 +198,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--report-only", action="store_true", help="report the last run in --work, run nothing")
     parser.add_argument("--diffs", action="store_true", help="print each survivor as a diff (slower)")
     parser.add_argument("--resume", action="store_true",
-                        help="go on with a group's unfinished run in --work if the checkout has not changed since")
+                        help="go on from a group's last run in --work (unfinished, or before the code or the tests "
+                             "changed): only what changed is tested again")
     args = parser.parse_args(argv)
     by_name = {g.name: g for g in GROUPS}
     unknown = [g for g in args.groups if g not in by_name]
