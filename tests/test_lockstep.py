@@ -111,41 +111,50 @@ def test_a_rotor_lag_on_the_ode_is_solved_as_alone(tmp_path):
 
 
 class Misbehaves(Controller):
-    """Hover thrust, then at update ``at`` a NaN wrench, an exception, or a command that flips the vehicle."""
+    """Hover, then at update ``at`` a NaN command, an exception, three numbers, a write into its measurement, no
+    thrust, or a command that flips the vehicle (``"spin"``: a yaw torque out of reach until ``at``, then hover);
+    ``command = "thrusts"`` (``thrusts=True``) asks for the rotors' thrusts (``"up"``: 5 % more, ``"over"``: more
+    than a rotor can give) instead of a wrench."""
 
-    def __init__(self, ctx, how: str, at: int):
+    def __init__(self, ctx, how: str, at: int, thrusts: bool = False):
         self.hover, self.how, self.at = ctx.params.hover_thrust, how, at
+        self.command = "thrusts" if thrusts else "wrench"
+        self.limit = ctx.params.thrust_max
 
     def reset(self, x0, reference):
         if self.how == "reset":
             raise RuntimeError("no reference for me")
 
     def update(self, j, t, y):
+        thrusts = self.command == "thrusts"
         if j < self.at:
-            return np.array([self.hover * (1.05 if self.how == "up" else 1.0), 0.0, 0.0, 0.0])
+            lift = self.hover * (1.05 if self.how == "up" else 1.0)
+            if self.how == "spin":
+                return np.array([lift, 0.0, 0.0, 5.0])  # a yaw torque out of the rotors' reach: saturated
+
+            if thrusts:
+                return np.full(4, 1.5 * self.limit if self.how == "over" else lift / 4)
+            return np.array([lift, 0.0, 0.0, 0.0])
         if self.how == "nan":
-            return np.array([np.nan, 0.0, 0.0, 0.0])
+            return np.full(4, np.nan)
         if self.how == "raise":
             raise RuntimeError("out of cheese")
         if self.how == "shape":
             return np.zeros(3)
-        return np.array([self.hover, 0.4, 0.0, 0.0])  # a roll torque held: the vehicle tips over
+        if self.how == "write":
+            y[0] = 1.0  # the measurement is the loop's, read-only
+        if self.how == "spin":
+            return np.array([self.hover, 0.0, 0.0, 0.0])
+        if self.how == "drop":
+            return np.zeros(4)  # the rotors stopped: it falls
+        if thrusts:
+            return np.array([1.2, 1.0, 0.8, 1.0]) * self.hover / 4  # one rotor harder than its opposite: it tips
+        return np.array([self.hover, 0.4, 0.3, 0.0])  # a roll and pitch torque held: the vehicle tips over
 
 
-def test_flights_that_end_early_leave_the_batch_and_end_as_alone():
-    """In one batch: a non-finite command (diverged), a controller that raises (its error is the flight's
-    outcome), one that returns three numbers (refused naming it), one that tips over (crashed), one flown out of
-    its envelope (lost), one whose reset raises, and one that completes; each ends as it does alone, the others
-    flying on."""
-    base = load_scenario("hover").model_copy(update={"duration": 6.0})
-    tight = base.model_copy(update={"limits": base.limits.model_copy(update={"max_position_error": 0.3})})
-    cases = [(base, ("nan", 150)), (base, ("raise", 200)), (base, ("shape", 220)), (base, ("tip", 100)),
-             (tight, ("up", 10**6)), (base, ("reset", 0)), (base, ("tip", 10**6))]
-
-    def build():
-        return [prepare_flight(sc, controller=lambda ctx, how=how, at=at: Misbehaves(ctx, how, at))
-                for sc, (how, at) in cases]
-
+def outcomes_alone_and_batched(build):
+    """``build()``'s flights (all of one batch) flown by ``fly_all`` and each alone again, compared: a Run with
+    ``same_run``, an error by its type and text; returns the batch's outcomes."""
     assert len({flight_key(f) for f in build()}) == 1
     outcomes = fly_all(build())
     for flight, outcome in zip(build(), outcomes, strict=True):
@@ -155,12 +164,133 @@ def test_flights_that_end_early_leave_the_batch_and_end_as_alone():
             assert type(outcome) is type(error) and str(outcome) == str(error)
             continue
         same_run(alone, outcome)
+    return outcomes
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "linear", pytest.param("nonlinear", marks=pytest.mark.extended)])
+def test_flights_that_end_early_leave_the_batch_and_end_as_alone(plant):
+    """In one batch: a non-finite command (diverged), a controller that raises (its error is the flight's
+    outcome), one that returns three numbers (refused naming it), one that tips over (crashed), one flown out of
+    its envelope (lost), one whose reset raises, a non-finite first command (refused), one that writes into its
+    measurement (the error it meets alone), one that completes, one whose rotors stop (on MuJoCo it touches down too
+    fast), and at the update at which the bad one is refused (the others' commands then mixed one by one) one that
+    starts to tip over, one that turns non-finite and one that stops asking for a yaw out of reach; each ends as it does alone, the others flying on, on each plant (the ODE plants have no ground: tipping
+    over is told by the tilt)."""
+    base = load_scenario("hover").model_copy(update={"duration": 6.0})
+    tight = base.model_copy(update={"limits": base.limits.model_copy(update={"max_position_error": 0.3})})
+    high = base.with_overrides(initial={"position_offset": [0.0, 0.0, 3.0]},
+                               limits={"max_position_error": 10.0})  # 3 m up: a fall at 7.7 m/s
+    cases = [(base, ("nan", 150)), (base, ("raise", 200)), (base, ("shape", 220)), (base, ("tip", 100)),
+             (tight, ("up", 10**6)), (base, ("reset", 0)), (base, ("tip", 10**6)), (base, ("nan", 0)),
+             (base, ("write", 30)), (base, ("tip", 220)), (high, ("drop", 50)), (base, ("nan", 220)),
+             (base, ("spin", 220))]
+
+    def build():
+        return [prepare_flight(sc, controller=lambda ctx, how=how, at=at: Misbehaves(ctx, how, at), plant=plant)
+                for sc, (how, at) in cases]
+
+    outcomes = outcomes_alone_and_batched(build)
     statuses = [getattr(o, "status", None) for o in outcomes]
-    assert statuses == [Status.DIVERGED, None, None, Status.CRASHED, Status.LOST, None, Status.COMPLETED]
+    assert statuses[:10] == [Status.DIVERGED, None, None, Status.CRASHED, Status.LOST, None, Status.COMPLETED, None,
+                             None, Status.CRASHED]
+    if plant == "mujoco":
+        assert statuses[10] is Status.CRASHED and "touched down at" in outcomes[10].reason
     assert "out of cheese" in str(outcomes[1]) and "shape (3,)" in str(outcomes[2])
     assert isinstance(outcomes[1], ControllerError) and isinstance(outcomes[2], ControllerError)
     assert isinstance(outcomes[5], RuntimeError) and "no reference" in str(outcomes[5])
+    assert isinstance(outcomes[7], ControllerError) and "non-finite first command" in str(outcomes[7])
+    assert "read-only" in str(outcomes[8])
     assert len(outcomes[6].t) == 600 and len(outcomes[0].t) == 150 and 100 < len(outcomes[3].t) < 600
+    if plant != "mujoco":
+        assert "tilted past 90 degrees" in outcomes[3].reason
+
+
+def test_rotor_thrust_commands_in_a_batch_are_flown_as_alone():
+    """A controller that commands the four rotor thrusts (``command = "thrusts"``), asked flight by flight in the
+    batch: hovering, climbing, asking more than a rotor gives (clipped, saturated: it climbs out of its envelope),
+    tipping over, a non-finite
+    command (diverged) and a first one (refused), three numbers (refused naming it); each as alone. Each flight's
+    solve times are its controller's, within the batch's wall time."""
+    base = load_scenario("hover").model_copy(update={"duration": 3.0})
+    cases = [("up", 10**6), ("over", 10**6), ("tip", 60), ("nan", 90), ("nan", 0), ("shape", 40), ("hover", 10**6)]
+
+    def build():
+        return [prepare_flight(base, controller=lambda ctx, how=how, at=at: Misbehaves(ctx, how, at, thrusts=True))
+                for how, at in cases]
+
+    outcomes = outcomes_alone_and_batched(build)
+    statuses = [getattr(o, "status", None) for o in outcomes]
+    assert statuses == [Status.COMPLETED, Status.LOST, Status.CRASHED, Status.DIVERGED, None, None,
+                        Status.COMPLETED]
+    assert outcomes[1].saturated[:-1].all() and not outcomes[0].saturated.any()  # the last row: the sample it was lost at
+    assert "non-finite first command" in str(outcomes[4]) and "shape (3,)" in str(outcomes[5])
+    wall = sum(o.wall_time_s for o in outcomes if isinstance(o, Run))  # the batch's, shared out
+    for run in (o for o in outcomes if isinstance(o, Run)):
+        assert np.all(np.isfinite(run.solve_time_s)) and np.all(run.solve_time_s >= 0.0)
+        assert 0.0 < run.solve_time_s.sum() < wall
+
+
+def test_a_state_run_away_in_a_batch_ends_diverged_and_a_lost_flight_keeps_its_estimate():
+    """A flight started at 9999 m/s along x and y (the state's norm past quadsim's runaway bound) ends as
+    diverged, not lost, as alone; a model 5 flight started outside its envelope ends lost with its filter's
+    estimate of its last sample recorded, as alone."""
+    hover = load_scenario("hover").model_copy(update={"duration": 2.0})
+    runaway = hover.with_overrides(initial={"velocity": [9999.0, 9999.0, 0.0]})
+    off = hover.with_overrides(initial={"position_offset": [0.5, 0.0, 0.0]}, limits={"max_position_error": 0.3})
+
+    def build():
+        return [prepare_flight(sc, controller="model5", plant="linear") for sc in (runaway, off, hover)]
+
+    outcomes = outcomes_alone_and_batched(build)
+    assert [o.status for o in outcomes] == [Status.DIVERGED, Status.LOST, Status.COMPLETED]
+    assert np.isfinite(outcomes[1].estimate[-1]).all()
+
+
+def test_the_batchs_mujoco_states_are_the_thesis_states_at_any_attitude():
+    """MuJoCo's free-joint positions and velocities turned into the thesis's 12-state over a batch, at attitudes
+    far from hover (random rotations, up to upside down): the angles are scipy's ZYX Euler angles of the quaternion
+    (code we did not write), the Euler rates the thesis's Eq. 2.9 of the body rates (``quadsim.vehicle.state``,
+    elementwise), cos(tilt) the rotation's z-z entry; at +-90 degrees of pitch a quaternion whose sine rounds past 1
+    still gives +-pi/2; a row that is no longer finite gives a state that is not, without a warning."""
+    import warnings
+
+    from scipy.spatial.transform import Rotation
+
+    from quadsim.batch.lockstep.plants import thesis_states
+    from quadsim.vehicle import state as S
+
+    rng = np.random.default_rng(3)
+    rotations = Rotation.random(64, rng=rng)
+    qpos = np.concatenate([rng.normal(size=(64, 3)), rotations.as_quat(scalar_first=True)], axis=1)
+    qvel = rng.normal(size=(64, 6))
+    out = np.empty((64, 12))
+    up = thesis_states(qpos, qvel, out)
+    euler = rotations.as_euler("ZYX")[:, ::-1]  # phi, theta, psi
+    np.testing.assert_allclose(out[:, S.ATTITUDE], euler, atol=1e-9)
+    np.testing.assert_allclose(up, rotations.as_matrix()[:, 2, 2], atol=1e-12)
+    np.testing.assert_array_equal(out[:, S.POSITION], qpos[:, :3])
+    np.testing.assert_array_equal(out[:, S.VELOCITY], qvel[:, :3])
+    for b in range(64):
+        np.testing.assert_allclose(out[b, S.RATE], S.body_rates_to_euler_rates(*euler[b, :2], *qvel[b, 3:]),
+                                   rtol=1e-9, atol=1e-9)
+    nose_up = np.array([0.7071067811863582, -1.4586030740225874e-10, 0.707106781186737, 1.1582286187856618e-10])
+    qpos[:2, 3:] = nose_up, nose_up * [1.0, -1.0, -1.0, -1.0]  # pitched +-90 degrees: 2 (qw qy - qz qx) = +-(1 + eps)
+    thesis_states(qpos, qvel, out)
+    np.testing.assert_array_equal(out[:2, S.THETA], [np.pi / 2, -np.pi / 2])  # clipped to the arcsine's domain
+    qpos[0, 3:] = np.inf
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        thesis_states(qpos, qvel, out)
+    assert not np.isfinite(out[0]).all() and np.isfinite(out[1:]).all()
+
+
+def test_a_flight_flown_alone_among_a_batch_reports_its_progress():
+    """A flight the batch cannot take (noisy) is flown alone in its place, with the same progress callback: it is
+    told how far that flight has come, to its last sample."""
+    calls = []
+    flight = prepare_flight(load_scenario("noisy").model_copy(update={"duration": 2.0}), controller="model3")
+    fly_all([flight], progress=lambda done, total: calls.append((done, total)))
+    assert calls and calls[-1][0] == calls[-1][1] == 200
 
 
 def test_an_interrupt_ends_every_flight_in_the_air_at_the_same_sample_as_alone():
@@ -224,3 +354,17 @@ def test_an_unstable_mujoco_step_in_a_batch_ends_that_flight_as_diverged(tmp_pat
     faults = batch.advance(rows, np.stack([hover, hover]), 5)
     assert list(faults) == [1] and faults[1].status is Status.DIVERGED and "MuJoCo reported" in faults[1].reason
     assert batch.advance(np.array([0]), hover[None, :], 5) == {}
+
+
+def test_a_batch_of_one_is_the_flight_flown_alone_and_memory_bounds_the_batch():
+    """``fly_batch`` of a single MuJoCo flight is that flight alone; ``batch_limit`` is the batch size while the
+    flights' arrays fit ``BATCH_MEMORY_BYTES`` (1 GiB at 1500 bytes a sample), fewer, as a whole number, for
+    longer flights, and 1 for a flight too long for it alone."""
+    from quadsim.batch.lockstep.groups import BATCH, batch_limit
+
+    flight = lambda: prepare_flight(load_scenario("hover").model_copy(update={"duration": 2.0}), "model3")  # noqa: E731
+    (batched,) = fly_batch([flight()])
+    same_run(fly(flight()), batched)
+    assert batch_limit(1000) == BATCH and batch_limit(0) == BATCH
+    assert batch_limit(60_000) == (1 << 30) // (1500 * 60_000) == 11
+    assert batch_limit(10**7) == 1 and batch_limit(60_000, batch=4) == 4

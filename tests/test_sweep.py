@@ -68,6 +68,7 @@ def serial(tmp_path_factory):
     return run_sweep(load_sweep(make(tmp)), tmp / "out", workers=1)
 
 
+@pytest.mark.extended  # in-process: the mutation runs keep it
 def test_samples_come_from_the_seed_and_index_and_cover_the_grid(tmp_path):
     spec = load_sweep(make(tmp_path)).spec
     points = sample_points(spec)
@@ -79,6 +80,7 @@ def test_samples_come_from_the_seed_and_index_and_cover_the_grid(tmp_path):
     assert [list(p["wind.force"]) for p in points[:3]] == [[0.0, 0.0, 0.0]] * 3
 
 
+@pytest.mark.extended  # in-process: the mutation runs keep it
 def test_serial_sweep_rows_summary_and_files(serial):
     assert serial.complete and len(serial.rows) == 12
     assert key(serial.rows) == [(i, c, "completed") for i in range(6) for c in ("model3", "mpc")]
@@ -90,6 +92,7 @@ def test_serial_sweep_rows_summary_and_files(serial):
             "success_region.png"} <= names
 
 
+@pytest.mark.extended  # in-process: the mutation runs keep it
 def test_summary_agrees_with_the_rows(serial):
     out = next(p for p in serial.files if p.name == "rows.csv").parent
     with (out / "rows.csv").open() as f:
@@ -108,6 +111,7 @@ def test_two_workers_give_the_same_rows(serial, tmp_path):
     assert numbers(parallel.rows) == pytest.approx(numbers(serial.rows), rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.extended  # in-process: the mutation runs keep it
 def test_flights_flown_one_at_a_time_give_the_rows_of_the_batches(serial, tmp_path):
     """``--batch 1`` (every flight alone, ``quadsim.sim.loop``) against the default lockstep batches (``serial``):
     the same rows (the independent source of ``tests/test_lockstep.py``, at the level of the sweep's file)."""
@@ -168,6 +172,7 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(serial, tmp_path, signu
         assert resumed[(r["sample"], r["controller"])] == pytest.approx(r["rmse_position"], rel=1e-9)
 
 
+@pytest.mark.extended  # in-process: the mutation runs keep it
 @pytest.mark.parametrize("change, message", [
     (('"plant.mass_scale"', '"plant.mass_scal"'), "cannot vary 'plant.mass_scal' (did you mean 'plant.mass_scale'?)"),
     (('"model3", "mpc"', '"model3", "mcp"'), "controllers: unknown controller 'mcp' (did you mean 'mpc'?)"),
@@ -181,6 +186,7 @@ def test_bad_sweep_files_are_refused_with_the_key(tmp_path, change, message):
     assert message in str(err.value) and str(path) in str(err.value)
 
 
+@pytest.mark.extended  # in-process: the mutation runs keep it
 def test_shipped_sweeps_load():
     from quadsim.resources import scenarios_dir
 
@@ -189,6 +195,7 @@ def test_shipped_sweeps_load():
         assert "mpc" in sweep.spec.controllers and len(sample_points(sweep.spec)) >= 10
 
 
+@pytest.mark.extended  # in-process: the mutation runs keep it
 def test_a_lost_flight_counts_as_a_failure_of_its_controller():
     """summarize counts each failed status (quadsim.sim.status.Status.failed) and errors; success is completion."""
     rows = [{"controller": "a", "status": s, "rmse_position": 0.01}
