@@ -38,6 +38,8 @@ def same_run(alone: Run, batched: Run, rel: float = 1e-12) -> None:
         if field.name in TIMING:
             continue
         a, b = getattr(alone, field.name), getattr(batched, field.name)
+        if isinstance(a, np.ndarray):
+            assert b.dtype == a.dtype, field.name
         if isinstance(a, np.ndarray) and a.dtype.kind == "f":
             assert b.shape == a.shape, field.name
             scale = max(1.0, float(np.max(np.abs(a)))) if a.size else 1.0
@@ -368,3 +370,71 @@ def test_a_batch_of_one_is_the_flight_flown_alone_and_memory_bounds_the_batch():
     assert batch_limit(1000) == BATCH and batch_limit(0) == BATCH
     assert batch_limit(60_000) == (1 << 30) // (1500 * 60_000) == 11
     assert batch_limit(10**7) == 1 and batch_limit(60_000, batch=4) == 4
+
+
+def test_which_flights_fly_alone_and_why():
+    """``batchable``'s phrase for each thing the batched loop does not fly, and ``fly_batch``'s refusal of such a
+    flight or of flights of two keys, naming it."""
+    from quadsim.sim.flight import build_flight
+    from quadsim.sim.plan import FlightRequest, plan_open_loop
+
+    hover = load_scenario("hover").model_copy(update={"duration": 1.0})
+    cases = [
+        (build_flight(plan_open_loop(FlightRequest(hover))), "it has no controller"),
+        (prepare_flight(hover.with_overrides(plant={"motor_model": "speed"}), "model3", "nonlinear"),
+         "its nonlinear plant steps its own rotors (rotor speeds or aerodynamics)"),
+        (prepare_flight(load_scenario("noisy"), "model3"),
+         "its sensors are noisy, late, slow or partial, or it has an estimator"),
+        (prepare_flight(hover.with_overrides(sensors={"imu": {}}), "model3"), "it has an IMU"),
+        (prepare_flight(hover.with_overrides(battery={"capacity": 2.0, "cells": 3, "resistance": 0.01}), "model3"), "it has rotor faults or a battery"),
+        (prepare_flight(hover.with_overrides(controller={"delay": 0.01}), "model3"), "its controller has a latency"),
+    ]
+    for flight, why in cases:
+        assert batchable(flight) == why
+    plain = prepare_flight(hover, "model3")
+    with pytest.raises(ValueError, match=r"^fly_batch flies flights of one flight_key, each batchable: it has an IMU$"):
+        fly_batch([plain, cases[3][0]])
+    with pytest.raises(ValueError, match=r"^fly_batch flies flights of one flight_key, each batchable: they differ in "
+                                         r"plant, sample or physics step, mixer or length$"):
+        fly_batch([plain, prepare_flight(hover, "model3", "linear")])
+
+
+def test_fly_all_batches_each_key_apart_in_parts_of_the_batch_size_and_flies_the_rest_alone(monkeypatch):
+    """The flights of each flight_key flown together in parts of at most ``batch`` (a part of one flown alone), the
+    rest alone, every outcome in its flight's place, the progress callback handed to each batch and each flight
+    alone; ``batch=1`` flies every flight alone."""
+    import quadsim.batch.lockstep.groups as G
+
+    batches, alone = [], []
+    real_batch, real_alone = G.fly_batch, G._alone
+
+    def spy_batch(flights, threads, progress):
+        batches.append(([f.scenario.name for f in flights], progress))
+        return real_batch(flights, threads, progress)
+
+    def spy_alone(flight, progress):
+        alone.append((flight.scenario.name, progress))
+        return real_alone(flight, progress)
+
+    monkeypatch.setattr(G, "fly_batch", spy_batch)
+    monkeypatch.setattr(G, "_alone", spy_alone)
+    cache = BuildCache()
+
+    def flight(name, plant="mujoco"):
+        return prepare_flight(load_scenario(name).model_copy(update={"duration": 1.0, "name": f"{name}-{plant}"}),
+                              "model3", plant, cache=cache)
+
+    def progress(done, total):
+        return None
+
+    names = [("hover", "mujoco"), ("hover", "linear"), ("step", "mujoco"), ("noisy", "mujoco"), ("hover", "mujoco"),
+             ("step", "mujoco"), ("hover", "linear"), ("hover", "mujoco")]
+    outcomes = G.fly_all([flight(*n) for n in names], progress=progress, batch=2)
+    assert [o.scenario for o in outcomes] == [flight(*n).scenario.title for n in names]
+    assert [b[0] for b in batches] == [["hover-mujoco", "step-mujoco"], ["hover-mujoco", "step-mujoco"],
+                                       ["hover-linear", "hover-linear"]]  # MuJoCo's five in parts of 2, 2 and 1
+    assert [a[0] for a in alone] == ["noisy-mujoco", "hover-mujoco"]
+    assert all(p is progress for _, p in batches) and all(p is progress for _, p in alone)
+    batches.clear(), alone.clear()
+    G.fly_all([flight(*n) for n in names[:3]], batch=1)
+    assert batches == [] and len(alone) == 3
