@@ -237,8 +237,8 @@ class Ekf(Estimator):
         self.P = np.diag(spread)
         # (t, reading, the state predicted to t before the fixes taken then, its covariance) of each kept reading
         self._history: deque[tuple[float, np.ndarray, Nominal, np.ndarray]] = deque(maxlen=self._keep)
-        self._fixes: list[tuple[float, str, np.ndarray]] = []  # (t, channel, value) of each fix fused at a kept
-        # reading, in the order taken
+        # (t, channel, value) of each fix fused at a kept reading, in the order taken
+        self._fixes: list[tuple[float, str, np.ndarray]] = []
         self._gyro = np.array(S.euler_rates_to_body_rates(phi, theta, *(float(v) for v in x0[S.RATE])))
         self._t: float | None = None
 

@@ -50,8 +50,6 @@ class EstimatorEntry:
     provides: tuple[str, ...] | None = None
 
 
-
-
 def entry_for(factory: Any, name: str, source: str) -> EstimatorEntry:
     """The entry of a factory, its options and summary read from its attributes; UserError if malformed."""
     if not callable(factory):
