@@ -370,6 +370,7 @@ def test_a_batch_of_one_is_the_flight_flown_alone_and_memory_bounds_the_batch():
     assert batch_limit(1000) == BATCH and batch_limit(0) == BATCH
     assert batch_limit(60_000) == (1 << 30) // (1500 * 60_000) == 11
     assert batch_limit(10**7) == 1 and batch_limit(60_000, batch=4) == 4
+    assert batch_limit(1, batch=10**6) == (1 << 30) // 1500  # a one-sample flight's arrays, once
 
 
 def test_which_flights_fly_alone_and_why():
@@ -437,4 +438,84 @@ def test_fly_all_batches_each_key_apart_in_parts_of_the_batch_size_and_flies_the
     assert all(p is progress for _, p in batches) and all(p is progress for _, p in alone)
     batches.clear(), alone.clear()
     G.fly_all([flight(*n) for n in names[:3]], batch=1)
-    assert batches == [] and len(alone) == 3
+    assert batches == [] and [a[0] for a in alone] == ["hover-mujoco", "hover-linear", "step-mujoco"]  # in order
+    alone.clear()
+    (outcome,) = G.fly_all([flight("hover", "linear")], batch=2)  # the only flight of its key
+    assert batches == [] and [a[0] for a in alone] == ["hover-linear"] and outcome.status is Status.COMPLETED
+
+
+def test_the_affine_laws_of_a_batch_are_asked_together_and_the_others_alone(monkeypatch):
+    """The flights of one affine design are updated as one batched law (``AffineBatch``, one product for all of
+    them at each update), never one by one; a user's controller among them is asked alone, at each of its
+    updates."""
+    from quadsim.controllers.affine import AffineBatch, AffineLaw
+
+    rows, one_by_one, theirs = [], [], []
+    batched_update, law_update = AffineBatch.update, AffineLaw.update
+
+    def spy_batched(self, j, r, y):
+        rows.append(len(r))
+        return batched_update(self, j, r, y)
+
+    def spy_law(self, j, t, y):
+        one_by_one.append(j)
+        return law_update(self, j, t, y)
+
+    class Theirs(Controller):
+        def __init__(self, ctx):
+            self.hover = ctx.params.hover_thrust
+
+        def update(self, j, t, y):
+            theirs.append(j)
+            return np.array([self.hover, 0.0, 0.0, 0.0])
+
+    monkeypatch.setattr(AffineBatch, "update", spy_batched)
+    monkeypatch.setattr(AffineLaw, "update", spy_law)  # still the base's update: the batch takes it
+    hover = load_scenario("hover").model_copy(update={"duration": 1.0})
+    flights = [prepare_flight(hover, c, "linear") for c in ("model3", Theirs, "model3", "model3")]
+    assert all(o.status is Status.COMPLETED for o in fly_batch(flights))
+    assert rows == [3] * 100 and one_by_one == [] and theirs == list(range(100))
+
+
+def test_a_built_in_controllers_exception_in_a_batch_keeps_its_type_as_alone(monkeypatch):
+    """A built-in design that raises is a bug of ours: its exception is the flight's outcome as it is, type and
+    traceback, where a user's is reported as a ControllerError naming it (``quadsim.sim.loop._asker``)."""
+    from quadsim.controllers.mpc import ConstrainedMPC
+
+    update = ConstrainedMPC.update
+
+    def breaks(self, j, t, y):
+        if j == 3:
+            raise ZeroDivisionError("a bug of ours")
+        return update(self, j, t, y)
+
+    monkeypatch.setattr(ConstrainedMPC, "update", breaks)
+    hover = load_scenario("hover").model_copy(update={"duration": 0.5})
+    outcomes = fly_all([prepare_flight(hover, c, "linear") for c in ("mpc", "model3")])
+    assert type(outcomes[0]) is ZeroDivisionError and str(outcomes[0]) == "a bug of ours"
+    assert outcomes[1].status is Status.COMPLETED
+
+
+def test_a_batch_runs_blas_on_one_thread_beside_its_own():
+    """While a batch flies, BLAS is held to one thread (the batch's threads are MuJoCo's: on two cores, BLAS's own
+    would contend with them), as a controller asked in it sees; after it, BLAS has its threads back."""
+    from threadpoolctl import threadpool_info
+
+    def blas_threads():
+        return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+    seen = []
+
+    class Looks(Controller):
+        def __init__(self, ctx):
+            self.hover = ctx.params.hover_thrust
+
+        def update(self, j, t, y):
+            if j == 0:
+                seen.append(blas_threads())
+            return np.array([self.hover, 0.0, 0.0, 0.0])
+
+    before = blas_threads()
+    hover = load_scenario("hover").model_copy(update={"duration": 0.2})
+    fly_batch([prepare_flight(hover, Looks, "linear") for _ in range(2)])
+    assert seen and all(threads == [1] * len(before) for threads in seen) and blas_threads() == before
