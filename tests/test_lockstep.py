@@ -116,7 +116,7 @@ class Misbehaves(Controller):
     """Hover, then at update ``at`` a NaN command, an exception, three numbers, a write into its measurement, no
     thrust, or a command that flips the vehicle (``"spin"``: a yaw torque out of reach until ``at``, then hover);
     ``command = "thrusts"`` (``thrusts=True``) asks for the rotors' thrusts (``"up"``: 5 % more, ``"over"``: more
-    than a rotor can give) instead of a wrench."""
+    than a rotor can give, ``"under"``: less than none) instead of a wrench."""
 
     def __init__(self, ctx, how: str, at: int, thrusts: bool = False):
         self.hover, self.how, self.at = ctx.params.hover_thrust, how, at
@@ -135,7 +135,7 @@ class Misbehaves(Controller):
                 return np.array([lift, 0.0, 0.0, 5.0])  # a yaw torque out of the rotors' reach: saturated
 
             if thrusts:
-                return np.full(4, 1.5 * self.limit if self.how == "over" else lift / 4)
+                return np.full(4, {"over": 1.5 * self.limit, "under": -0.1 * self.limit}.get(self.how, lift / 4))
             return np.array([lift, 0.0, 0.0, 0.0])
         if self.how == "nan":
             return np.full(4, np.nan)
@@ -210,11 +210,12 @@ def test_flights_that_end_early_leave_the_batch_and_end_as_alone(plant):
 def test_rotor_thrust_commands_in_a_batch_are_flown_as_alone():
     """A controller that commands the four rotor thrusts (``command = "thrusts"``), asked flight by flight in the
     batch: hovering, climbing, asking more than a rotor gives (clipped, saturated: it climbs out of its envelope),
-    tipping over, a non-finite
+    asking the rotors to pull down (clipped at none, saturated), tipping over, a non-finite
     command (diverged) and a first one (refused), three numbers (refused naming it); each as alone. Each flight's
     solve times are its controller's, within the batch's wall time."""
     base = load_scenario("hover").model_copy(update={"duration": 3.0})
-    cases = [("up", 10**6), ("over", 10**6), ("tip", 60), ("nan", 90), ("nan", 0), ("shape", 40), ("hover", 10**6)]
+    cases = [("up", 10**6), ("over", 10**6), ("tip", 60), ("nan", 90), ("nan", 0), ("shape", 40), ("hover", 10**6),
+             ("under", 10**6)]
 
     def build():
         return [prepare_flight(base, controller=lambda ctx, how=how, at=at: Misbehaves(ctx, how, at, thrusts=True))
@@ -222,9 +223,10 @@ def test_rotor_thrust_commands_in_a_batch_are_flown_as_alone():
 
     outcomes = outcomes_alone_and_batched(build)
     statuses = [getattr(o, "status", None) for o in outcomes]
-    assert statuses == [Status.COMPLETED, Status.LOST, Status.CRASHED, Status.DIVERGED, None, None,
-                        Status.COMPLETED]
+    assert statuses[:7] == [Status.COMPLETED, Status.LOST, Status.CRASHED, Status.DIVERGED, None, None,
+                            Status.COMPLETED]
     assert outcomes[1].saturated[:-1].all() and not outcomes[0].saturated.any()  # the last row: the sample it was lost at
+    assert outcomes[7].saturated.all() and np.all(outcomes[7].thrust == 0.0)  # clipped at none: it sits or falls
     assert "non-finite first command" in str(outcomes[4]) and "shape (3,)" in str(outcomes[5])
     wall = sum(o.wall_time_s for o in outcomes if isinstance(o, Run))  # the batch's, shared out
     for run in (o for o in outcomes if isinstance(o, Run)):
@@ -359,14 +361,16 @@ def test_an_unstable_mujoco_step_in_a_batch_ends_that_flight_as_diverged(tmp_pat
 
 
 def test_a_batch_of_one_is_the_flight_flown_alone_and_memory_bounds_the_batch():
-    """``fly_batch`` of a single MuJoCo flight is that flight alone; ``batch_limit`` is the batch size while the
+    """``fly_batch`` of a single flight is that flight alone, on each plant; ``batch_limit`` is the batch size while the
     flights' arrays fit ``BATCH_MEMORY_BYTES`` (1 GiB at 1500 bytes a sample), fewer, as a whole number, for
     longer flights, and 1 for a flight too long for it alone."""
     from quadsim.batch.lockstep.groups import BATCH, batch_limit
 
-    flight = lambda: prepare_flight(load_scenario("hover").model_copy(update={"duration": 2.0}), "model3")  # noqa: E731
-    (batched,) = fly_batch([flight()])
-    same_run(fly(flight()), batched)
+    flight = lambda plant: prepare_flight(load_scenario("hover").model_copy(update={"duration": 2.0}), "model3",  # noqa: E731
+                                          plant)
+    for plant in ("mujoco", "nonlinear", "linear"):
+        (batched,) = fly_batch([flight(plant)])
+        same_run(fly(flight(plant)), batched)
     assert batch_limit(1000) == BATCH and batch_limit(0) == BATCH
     assert batch_limit(60_000) == (1 << 30) // (1500 * 60_000) == 11
     assert batch_limit(10**7) == 1 and batch_limit(60_000, batch=4) == 4
@@ -519,3 +523,36 @@ def test_a_batch_runs_blas_on_one_thread_beside_its_own():
     hover = load_scenario("hover").model_copy(update={"duration": 0.2})
     fly_batch([prepare_flight(hover, Looks, "linear") for _ in range(2)])
     assert seen and all(threads == [1] * len(before) for threads in seen) and blas_threads() == before
+
+
+@pytest.mark.parametrize("motor_tau", [0.0, 0.03], ids=["no lag", "rotor lag"])
+def test_ended_ode_flights_gone_non_finite_are_stepped_on_without_a_warning(motor_tau):
+    """Every flight of an ODE batch is stepped, those ended too (``NonlinearBatch``): one whose body rates have
+    grown past a square's range (1e300 rad/s, at 90 degrees of pitch) and one whose attitude is infinite raise no
+    floating-point warning as they are stepped and read, and the flight still flying steps as its plant alone."""
+    import warnings
+
+    from quadsim.batch.lockstep.plants import NonlinearBatch
+    from quadsim.vehicle import state as S
+
+    hover = load_scenario("hover").with_overrides(plant={"motor_tau": motor_tau})
+    plants = [prepare_flight(hover, "model3", "nonlinear").plant for _ in range(4)]
+    thrust = np.full(4, plants[0].params.hover_rotor_thrust)
+    x0 = np.zeros(12)
+    x0[S.XDOT], x0[S.PHIDOT] = 0.5, 0.2
+    for p in plants:
+        p.reset(x0, thrust)
+    batch = NonlinearBatch(plants[:3])
+    batch.s[9:, 1], batch.s[7, 1] = 1e300, np.pi / 2  # body rates p, q, r; pitch
+    batch.s[6:9, 2] = np.inf  # roll, pitch, yaw
+    command = (thrust * [1.1, 1.0, 0.9, 1.0])[None, :]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert batch.advance(np.array([0]), command, 5) == {}
+        out = np.empty((3, 12))
+        batch.read(out)
+    plants[3].advance(command[0], 5)
+    alone = np.empty(12)
+    plants[3].read_into(memoryview(alone).cast("B"), 0)
+    np.testing.assert_allclose(out[0], alone, rtol=0.0, atol=1e-12)
+    assert not np.isfinite(out[1:]).all(axis=1).any()  # the ended ones are no longer finite, as set

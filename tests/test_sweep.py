@@ -105,6 +105,191 @@ def test_summary_agrees_with_the_rows(serial):
         assert s["rmse_worst_m"] == pytest.approx(rmse.max(), rel=1e-12)
 
 
+@pytest.mark.extended  # in-process: the mutation runs keep it
+def test_the_files_say_what_the_rows_and_the_summary_are(serial):
+    """sweep.json names the sweep it holds (what ``--resume`` checks), summary.json is the summary returned, and
+    each row carries the flight's own figures: an MPC's fallbacks counted, the flight's time on this machine."""
+    out = next(p for p in serial.files if p.name == "rows.csv").parent
+    meta = json.loads((out / "sweep.json").read_text())
+    sweep = load_sweep(out.parent / "sweep.toml")
+    assert meta == {"sweep": str(sweep.source), "title": sweep.title, "fingerprint": sweep.fingerprint,
+                    "controllers": ["model3", "mpc"], "samples": 6}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary == {"sweep": sweep.title, "complete": True, "summary": serial.summary}
+    assert [s["controller"] for s in serial.summary] == ["model3", "mpc"]
+    fallbacks = np.array([r["mpc_fallbacks"] for r in serial.rows if r["controller"] == "mpc"])
+    assert len(fallbacks) == 6 and np.all(fallbacks >= 0) and np.all(fallbacks == np.round(fallbacks))  # counts
+    assert all(np.isnan(r["mpc_fallbacks"]) for r in serial.rows if r["controller"] == "model3")  # it has none
+    assert all(r["flight_wall_s"] > 0 for r in serial.rows)
+
+
+SIX = """
+name = "six"
+scenario = "base.toml"
+controllers = ["model3"]
+samples = 6
+seed = 89
+
+[vary."plant.mass_scale"]
+distribution = "normal"
+mean = 1.0
+std = 0.9
+"""
+"""Six flights drawn (masses 0.54, -0.23, 1.27, 1.45, 0.79, -0.68 of the vehicle's), the second and the last with
+no vehicle: their rows are the sample's refusal."""
+
+HOVER = """
+duration = 1.0
+[reference]
+waypoints = [ { t = 0.0, x = 0.0, y = 0.0, z = 0.0, psi = 0.0 } ]
+"""
+
+
+@pytest.mark.extended  # in-process: the mutation runs keep it
+def test_a_stopped_sweep_keeps_what_landed_refuses_its_folder_and_resumes_only_what_is_missing(tmp_path,
+                                                                                            monkeypatch):
+    """In this process, in parts of three (samples 0, 2, 4, then 1, 3, 5): a stop after the first part ends the
+    flight in the air as interrupted, which is not a row; the refused samples' rows are kept, the sweep is not
+    complete. Its folder is then refused without ``--resume``, and to another sweep; ``--resume`` flies only the
+    interrupted flight, on_row counting on from the rows kept. A sweep over ``max_flights`` is refused before it
+    writes anything."""
+    import quadsim.batch.parallel as P
+
+    path = make(tmp_path, SIX, HOVER)
+    out = tmp_path / "out"
+    stop = {"now": False}
+
+    def stop_if_requested(done=0, total=0):
+        if stop["now"]:
+            raise KeyboardInterrupt
+
+    calls = []
+
+    def on_row(row, done, total):
+        calls.append((row["sample"], row["status"], done, total))
+        stop["now"] = done == 3  # the first part has landed: stop
+
+    monkeypatch.setattr(P, "stop_if_requested", stop_if_requested)
+    first = run_sweep(load_sweep(path), out, on_row=on_row, batch=3)
+    assert not first.complete
+    assert calls == [(0, "completed", 1, 6), (2, "completed", 2, 6), (4, "completed", 3, 6), (1, "error", 4, 6),
+                     (5, "error", 5, 6)]
+    assert [r["sample"] for r in first.rows] == [0, 1, 2, 4, 5]
+    assert all("plant.mass_scale: must be greater than 0" in r["reason"] for r in first.rows if r["sample"] in (1, 5))
+    with (out / "rows.csv").open() as f:
+        assert sorted(int(r["sample"]) for r in csv.DictReader(f)) == [0, 1, 2, 4, 5]
+    assert json.loads((out / "summary.json").read_text())["complete"] is False
+
+    held = f"{out} already holds a sweep's rows; add --resume to continue it, or choose another --out"
+    with pytest.raises(UserError) as err:
+        run_sweep(load_sweep(path), out)
+    assert str(err.value) == held
+    (tmp_path / "other").mkdir()
+    other = make(tmp_path / "other", SIX.replace("seed = 89", "seed = 90"), HOVER)
+    with pytest.raises(UserError) as err:
+        run_sweep(load_sweep(other), out, resume=True)
+    assert str(err.value) == f"{out}: --resume: its rows belong to a different sweep (the file or its scenario changed)"
+
+    calls.clear()
+    resumed = run_sweep(load_sweep(path), out, resume=True, on_row=on_row, batch=3)
+    assert resumed.complete and calls == [(3, "completed", 6, 6)]
+    assert [r["sample"] for r in resumed.rows] == list(range(6))
+    with (out / "rows.csv").open() as f:
+        assert sorted(int(r["sample"]) for r in csv.DictReader(f)) == list(range(6))
+
+    (out / "sweep.json").unlink()  # rows whose sweep cannot be told
+    with pytest.raises(UserError) as err:
+        run_sweep(load_sweep(path), out)
+    assert str(err.value) == held
+    with pytest.raises(UserError, match="belong to a different sweep"):
+        run_sweep(load_sweep(path), out, resume=True)
+
+    with pytest.raises(UserError) as err:
+        run_sweep(load_sweep(path), tmp_path / "big", max_flights=5)
+    assert str(err.value) == (f"{path}: 6 samples x 1 controller = 6 flights, more than the 5 a sweep runs unless "
+                              "told (--max-flights 6)")
+    assert not (tmp_path / "big").exists()
+
+
+@pytest.mark.extended  # in-process: the mutation runs keep it
+def test_a_sweep_cuts_its_flights_into_parts_for_this_process_its_workers_or_a_cluster(tmp_path, monkeypatch):
+    """What ``run_all`` is handed: in this process (one worker), one part per ``batch`` with a cache of the sweep's
+    own; on workers or a cluster, at least a part per worker, each worker with its own cache (None), and the
+    cluster's address passed on; the plots titled with the sweep and its scenario."""
+    import quadsim.batch.parallel as P
+    import quadsim.outputs.sweep_plots as plots
+    from quadsim.sim.build_cache import BuildCache
+
+    path = make(tmp_path, SIX.replace("std = 0.9", "std = 0.1"), HOVER)
+    handed, titles = [], []
+    real_run_all, real_figures = P.run_all, plots.sweep_figures
+
+    class Handed(Exception):
+        pass
+
+    def run_all(items, work, workers=1, on_result=None, cluster=None, order=None):
+        handed.append(([len(i) for i in items], workers, cluster, dict(work.keywords)))
+        if workers > 1 or cluster is not None:
+            raise Handed  # what was handed is all this test reads
+        return real_run_all(items, work, workers, on_result, cluster, order)
+
+    def sweep_figures(rows, controllers, parameters, title):
+        titles.append(title)
+        return real_figures(rows, controllers, parameters, title)
+
+    monkeypatch.setattr(P, "run_all", run_all)
+    monkeypatch.setattr(plots, "sweep_figures", sweep_figures)
+    sweep = load_sweep(path)
+    assert run_sweep(sweep, tmp_path / "here", batch=4).complete
+    (parts, workers, cluster, keywords) = handed[0]
+    assert (parts, workers, cluster) == ([3, 3], 1, None)  # six flights at most four at once: two parts
+    assert isinstance(keywords.pop("cache"), BuildCache) and keywords == {"threads": 1, "batch": 4}
+    assert titles == [f"sweep {sweep.title} on {sweep.scenario.title}"]
+    for given, expect in [({"workers": 2, "threads": 2}, ([3, 3], 2, None)),
+                          ({"cluster": "tcp://127.0.0.1:1"}, ([6], 1, "tcp://127.0.0.1:1"))]:
+        handed.clear()
+        with pytest.raises(Handed):
+            run_sweep(sweep, tmp_path / str(len(given)) / "out", **given)
+        (parts, workers, cluster, keywords) = handed[0]
+        assert (parts, workers, cluster) == expect and keywords == {"cache": None, "threads": given.get("threads", 1),
+                                                                    "batch": 64}
+
+
+@pytest.mark.extended  # in-process: the mutation runs keep it
+def test_the_tasks_are_cut_into_parts_of_at_most_the_batch_each_with_its_share_of_every_controller():
+    """``batches``: near-equal parts of at most ``batch`` (fewer tasks for flights of many samples, the memory
+    bound of ``quadsim.batch.lockstep.groups.batch_limit``), at least one per worker, every parts-th task in each."""
+    from quadsim.batch.sweep.run import batches
+
+    todo = list(range(12))
+    assert batches(todo, 2, 1, 1000) == [[0, 6], [1, 7], [2, 8], [3, 9], [4, 10], [5, 11]]
+    assert batches(todo, 64, 1, 1000) == [todo]
+    assert batches(todo[:5], 64, 2, 1000) == [[0, 2, 4], [1, 3]]
+    assert batches(todo, 64, 1, 60_000) == [todo[0::2], todo[1::2]]  # 11 flights of 60 000 samples at most
+    assert batches(todo[:1], 64, 4, 1000) == [[0]] and batches([], 64, 2, 1000) == []
+
+
+@pytest.mark.extended  # in-process: the mutation runs keep it
+def test_run_tasks_builds_its_flights_with_the_cache_it_is_given(tmp_path):
+    """In this process the sweep hands its own cache: each flight's design is asked of it (a worker's cache is
+    the worker's, ``worker_cache``); a refused sample's row is its refusal, the samples after it flown."""
+    from quadsim.batch.sweep.plan import tasks
+    from quadsim.batch.sweep.run import run_tasks
+    from quadsim.sim.build_cache import BuildCache
+
+    asked = []
+
+    class Counting(BuildCache):
+        def design(self, entry, ctx, build):
+            asked.append(entry.name)
+            return super().design(entry, ctx, build)
+
+    rows = run_tasks(tasks(load_sweep(make(tmp_path, SIX, HOVER)))[:3], cache=Counting())
+    assert asked == ["model3", "model3"]
+    assert [r["status"] for r in rows] == ["completed", "error", "completed"]
+    assert "plant.mass_scale: must be greater than 0" in rows[1]["reason"]
+
+
 def test_two_workers_give_the_same_rows(serial, tmp_path):
     parallel = run_sweep(load_sweep(make(tmp_path)), tmp_path / "out", workers=2)
     assert key(parallel.rows) == key(serial.rows)

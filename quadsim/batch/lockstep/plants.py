@@ -182,7 +182,6 @@ class NonlinearBatch:
     longer read); the states of those not in ``rows`` are put back."""
 
     def __init__(self, plants: list[NonlinearPlant]):
-        self.plants = plants
         self.ode = RigidBodyBatch([p.params for p in plants])
         self.s = np.array([list(p._s) for p in plants], dtype=float).T  # (12, B): rigid states
         self.f = np.array([list(p._f) for p in plants], dtype=float).T  # (4, B): rotor thrusts in effect
