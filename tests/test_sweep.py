@@ -213,8 +213,8 @@ def test_a_stopped_sweep_keeps_what_landed_refuses_its_folder_and_resumes_only_w
 
 @pytest.mark.extended  # in-process: the mutation runs keep it
 def test_a_sweep_cuts_its_flights_into_parts_for_this_process_its_workers_or_a_cluster(tmp_path, monkeypatch):
-    """What ``run_all`` is handed: in this process (one worker), one part per ``batch`` with a cache of the sweep's
-    own; on workers or a cluster, at least a part per worker, each worker with its own cache (None), and the
+    """What ``run_all`` is handed: in this process (one worker), a part per ``batch`` (one, for six flights of a
+    batch of eight) with a cache of the sweep's own; on workers or a cluster, at least a part per worker, each worker with its own cache (None), and the
     cluster's address passed on; the plots titled with the sweep and its scenario."""
     import quadsim.batch.parallel as P
     import quadsim.outputs.sweep_plots as plots
@@ -240,10 +240,10 @@ def test_a_sweep_cuts_its_flights_into_parts_for_this_process_its_workers_or_a_c
     monkeypatch.setattr(P, "run_all", run_all)
     monkeypatch.setattr(plots, "sweep_figures", sweep_figures)
     sweep = load_sweep(path)
-    assert run_sweep(sweep, tmp_path / "here", batch=4).complete
+    assert run_sweep(sweep, tmp_path / "here", batch=8).complete
     (parts, workers, cluster, keywords) = handed[0]
-    assert (parts, workers, cluster) == ([3, 3], 1, None)  # six flights at most four at once: two parts
-    assert isinstance(keywords.pop("cache"), BuildCache) and keywords == {"threads": 1, "batch": 4}
+    assert (parts, workers, cluster) == ([6], 1, None)  # six flights, at most eight at once: one part
+    assert isinstance(keywords.pop("cache"), BuildCache) and keywords == {"threads": 1, "batch": 8}
     assert titles == [f"sweep {sweep.title} on {sweep.scenario.title}"]
     for given, expect in [({"workers": 2, "threads": 2}, ([3, 3], 2, None)),
                           ({"cluster": "tcp://127.0.0.1:1"}, ([6], 1, "tcp://127.0.0.1:1"))]:
