@@ -556,3 +556,65 @@ def test_ended_ode_flights_gone_non_finite_are_stepped_on_without_a_warning(moto
     plants[3].read_into(memoryview(alone).cast("B"), 0)
     np.testing.assert_allclose(out[0], alone, rtol=0.0, atol=1e-12)
     assert not np.isfinite(out[1:]).all(axis=1).any()  # the ended ones are no longer finite, as set
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "linear"])
+def test_each_flights_gusts_are_felt_in_a_batch_as_alone(plant):
+    """A gust from the second sample on, one that comes and goes mid-flight, and no gust, in one batch: each flight
+    feels its own wind from its first sample, as alone."""
+    base = load_scenario("hover").model_copy(update={"duration": 1.5})
+    gusts = [[{"t": 0.01, "duration": 0.5, "force": [0.3, 0.0, 0.0]}],
+             [{"t": 0.5, "duration": 0.2, "force": [0.0, -0.4, 0.1]}], []]
+
+    def build():
+        return [prepare_flight(base.with_overrides(wind={"gusts": g}), "model3", plant) for g in gusts]
+
+    outcomes = outcomes_alone_and_batched(build)
+    assert all(o.status is Status.COMPLETED for o in outcomes)
+    assert outcomes[0].x[60, 0] > outcomes[2].x[60, 0] + 1e-4 and outcomes[1].x[90, 2] < -1e-4  # pushed
+
+
+def test_a_batch_whose_flights_all_end_early_ends_there_each_as_alone():
+    """Every flight of a batch tipped over at the same sample, or every controller raising at the same update:
+    the batch ends with its last flight, each ending as alone. And the state's own gate at the first sample: a
+    flight started upside down crashes at once, one whose reference is 10 km from the origin ends diverged (its
+    state's norm at ``RUNAWAY`` or past it, inside its envelope: 1e4 m along x is exactly the bound), one 170 m away
+    flies."""
+    base = load_scenario("hover").model_copy(update={"duration": 2.0})
+    upside_down = base.with_overrides(initial={"attitude_offset": [2.5, 0.0, 0.0]})
+
+    def far(x, y, z):
+        return base.with_overrides(reference={"waypoints": [{"t": 0.0, "x": x, "y": y, "z": z, "psi": 0.0}]})
+
+    for cases in ([(base, "tip", 60)] * 2, [(base, "raise", 40)] * 2,
+                  [(upside_down, "hover", 10**6), (far(6000.0, 6000.0, 6000.0), "hover", 10**6),
+                   (far(100.0, 100.0, 100.0), "hover", 10**6), (far(1.0e4, 0.0, 0.0), "hover", 10**6),
+                   (base, "hover", 10**6)]):
+        outcomes = outcomes_alone_and_batched(lambda cases=cases: [
+            prepare_flight(sc, controller=lambda ctx, how=how, at=at: Misbehaves(ctx, how, at), plant="linear")
+            for sc, how, at in cases])
+        if cases[0][1] == "tip":
+            assert all(o.status is Status.CRASHED for o in outcomes)
+        elif cases[0][1] == "raise":
+            assert all(isinstance(o, ControllerError) for o in outcomes)
+        else:
+            assert [o.status for o in outcomes] == [Status.CRASHED, Status.DIVERGED, Status.COMPLETED,
+                                                    Status.DIVERGED, Status.COMPLETED]
+            assert len(outcomes[0].t) == 1 and len(outcomes[1].t) == len(outcomes[3].t) == 0
+
+
+@pytest.mark.parametrize("duration", [0.5, 1.5])
+def test_a_batch_reports_its_progress_as_a_flight_alone(duration):
+    """The progress callback of a batch is called at the samples at which one of its flights alone would call it
+    (every sample of a flight under 100 samples, every 1 % of a longer one, and at the end)."""
+    def recorded(flights, how):
+        calls = []
+        how(flights, lambda done, total: calls.append((done, total)))
+        return calls
+
+    hover = load_scenario("hover").model_copy(update={"duration": duration})
+    alone = recorded(prepare_flight(hover, "model3", "linear"), lambda f, p: fly(f, Hooks(progress=p)))
+    batched = recorded([prepare_flight(hover, "model3", "linear") for _ in range(2)],
+                       lambda fs, p: fly_batch(fs, progress=p))
+    n = round(duration * 100)
+    assert batched == alone and alone[-1] == (n, n) and len(alone) >= min(n, 100)

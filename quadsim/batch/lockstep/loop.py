@@ -169,10 +169,9 @@ class _Lockstep:
     def fly(self, progress: Callable[[int, int], None] | None) -> list[Outcome]:
         n, dt, steps = self.n, self.dt, self.steps
         X, U, TH, plant = self.X, self.U, self.TH, self.plant
-        wind = np.stack([f.wind for f in self.flights], axis=1) if n else np.empty((0, len(self.flights), 3))
+        wind = np.stack([f.wind for f in self.flights], axis=1)  # (n, B, 3): every flight has a sample at least
         changes = set().union(*self.wind_changes)
-        if n:
-            plant.set_wind(np.arange(len(self.flights)), wind[0])
+        plant.set_wind(np.arange(len(self.flights)), wind[0])
         limit2 = RUNAWAY**2
         progress_every = max(1, n // 100)
         start = time.perf_counter()
