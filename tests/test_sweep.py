@@ -404,3 +404,25 @@ def test_the_time_left_is_said_once_from_the_flights_measured(tmp_path):
     assert lines[0].endswith("6 samples x 2 controllers = 12 flights on 1 worker in batches of up to 64")
     assert len(lines) == 2 and re.fullmatch(r"quadsim: sweep \S+: 5 of 12 flights; about \d+ s more at the pace "
                                             r"measured so far", lines[1]), lines
+
+
+@pytest.mark.extended  # in-process: the mutation runs keep it
+def test_a_flight_that_cannot_be_built_is_an_error_row_on_one_line(tmp_path, monkeypatch):
+    """A flight whose building raises is a row of the sweep, not the sweep's end: its reason is the exception's
+    type and message on one line (rows.csv is read line by line); the flights beside it fly."""
+    import quadsim.sim.flight as F
+    from quadsim.batch.sweep.plan import tasks
+    from quadsim.batch.sweep.run import run_tasks
+    from quadsim.sim.build_cache import BuildCache
+
+    prepare = F.prepare_flight
+
+    def fails_for_the_second(scenario, controller, cache=None):
+        if scenario.plant.mass_scale > 1.4:
+            raise RuntimeError("the vehicle file\ncannot be read")
+        return prepare(scenario, controller=controller, cache=cache)
+
+    monkeypatch.setattr(F, "prepare_flight", fails_for_the_second)
+    rows = run_tasks([t for t in tasks(load_sweep(make(tmp_path, SIX, HOVER))) if not t.error], cache=BuildCache())
+    assert [r["status"] for r in rows] == ["completed", "completed", "error", "completed"]  # masses 0.54, 1.27, 1.45, 0.79
+    assert rows[2]["reason"] == "RuntimeError: the vehicle file cannot be read"
