@@ -121,6 +121,18 @@ def test_the_files_say_what_the_rows_and_the_summary_are(serial):
     assert len(fallbacks) == 6 and np.all(fallbacks >= 0) and np.all(fallbacks == np.round(fallbacks))  # counts
     assert all(np.isnan(r["mpc_fallbacks"]) for r in serial.rows if r["controller"] == "model3")  # it has none
     assert all(r["flight_wall_s"] > 0 for r in serial.rows)
+    from quadsim.batch.sweep.plan import tasks
+    from quadsim.outputs.metrics import metrics
+    from quadsim.sim.flight import prepare_flight
+    from quadsim.sim.loop import fly
+
+    first = tasks(sweep)[0]  # sample 0, model 3, flown again alone: its row is its metrics
+    m, row = metrics(fly(prepare_flight(first.scenario, controller=first.controller))), serial.rows[0]
+    assert (row["sample"], row["controller"], row["status"], row["reason"]) == (0, "model3", m["status"], m["reason"])
+    assert [row[c] for c in ("rmse_position", "max_position_error", "final_position_error", "max_tilt_deg",
+                             "saturation_fraction", "energy_J")] == pytest.approx(
+        [m["rmse"]["position"], m["max_abs_error"]["position"], m["final_position_error_m"], m["max_tilt_deg"],
+         m["saturation_fraction"], m["energy_J"]], rel=1e-9)
 
 
 SIX = """
@@ -404,6 +416,22 @@ def test_the_time_left_is_said_once_from_the_flights_measured(tmp_path):
     assert lines[0].endswith("6 samples x 2 controllers = 12 flights on 1 worker in batches of up to 64")
     assert len(lines) == 2 and re.fullmatch(r"quadsim: sweep \S+: 5 of 12 flights; about \d+ s more at the pace "
                                             r"measured so far", lines[1]), lines
+
+
+@pytest.mark.extended  # in-process: the mutation runs keep it
+def test_a_run_whose_metrics_fail_is_an_error_row_naming_why(tmp_path, monkeypatch):
+    """A flown run whose metrics cannot be computed is a row of the sweep too: ``error``, with the exception."""
+    import quadsim.outputs.metrics as M
+    from quadsim.batch.sweep.plan import tasks
+    from quadsim.batch.sweep.run import run_tasks
+    from quadsim.sim.build_cache import BuildCache
+
+    def fails(run):
+        raise ValueError("no samples to measure")
+
+    monkeypatch.setattr(M, "metrics", fails)
+    (row,) = run_tasks(tasks(load_sweep(make(tmp_path, SIX, HOVER)))[:1], cache=BuildCache())
+    assert (row["sample"], row["status"], row["reason"]) == (0, "error", "ValueError: no samples to measure")
 
 
 @pytest.mark.extended  # in-process: the mutation runs keep it
