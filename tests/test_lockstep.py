@@ -361,13 +361,14 @@ def test_an_unstable_mujoco_step_in_a_batch_ends_that_flight_as_diverged(tmp_pat
 
 
 def test_a_batch_of_one_is_the_flight_flown_alone_and_memory_bounds_the_batch():
-    """``fly_batch`` of a single flight is that flight alone, on each plant; ``batch_limit`` is the batch size while the
-    flights' arrays fit ``BATCH_MEMORY_BYTES`` (1 GiB at 1500 bytes a sample), fewer, as a whole number, for
-    longer flights, and 1 for a flight too long for it alone."""
+    """``fly_batch`` of a single flight is that flight alone, on each plant; ``batch_limit`` is the batch size
+    while the flights' arrays fit ``BATCH_MEMORY_BYTES`` (1 GiB at 1500 bytes a sample), fewer, as a whole number,
+    for longer flights, and 1 for a flight too long for it alone."""
     from quadsim.batch.lockstep.groups import BATCH, batch_limit
 
-    flight = lambda plant: prepare_flight(load_scenario("hover").model_copy(update={"duration": 2.0}), "model3",  # noqa: E731
-                                          plant)
+    def flight(plant):
+        return prepare_flight(load_scenario("hover").model_copy(update={"duration": 2.0}), "model3", plant)
+
     for plant in ("mujoco", "nonlinear", "linear"):
         (batched,) = fly_batch([flight(plant)])
         same_run(fly(flight(plant)), batched)

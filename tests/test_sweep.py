@@ -226,8 +226,9 @@ def test_a_stopped_sweep_keeps_what_landed_refuses_its_folder_and_resumes_only_w
 @pytest.mark.extended  # in-process: the mutation runs keep it
 def test_a_sweep_cuts_its_flights_into_parts_for_this_process_its_workers_or_a_cluster(tmp_path, monkeypatch):
     """What ``run_all`` is handed: in this process (one worker), a part per ``batch`` (one, for six flights of a
-    batch of eight) with a cache of the sweep's own; on workers or a cluster, at least a part per worker, each worker with its own cache (None), and the
-    cluster's address passed on; the plots titled with the sweep and its scenario."""
+    batch of eight) with a cache of the sweep's own; on workers or a cluster, at least a part per worker, each
+    worker with its own cache (None), and the cluster's address passed on; the plots titled with the sweep and its
+    scenario."""
     import quadsim.batch.parallel as P
     import quadsim.outputs.sweep_plots as plots
     from quadsim.sim.build_cache import BuildCache
@@ -452,5 +453,5 @@ def test_a_flight_that_cannot_be_built_is_an_error_row_on_one_line(tmp_path, mon
 
     monkeypatch.setattr(F, "prepare_flight", fails_for_the_second)
     rows = run_tasks([t for t in tasks(load_sweep(make(tmp_path, SIX, HOVER))) if not t.error], cache=BuildCache())
-    assert [r["status"] for r in rows] == ["completed", "completed", "error", "completed"]  # masses 0.54, 1.27, 1.45, 0.79
+    assert [r["status"] for r in rows] == ["completed", "completed", "error", "completed"]  # 0.54, 1.27, 1.45, 0.79
     assert rows[2]["reason"] == "RuntimeError: the vehicle file cannot be read"
