@@ -81,7 +81,18 @@ def test_samples_come_from_the_seed_and_index_and_cover_the_grid(tmp_path):
 
 
 @pytest.mark.extended  # in-process: the mutation runs keep it
-def test_serial_sweep_rows_summary_and_files(serial):
+def test_a_sweep_flown_here_its_rows_summary_and_files(tmp_path):
+    """A sweep flown in this process by the test itself (mutmut credits a module fixture's work to the first test
+    that asks for it, so the checks of what one sweep leaves are one test): its rows, its summary against its rows,
+    and what its files say."""
+    result = run_sweep(load_sweep(make(tmp_path)), tmp_path / "out", workers=1)
+    rows_summary_and_files(result)
+    summary_agrees_with_the_rows(result)
+    files_say_what_the_rows_and_the_summary_are(result)
+
+
+def rows_summary_and_files(serial):
+    """Every flight completed, model 3 sagging under the mass error where the MPC does not, the files written."""
     assert serial.complete and len(serial.rows) == 12
     assert key(serial.rows) == [(i, c, "completed") for i in range(6) for c in ("model3", "mpc")]
     mpc = [r["final_position_error"] for r in serial.rows if r["controller"] == "mpc"]
@@ -92,8 +103,8 @@ def test_serial_sweep_rows_summary_and_files(serial):
             "success_region.png"} <= names
 
 
-@pytest.mark.extended  # in-process: the mutation runs keep it
-def test_summary_agrees_with_the_rows(serial):
+def summary_agrees_with_the_rows(serial):
+    """summary.json's figures per controller recomputed from rows.csv."""
     out = next(p for p in serial.files if p.name == "rows.csv").parent
     with (out / "rows.csv").open() as f:
         rows = list(csv.DictReader(f))
@@ -105,8 +116,7 @@ def test_summary_agrees_with_the_rows(serial):
         assert s["rmse_worst_m"] == pytest.approx(rmse.max(), rel=1e-12)
 
 
-@pytest.mark.extended  # in-process: the mutation runs keep it
-def test_the_files_say_what_the_rows_and_the_summary_are(serial):
+def files_say_what_the_rows_and_the_summary_are(serial):
     """sweep.json names the sweep it holds (what ``--resume`` checks), summary.json is the summary returned, and
     each row carries the flight's own figures: an MPC's fallbacks counted, the flight's time on this machine."""
     out = next(p for p in serial.files if p.name == "rows.csv").parent
