@@ -619,3 +619,69 @@ def test_a_batch_reports_its_progress_as_a_flight_alone(duration):
                        lambda fs, p: fly_batch(fs, progress=p))
     n = round(duration * 100)
     assert batched == alone and alone[-1] == (n, n) and len(alone) >= min(n, 100)
+
+    def tips():
+        return prepare_flight(hover, lambda ctx: Misbehaves(ctx, "tip", 20), "linear")
+
+    alone = recorded(tips(), lambda f, p: fly(f, Hooks(progress=p)))  # ends early: the last call says where
+    assert recorded([tips(), tips()], lambda fs, p: fly_batch(fs, progress=p)) == alone and alone[-1][0] < n
+
+
+def test_a_batchs_flights_share_out_its_wall_time_and_their_laws_time():
+    """Each flight of a batch reports its share of the batch's wall time, together no more than the call took;
+    a batched law's update time is shared among its flights, each update's share finite and non-negative, all of
+    them together within the batch's wall time."""
+    import time
+
+    hover = load_scenario("hover").model_copy(update={"duration": 1.0})
+    flights = [prepare_flight(hover, "model3", "linear") for _ in range(16)]
+    start = time.perf_counter()
+    outcomes = fly_batch(flights)
+    took = time.perf_counter() - start
+    shares = [o.wall_time_s for o in outcomes]
+    assert 0.0 < sum(shares) <= took and len(set(shares)) == 1
+    solve = np.array([o.solve_time_s for o in outcomes])  # (flight, update), s
+    assert np.all(np.isfinite(solve)) and np.all(solve >= 0.0) and 0.0 < solve.sum() < sum(shares)
+
+
+def test_a_batched_law_gone_non_finite_mid_flight_ends_its_flights_diverged_as_alone(monkeypatch):
+    """A batched affine law whose wrenches turn non-finite at update 5 (its updates spoiled here, batched and alone
+    alike) ends its flights as diverged at that time, as alone."""
+    from quadsim.controllers.affine import AffineBatch, AffineLaw
+
+    batched_update, law_update = AffineBatch.update, AffineLaw.update
+    monkeypatch.setattr(AffineBatch, "update", lambda self, j, rows, y: batched_update(self, j, rows, y) * (
+        np.nan if j == 5 else 1.0))
+    monkeypatch.setattr(AffineLaw, "update", lambda self, j, t, y: law_update(self, j, t, y) * (
+        np.nan if j == 5 else 1.0))
+    hover = load_scenario("hover").model_copy(update={"duration": 1.0})
+    outcomes = outcomes_alone_and_batched(lambda: [prepare_flight(hover, "model3", "linear") for _ in range(2)])
+    assert all(o.status is Status.DIVERGED and len(o.t) == 5 for o in outcomes)
+
+
+def test_a_batched_laws_refused_first_command_ends_that_flight_alone():
+    """A batched affine design whose first command is not finite (here model 3's gain spoiled after its build:
+    a user's ``AffineLaw`` with a failed design is the same law to the batch) ends its own flight with the
+    refusal it raises alone; the batch flies on (the refusal once escaped ``fly_all`` and ended the whole
+    batch)."""
+    hover = load_scenario("hover").model_copy(update={"duration": 1.0})
+
+    def build():
+        flights = [prepare_flight(hover, "model3", "linear") for _ in range(3)]
+        flights[1].controller.K_tracking[0, 0] = np.nan
+        return flights
+
+    outcomes = outcomes_alone_and_batched(build)
+    assert isinstance(outcomes[1], ControllerError) and "non-finite first command" in str(outcomes[1])
+    assert outcomes[0].status is outcomes[2].status is Status.COMPLETED
+
+
+def test_laws_of_two_rates_in_a_batch_are_each_asked_at_their_own_updates():
+    """Model 4 (the thesis's DLQR, 10 Hz) and model 3 (100 Hz) in one batch, each batched law with its flights:
+    at a sample where one is not due the other is still asked, as alone."""
+    off = load_scenario("hover").model_copy(update={"duration": 1.0}).with_overrides(
+        initial={"position_offset": [0.3, -0.2, 0.1]})  # every command differs from the last
+    outcomes = outcomes_alone_and_batched(lambda: [prepare_flight(off, c, "linear")
+                                                   for c in ("model4", "model3", "model4", "model3")])
+    assert all(o.status is Status.COMPLETED for o in outcomes)
+    assert not np.array_equal(outcomes[1].u[1], outcomes[1].u[2])  # model 3 asked at every sample

@@ -250,14 +250,25 @@ class _Lockstep:
             asked = clock()
             W = law.update(j, rows, x[flights])
             if j == 0:
-                for w, i in enumerate(flights.tolist()):
-                    _checked(W[w], j, self.flights[i].controller_name, False)
+                W, flights = self._first_commands(W, flights)
             self._mix(W, flights, j, k)
             self.solve[j, flights] = (clock() - asked) * 1e-9 / len(rows)
         if self.alone:
             self._ask_alone(k, x, t)
         if len(self.active) != int(self.flying.sum()):
             self._regroup()
+
+    def _first_commands(self, W: np.ndarray, flights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A batched law's first wrenches W (len(flights), 4) checked as alone (``_checked``): a flight whose first
+        command is refused ends with that ControllerError as its outcome, the others fly on; the wrenches and
+        flights kept."""
+        for w, i in enumerate(flights.tolist()):
+            try:
+                _checked(W[w], 0, self.flights[i].controller_name, False)
+            except ControllerError as error:  # alone, the flight raises it: its outcome (groups.fly_all)
+                self._end(i, None, error)
+        keep = self.flying[flights]
+        return W[keep], flights[keep]
 
     def _ask_alone(self, k: int, x: np.ndarray, t: float) -> None:
         """Sample k's updates of the flights whose controllers are asked one by one (states x, time t s)."""
