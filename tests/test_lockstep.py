@@ -503,8 +503,9 @@ def test_a_built_in_controllers_exception_in_a_batch_keeps_its_type_as_alone(mon
 
 def test_a_batch_runs_blas_on_one_thread_beside_its_own():
     """While a batch flies, BLAS is held to one thread (the batch's threads are MuJoCo's: on two cores, BLAS's own
-    would contend with them), as a controller asked in it sees; after it, BLAS has its threads back."""
-    from threadpoolctl import threadpool_info
+    would contend with them), as a controller asked in it sees; after it, BLAS has its threads back. BLAS is given
+    two threads first: an in-process sweep earlier in this process leaves it at one for good."""
+    from threadpoolctl import threadpool_info, threadpool_limits
 
     def blas_threads():
         return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
@@ -520,10 +521,13 @@ def test_a_batch_runs_blas_on_one_thread_beside_its_own():
                 seen.append(blas_threads())
             return np.array([self.hover, 0.0, 0.0, 0.0])
 
-    before = blas_threads()
     hover = load_scenario("hover").model_copy(update={"duration": 0.2})
-    fly_batch([prepare_flight(hover, Looks, "linear") for _ in range(2)])
-    assert seen and all(threads == [1] * len(before) for threads in seen) and blas_threads() == before
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        fly_batch([prepare_flight(hover, Looks, "linear") for _ in range(2)])
+        after = blas_threads()
+    assert before and all(t == 2 for t in before) and after == before
+    assert seen and all(threads == [1] * len(before) for threads in seen)
 
 
 @pytest.mark.parametrize("motor_tau", [0.0, 0.03], ids=["no lag", "rotor lag"])
@@ -685,3 +689,18 @@ def test_laws_of_two_rates_in_a_batch_are_each_asked_at_their_own_updates():
                                                    for c in ("model4", "model3", "model4", "model3")])
     assert all(o.status is Status.COMPLETED for o in outcomes)
     assert not np.array_equal(outcomes[1].u[1], outcomes[1].u[2])  # model 3 asked at every sample
+
+
+def test_ode_flights_with_and_without_a_rotor_lag_fly_in_batches_of_their_own():
+    """On the ODE, a rotor lag and none are two batch keys: ``fly_all`` flies each kind in its own batch, every
+    flight as alone (one batch would step them all with the first flight's rotors)."""
+    off = load_scenario("hover").model_copy(update={"duration": 1.0}).with_overrides(
+        initial={"position_offset": [0.3, 0.0, -0.2]})
+
+    def build():
+        return [prepare_flight(off.with_overrides(plant={"motor_tau": tau}), "model3", "nonlinear")
+                for tau in (0.0, 0.03, 0.0, 0.03)]
+
+    assert len({flight_key(f) for f in build()}) == 2
+    for flight, outcome in zip(build(), fly_all(build()), strict=True):
+        same_run(fly(flight), outcome)
