@@ -504,7 +504,8 @@ def test_a_built_in_controllers_exception_in_a_batch_keeps_its_type_as_alone(mon
 def test_a_batch_runs_blas_on_one_thread_beside_its_own():
     """While a batch flies, BLAS is held to one thread (the batch's threads are MuJoCo's: on two cores, BLAS's own
     would contend with them), as a controller asked in it sees; after it, BLAS has its threads back. BLAS is given
-    two threads first: an in-process sweep earlier in this process leaves it at one for good."""
+    two threads first (an in-process sweep earlier in this process leaves it at one for good); a BLAS library
+    built single-threaded keeps one."""
     from threadpoolctl import threadpool_info, threadpool_limits
 
     def blas_threads():
@@ -526,7 +527,7 @@ def test_a_batch_runs_blas_on_one_thread_beside_its_own():
         before = blas_threads()
         fly_batch([prepare_flight(hover, Looks, "linear") for _ in range(2)])
         after = blas_threads()
-    assert before and all(t == 2 for t in before) and after == before
+    assert max(before) == 2 and after == before  # a BLAS built single-threaded stays at one
     assert seen and all(threads == [1] * len(before) for threads in seen)
 
 
