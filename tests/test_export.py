@@ -7,6 +7,7 @@ ctypes, must give the command its Python design gives at every update of the sam
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -253,3 +254,126 @@ def test_the_build_is_cached_by_content(exports):
     stamp = os.stat(built[0]).st_mtime_ns
     quadsim.fly("noisy", str(folder))
     assert sorted((folder / ".build").glob("*.so")) == built and os.stat(built[0]).st_mtime_ns == stamp
+
+
+def test_an_mpc_exported_to_and_flown_from_a_relative_folder(tmp_path, monkeypatch, exports):
+    """``quadsim export mpc --out mpc`` in the user's folder, then ``--controller mpc``: DAQP's objects (kept in the
+    export's own .build without QUADSIM_BUILD_CACHE) are linked from the folder the build runs in. The C must fly
+    the Python design's commands, as the same export to an absolute folder does."""
+    daqp = exports("mpc", "figure8_fast") / "daqp"
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("QUADSIM_BUILD_CACHE", raising=False)
+    export("figure8_fast", "mpc", "mpc", daqp_source=daqp)
+    exported = quadsim.fly(_short("figure8_fast"), "mpc/")
+    python = quadsim.fly(_short("figure8_fast"), "mpc")
+    assert _agreement(python, exported) <= TOLERANCE["mpc"]
+    assert sorted(p.name for p in (tmp_path / "mpc" / ".build").iterdir())[0].startswith("controller-")
+
+
+COUNTING_MAIN = r"""
+#include <math.h>
+#include <stdio.h>
+#include "quadsim_controller.h"
+
+void __gcov_reset(void);  /* libgcov's: zero the counters, write them now */
+void __gcov_dump(void);
+static long trig;
+double qs_counted_sin(double a) { ++trig; return sin(a); }
+double qs_counted_cos(double a) { ++trig; return cos(a); }
+
+int main(void)  /* one update at hover (z = 1 m), counted on its own */
+{
+    static qs_state st;
+    static qs_real y[QS_NX], x_ref[QS_PREVIEW + 1][QS_NX], u_ref[QS_PREVIEW + 1][QS_NU];
+    qs_real u[QS_NU];
+    for (int k = 0; k <= QS_PREVIEW; ++k) {
+        x_ref[k][4] = y[4] = 1.0;
+        u_ref[k][0] = HOVER;
+    }
+    if (qs_init(&st, y) != 0) return 1;
+    __gcov_reset();
+    trig = 0;
+    qs_update(&st, y, x_ref, u_ref, u);
+    printf("%ld\n", trig);
+    __gcov_dump();
+    return 0;
+}
+"""
+
+
+def _counted_update(folder) -> tuple[int, int]:
+    """(multiply-adds, sines and cosines) of one update of an export's C, counted as it runs: the source is built
+    with GCC's coverage counters (gcov reads how often each line ran) and its sin and cos renamed to counting
+    wrappers. Its multiply-adds are the two inner-loop statements of qs_gemv and qs_spmv, each put on a line of its
+    own here; the update's other arithmetic (rotations, clips) is not counted, as multiply_adds documents."""
+    source = (folder / "quadsim_controller.c").read_text()
+    for old, new in ((") acc += ", ")\n            acc += "), ("#define QS_SIN sin\n", "#define QS_SIN qs_counted_sin\n"),
+                     ("#define QS_COS cos\n", "#define QS_COS qs_counted_cos\n"),
+                     ("#include <math.h>\n", "#include <math.h>\ndouble qs_counted_sin(double);\n"
+                                             "double qs_counted_cos(double);\n")):
+        assert old in source, old
+        source = source.replace(old, new)
+    (folder / "counted.c").write_text(source)
+    manifest = json.loads((folder / MANIFEST).read_text())
+    (folder / "counting_main.c").write_text(COUNTING_MAIN.replace("HOVER", repr(manifest["hover_thrust"])))
+    from quadsim.export.toolchain import build_flags
+
+    flags = " ".join(build_flags(False, manifest["mpc"]))
+    daqp = " daqp/src/*.c" if manifest["mpc"] else ""
+    subprocess.run(f"cc -std=c99 -O0 {flags} --coverage -c counted.c && cc -std=c99 -O0 {flags} --coverage -o counted "
+                   f"counted.o counting_main.c{daqp} -lm", shell=True, cwd=folder, check=True, capture_output=True)
+    trig = int(subprocess.run(["./counted"], cwd=folder, check=True, capture_output=True, text=True).stdout)
+    lines = subprocess.run(["gcov", "-t", "counted.c"], cwd=folder, check=True, capture_output=True,
+                           text=True).stdout.splitlines()
+    counts = [int(line.split(":")[0]) for line in lines if line.split(":")[-1].strip().startswith("acc += ")]
+    assert len(counts) == 2, lines  # qs_gemv's and qs_spmv's
+    return sum(counts), trig
+
+
+@pytest.mark.skipif(shutil.which("gcov") is None, reason="no gcov")
+@pytest.mark.parametrize("design, options", [
+    ("model3", {}), ("model4", {"heading_frame": False}), ("model5", {}), ("model5", {"heading_frame": False}),
+    ("model6", {"heading": "reference"}), ("mpc", {}), ("mpc", {"heading_frame": False}),
+    ("mpc", {"heading": "reference"})])
+def test_multiply_adds_counts_what_the_exported_update_runs(tmp_path, exports, design, options):
+    """The independent source: the C's own execution counts (gcov, and counted sin/cos), against
+    ``multiply_adds``, which benchmarks/export_footprint.py turns into a Cortex-M4 update time. Every frame of the
+    law (world, the measured heading, the reference's), a filter, a preview of many rows, and the MPC with and
+    without its closed form (the reference's heading has none: every update solves the QP, whose iterations are
+    DAQP's own and not counted)."""
+    from quadsim.export.law import multiply_adds
+
+    daqp = exports("mpc", "figure8_fast") / "daqp" if design == "mpc" else None
+    done = export("figure8_fast", design, tmp_path / "e", options=options, daqp_source=daqp)
+    assert multiply_adds(done.law) == _counted_update(tmp_path / "e")
+
+
+def test_the_cortex_m4_build_compiles_every_source_as_the_readme_says(tmp_path, exports):
+    """``cross_objects`` (benchmarks/export_footprint.py's flash and RAM) runs, for the export and each of DAQP's
+    sources, the Cortex-M4F command the export's README gives, with the build's own flags, into ``out``. The
+    compiler is a stand-in that records its command and writes the object (arm-none-eabi-gcc is not on the machines
+    the suite runs on); the README's command is the independent text."""
+    from quadsim.export.toolchain import build_flags, cross_objects
+
+    recorder = tmp_path / "arm-cc"
+    log = tmp_path / "commands"
+    recorder.write_text(f'#!/bin/sh\necho "$PWD $*" >> {log}\nwhile [ "$1" != -o ]; do shift; done\n'
+                        ': > "$2"\n')
+    recorder.chmod(0o755)
+    for design in ("model3", "mpc"):
+        folder = exports(design, "figure8_fast")
+        readme_flags = re.search(r"`arm-none-eabi-gcc (.*?) -c`", (folder / "README.md").read_text()).group(1)
+        out = tmp_path / f"{design}-objects"
+        out.mkdir()
+        log.write_text("")
+        objects = cross_objects(folder, out, with_daqp=design == "mpc", cc=str(recorder))
+        sources = ["quadsim_controller.c"]
+        if design == "mpc":
+            sources += sorted(f"daqp/src/{p.name}" for p in (folder / "daqp" / "src").glob("*.c"))
+            assert len(sources) > 5
+        assert objects == [out / (name.rsplit("/", 1)[-1][:-2] + ".o") for name in sources]
+        assert all(obj.is_file() for obj in objects)
+        flags = " ".join(build_flags(True, design == "mpc"))
+        assert log.read_text().splitlines() == [
+            f"{folder} {readme_flags} -std=c99 -ffunction-sections -fdata-sections {flags} -c {name} -o {obj}"
+            for name, obj in zip(sources, objects)]

@@ -141,8 +141,9 @@ class ExportedLaw:
 
 def multiply_adds(law: ExportedLaw) -> tuple[int, int]:
     """(multiply-adds, sines and cosines) of one update of the exported C: its matrix-vector products and its
-    rotations' trigonometry. For the MPC, an update where no constraint binds (the closed form); an update that
-    calls DAQP adds the solver's iterations."""
+    rotations' trigonometry. For the MPC with its closed form (``explicit``), an update where no constraint binds;
+    an update that calls DAQP (every update of an MPC without the closed form) adds the solver's iterations, not
+    counted here."""
     def nnz(matrix: np.ndarray) -> int:  # the export stores these maps by their nonzero entries (export.csource)
         return int(np.count_nonzero(matrix))
 
@@ -151,14 +152,16 @@ def multiply_adds(law: ExportedLaw) -> tuple[int, int]:
     if law.filter is not None:
         f = law.filter
         macs += nnz(f.L) + nnz(f.A) + nnz(f.B)
-        trig += 4 if f.world_pairs else 0
+        trig += 4  # the correction's and the prediction's turn by the yaw, taken with or without world pairs
     if law.law is not None:
         p = law.law
         macs += p.K.size + nnz(p.GX) + nnz(p.GU)
         trig += frame + (2 * max(p.rows_x, p.rows_u) if frame else 0)
     if law.mpc is not None:
         q = law.mpc
-        macs += nnz(q.W) + q.Z.size + nnz(q.gamma) + q.mixer.size
+        macs += nnz(q.W) + q.mixer.size  # the QP's vectors; the wrench of the plan's first thrusts
+        if q.explicit:
+            macs += q.Z.size + nnz(q.gamma)  # the closed-form minimiser and its soft constraints
         trig += frame + (2 * (q.horizon + 1) if frame else 0)
     return macs, trig
 

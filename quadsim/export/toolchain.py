@@ -56,6 +56,7 @@ def host_library(folder: Path, float32: bool, with_daqp: bool) -> Path:
     of its sources, flags and compiler (a temporary folder when the export's own cannot be written). DAQP's
     objects are cached on their own, by their sources' hash, in ``$QUADSIM_BUILD_CACHE`` when it is set (one
     build of DAQP for many exports) and else in the same ``.build``."""
+    folder = folder.resolve()  # the build runs in the folder: every path it is given is absolute
     cc = compiler()
     flags = build_flags(float32, with_daqp)
     own = [folder / SOURCE, *sorted(folder.glob("*.h"))]
@@ -66,7 +67,7 @@ def host_library(folder: Path, float32: bool, with_daqp: bool) -> Path:
         daqp_files = sorted((daqp / "src").glob("*.c")) + sorted((daqp / "include").glob("*.h"))
         shared = os.environ.get("QUADSIM_BUILD_CACHE")
         objects = _daqp_objects(cc, flags, daqp, _digest([cc, *flags, *STANDARD], daqp_files),
-                                _cache(Path(shared)) if shared else cache)
+                                _cache(Path(shared).resolve()) if shared else cache)
         own += daqp_files
     library = cache / f"controller-{_digest([cc, *flags, *STANDARD], own)}.so"
     if library.exists():
