@@ -46,6 +46,9 @@ class Group:
     marks: str = "not slow or extended"
     """The ``-m`` expression of the group's tests: the fast subset and the ``extended`` ones, unless a group's tests
     are all slow for their time alone (said why in ``GROUPS``; "" for every test)."""
+    timeout_constant: float = 1.0
+    """CPU seconds added to a mutant's tests' recorded time before mutmut's multiplier makes it a time limit
+    (mutmut's default, 1): more for a group whose tests share work the recording charged to one test only."""
 
 
 GROUPS = [
@@ -89,7 +92,10 @@ GROUPS = [
                      "quadsim/export/flown.py", "quadsim/export/folder.py", "quadsim/export/manifest.py",
                      "quadsim/export/daqp_source.py"),
           # every export test builds C, so the module is slow for its time alone; all of them, in-process
-          ("tests/test_export.py",), marks=""),
+          # and each mutant's run makes its exports and fetches DAQP's sources again, work the recording charged
+          # to the first test asking (a session fixture, a module's cache): without it a few CPU seconds cut the
+          # tests of a mutant that would have failed them
+          ("tests/test_export.py",), marks="", timeout_constant=20.0),
     Group("import_path", ("quadsim/import_path.py",), ("tests/test_import_path.py", "tests/test_api.py",
                                                        "tests/test_messages.py")),
     Group("build_cache", ("quadsim/sim/build_cache.py",), ("tests/test_build_cache.py",)),
@@ -146,6 +152,7 @@ def prepare(work: Path, group: Group, resume: bool = False) -> Path:
         # an hour on one whose tests fly for thirty seconds); the flights are deterministic, and CPU time does not
         # grow with the machine's load
         "timeout_multiplier = 3.0",
+        f"timeout_constant = {group.timeout_constant!r}",
         'also_copy = ["models", "scenarios", "examples", "docs", "README.md", "benchmarks"]', "",
     ])
     with open(target / "pyproject.toml", "a") as f:
