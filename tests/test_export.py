@@ -377,3 +377,20 @@ def test_the_cortex_m4_build_compiles_every_source_as_the_readme_says(tmp_path, 
         assert log.read_text().splitlines() == [
             f"{folder} {readme_flags} -std=c99 -ffunction-sections -fdata-sections {flags} -c {name} -o {obj}"
             for name, obj in zip(sources, objects)]
+
+
+def test_the_mpc_export_carries_daqps_sources_and_licence_from_its_distribution(exports, daqp_source):
+    """The independent source is DAQP's source distribution itself, read here with tarfile: the export's daqp/
+    holds its C sources and headers byte for byte and its MIT licence (which the README points to and which its
+    terms require to travel with the code), and nothing else of it (its Python, its tests)."""
+    import tarfile
+
+    folder = exports("mpc", "figure8_fast") / "daqp"
+    with tarfile.open(daqp_source) as archive:
+        members = {m.name.split("/", 1)[1]: m for m in archive.getmembers() if m.isfile() and "/" in m.name}
+        wanted = {name: archive.extractfile(m).read() for name, m in members.items()
+                  if name == "LICENSE" or (name.startswith(("csrc/src/", "csrc/include/"))
+                                           and name.endswith((".c", ".h")) and name.count("/") == 2)}
+    assert b"MIT" in wanted["LICENSE"] and len(wanted) > 20
+    copied = {p.relative_to(folder).as_posix(): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+    assert copied == {name.removeprefix("csrc/"): data for name, data in wanted.items()}
