@@ -13,6 +13,8 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -41,17 +43,23 @@ largest torque's): 1e-12 but the MPC's."""
 
 
 @pytest.fixture(scope="session")
-def daqp_source(tmp_path_factory):
-    """DAQP's source distribution, downloaded once by pip (as ``quadsim export mpc`` does without --daqp-source),
-    and DAQP's objects built once for every export of the session (``QUADSIM_BUILD_CACHE``)."""
+def daqp_source(request, tmp_path_factory):
+    """DAQP's source distribution, downloaded by pip (as ``quadsim export mpc`` does without --daqp-source) once
+    for every run of the suite in this checkout (kept in pytest's cache; a mutation run starts hundreds), and
+    DAQP's objects built once for every export of the session (``QUADSIM_BUILD_CACHE``)."""
     from quadsim.export.daqp_source import daqp_version
 
     before = os.environ.get("QUADSIM_BUILD_CACHE")
     os.environ["QUADSIM_BUILD_CACHE"] = str(tmp_path_factory.mktemp("build-cache"))
-    folder = tmp_path_factory.mktemp("daqp-sdist")
-    subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "--no-binary", ":all:",
-                    "--no-build-isolation", f"daqp=={daqp_version()}", "-d", str(folder)], check=True)
-    yield next(folder.glob("daqp-*.tar.gz"))
+    cache = getattr(request.config, "cache", None)  # None under -p no:cacheprovider: downloaded for this run
+    kept = cache.mkdir("daqp-sdist") if cache is not None else tmp_path_factory.mktemp("daqp-sdist")
+    name = f"daqp-{daqp_version()}.tar.gz"
+    if not (kept / name).is_file():
+        with tempfile.TemporaryDirectory(dir=kept) as download:
+            subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "--no-binary", ":all:",
+                            "--no-build-isolation", f"daqp=={daqp_version()}", "-d", download], check=True)
+            os.replace(Path(download) / name, kept / name)  # whole: another run may be reading it
+    yield kept / name
     if before is None:
         del os.environ["QUADSIM_BUILD_CACHE"]
     else:
@@ -394,3 +402,30 @@ def test_the_mpc_export_carries_daqps_sources_and_licence_from_its_distribution(
     assert b"MIT" in wanted["LICENSE"] and len(wanted) > 20
     copied = {p.relative_to(folder).as_posix(): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
     assert copied == {name.removeprefix("csrc/"): data for name, data in wanted.items()}
+
+
+def test_the_mpc_export_fetches_daqp_with_pip_or_says_how_to_give_it(tmp_path, monkeypatch, daqp_source):
+    """Without --daqp-source the export asks pip for DAQP's source distribution of the version installed: here pip
+    is pointed at a folder holding it (no index, as on a machine with a local mirror), and the export's daqp/ is the
+    one made from the distribution directly. Pointed at an empty folder (offline), the refusal is one line naming
+    pip's command, its error and the flag that gives the sources instead, and nothing of DAQP is left behind."""
+    from quadsim.export.daqp_source import daqp_version
+
+    monkeypatch.setenv("PIP_NO_INDEX", "1")
+    monkeypatch.setenv("PIP_FIND_LINKS", str(daqp_source.parent))
+    export("hover", "mpc", tmp_path / "by-pip")
+    export("hover", "mpc", tmp_path / "given", daqp_source=daqp_source)
+    by_pip, given = tmp_path / "by-pip" / "daqp", tmp_path / "given" / "daqp"
+    files = sorted(p.relative_to(by_pip) for p in by_pip.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(given) for p in given.rglob("*") if p.is_file()) and len(files) > 20
+    assert all((by_pip / f).read_bytes() == (given / f).read_bytes() for f in files)
+    empty = tmp_path / "no-wheels"
+    empty.mkdir()
+    monkeypatch.setenv("PIP_FIND_LINKS", str(empty))
+    with pytest.raises(UserError) as refused:
+        export("hover", "mpc", tmp_path / "offline")
+    message = str(refused.value)
+    assert "\n" not in message
+    assert message.startswith("exporting the MPC needs DAQP's C sources: pip download")
+    assert f"daqp=={daqp_version()} failed (ERROR: " in message and message.endswith("with --daqp-source")
+    assert not (tmp_path / "offline" / "daqp").exists()
