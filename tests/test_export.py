@@ -356,25 +356,27 @@ def test_multiply_adds_counts_what_the_exported_update_runs(tmp_path, exports, d
     assert multiply_adds(done.law) == _counted_update(tmp_path / "e")
 
 
-def test_the_cortex_m4_build_compiles_every_source_as_the_readme_says(tmp_path, exports):
+def test_the_cortex_m4_build_compiles_every_source_as_the_readme_says(tmp_path, monkeypatch, exports):
     """``cross_objects`` (benchmarks/export_footprint.py's flash and RAM) runs, for the export and each of DAQP's
     sources, the Cortex-M4F command the export's README gives, with the build's own flags, into ``out``. The
     compiler is a stand-in that records its command and writes the object (arm-none-eabi-gcc is not on the machines
     the suite runs on); the README's command is the independent text."""
     from quadsim.export.toolchain import build_flags, cross_objects
 
-    recorder = tmp_path / "arm-cc"
+    (tmp_path / "bin").mkdir()
+    recorder = tmp_path / "bin" / "arm-none-eabi-gcc"
     log = tmp_path / "commands"
-    recorder.write_text(f'#!/bin/sh\necho "$PWD $*" >> {log}\nwhile [ "$1" != -o ]; do shift; done\n'
+    recorder.write_text(f'#!/bin/sh\necho "$(basename "$0") $PWD $*" >> {log}\nwhile [ "$1" != -o ]; do shift; done\n'
                         ': > "$2"\n')
     recorder.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}{os.pathsep}{os.environ['PATH']}")
     for design in ("model3", "mpc"):
         folder = exports(design, "figure8_fast")
         readme_flags = re.search(r"`arm-none-eabi-gcc (.*?) -c`", (folder / "README.md").read_text()).group(1)
         out = tmp_path / f"{design}-objects"
         out.mkdir()
         log.write_text("")
-        objects = cross_objects(folder, out, with_daqp=design == "mpc", cc=str(recorder))
+        objects = cross_objects(folder, out, with_daqp=design == "mpc")  # the compiler the README names
         sources = ["quadsim_controller.c"]
         if design == "mpc":
             sources += sorted(f"daqp/src/{p.name}" for p in (folder / "daqp" / "src").glob("*.c"))
@@ -383,7 +385,7 @@ def test_the_cortex_m4_build_compiles_every_source_as_the_readme_says(tmp_path, 
         assert all(obj.is_file() for obj in objects)
         flags = " ".join(build_flags(True, design == "mpc"))
         assert log.read_text().splitlines() == [
-            f"{folder} {readme_flags} -std=c99 -ffunction-sections -fdata-sections {flags} -c {name} -o {obj}"
+            f"arm-none-eabi-gcc {folder} {readme_flags} -std=c99 -ffunction-sections -fdata-sections {flags} -c {name} -o {obj}"
             for name, obj in zip(sources, objects)]
 
 
@@ -429,3 +431,22 @@ def test_the_mpc_export_fetches_daqp_with_pip_or_says_how_to_give_it(tmp_path, m
     assert message.startswith("exporting the MPC needs DAQP's C sources: pip download")
     assert f"daqp=={daqp_version()} failed (ERROR: " in message and message.endswith("with --daqp-source")
     assert not (tmp_path / "offline" / "daqp").exists()
+
+
+def test_a_failing_build_command_is_one_line_with_its_first_error(tmp_path):
+    """What ``quadsim run --controller DIR`` and ``quadsim export`` print when a build step fails: the command and
+    the first line of its output that says error, else its first line, else that it printed nothing."""
+    from quadsim.export.toolchain import run
+
+    def refusal(script: str) -> str:
+        with pytest.raises(UserError) as refused:
+            run(["sh", "-c", script], tmp_path)
+        return str(refused.value)
+
+    assert refusal("echo compiling; echo 'x.c:3: Error: no'; echo 'x.c:4: error: two'; exit 1") == \
+        "sh -c echo compiling; echo 'x.c:3: Error: no'; echo 'x.c:4: error: two'; exit 1 failed: x.c:3: Error: no"
+    assert refusal("echo '  ld: cannot find -lq  '; echo second; exit 1").endswith("failed: ld: cannot find -lq")
+    assert refusal("exit 3") == "sh -c exit 3 failed: no output"
+    assert run(["sh", "-c", "echo built"], tmp_path) == "built\n"
+    with pytest.raises(UserError, match=r"^no-such-cc: cannot run it \(No such file or directory\)$"):
+        run(["no-such-cc", "-c", "x.c"], tmp_path)
