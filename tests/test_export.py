@@ -450,3 +450,26 @@ def test_a_failing_build_command_is_one_line_with_its_first_error(tmp_path):
     assert run(["sh", "-c", "echo built"], tmp_path) == "built\n"
     with pytest.raises(UserError, match=r"^no-such-cc: cannot run it \(No such file or directory\)$"):
         run(["no-such-cc", "-c", "x.c"], tmp_path)
+
+
+def test_an_export_folder_whose_manifest_quadsim_cannot_read_is_refused_in_one_line(tmp_path, exports):
+    """A folder with an export.json is taken for an export: one that is not JSON, not an object, or of another
+    format is refused naming the file, before anything is built; a good one is listed by what it holds."""
+    from quadsim.controllers.registry import lookup
+
+    folder = tmp_path / "m3"
+    shutil.copytree(exports("model3", "figure8_fast"), folder, ignore=shutil.ignore_patterns(".build"))
+    entry = lookup(str(folder))
+    assert (entry.summary, entry.default_rate_hz) == ("the exported C of model3 (double precision)", 100.0)
+    assert lookup(str(exports("model3", "figure8_fast", float32=True))).summary.endswith("(single precision)")
+    manifest = folder / MANIFEST
+    good = json.loads(manifest.read_text())
+    for text, why in (("{not json", r"not a quadsim export manifest \(Expecting property name"),
+                      ("[1]", r"format: expected 1 \(written by another quadsim version; export again\)"),
+                      (json.dumps({**good, "format": 2}), "format: expected 1"),
+                      (json.dumps({k: v for k, v in good.items() if k != "format"}), "format: expected 1")):
+        manifest.write_text(text)
+        with pytest.raises(UserError, match=f"^controller: {re.escape(str(manifest))}: {why}") as refused:
+            quadsim.fly("figure8_fast", str(folder))
+        assert "\n" not in str(refused.value)
+    assert not (folder / ".build").exists()
