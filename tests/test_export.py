@@ -115,6 +115,7 @@ def test_exported_design_flies_its_python_flight_on_every_plant(exports, design,
         assert _agreement(python, exported) <= TOLERANCE.get(design, 1e-12), plant
         if python.estimate is not None:  # the filter's posterior, read from the C state
             assert np.allclose(exported.estimate, python.estimate, rtol=0, atol=1e-9), plant
+        assert np.array_equal(exported.fallbacks, python.fallbacks), plant  # the MPC's, update by update; else 0
     if design == "mpc":
         assert exported.controller_stats == python.controller_stats
 
@@ -127,6 +128,8 @@ def test_single_precision_tracks_as_the_double(exports, design, scenario):
     rmse_d, rmse_s = double.metrics["rmse"]["position"], single.metrics["rmse"]["position"]
     assert abs(rmse_s - rmse_d) <= 0.01 * rmse_d
     assert 0 < _agreement(double, single) < 1e-3  # it is single precision: close, and not the same
+    if double.estimate is not None:  # the posterior, read from the C state in its own precision
+        assert np.abs(np.asarray(single.estimate) - np.asarray(double.estimate)).max() < 1e-3
 
 
 def test_a_constraint_binding_is_solved_by_daqp_in_the_c(exports):
@@ -473,3 +476,36 @@ def test_an_export_folder_whose_manifest_quadsim_cannot_read_is_refused_in_one_l
             quadsim.fly("figure8_fast", str(folder))
         assert "\n" not in str(refused.value)
     assert not (folder / ".build").exists()
+
+
+def test_an_edited_export_whose_qp_daqp_cannot_set_up_is_refused_at_take_off(tmp_path, exports):
+    """The export's C is the user's to edit ("Generated: edit the design in quadsim and export again"): with the
+    MPC's Hessian negated (not convex), DAQP's setup fails in qs_init, and the flight is refused in one line naming
+    the folder and DAQP's flag, before any update."""
+    folder = tmp_path / "edited"
+    shutil.copytree(exports("mpc", "figure8_fast"), folder, ignore=shutil.ignore_patterns(".build"))
+    source = folder / "quadsim_controller.c"
+    text = source.read_text()
+    start = text.index("static const qs_real QS_H[")
+    start, end = text.index("{", start), text.index("};", start)
+    negated = re.sub(r"(?<![\w.])(-?)(\d+\.\d*(?:e[-+]?\d+)?)", lambda m: ("" if m.group(1) else "-") + m.group(2),
+                     text[start:end])
+    source.write_text(text[:start] + negated + text[end:])
+    with pytest.raises(UserError, match=r"^controller .*edited: qs_init returned -\d+ \(DAQP's setup failed\)$"):
+        quadsim.fly("hover", str(folder))
+
+
+def test_the_exported_controller_keeps_its_reference_and_counts_no_fallback_of_its_own(exports):
+    """The Controller contract (quadsim.controllers.base): ``reset`` keeps the reference as ``reference``; a design
+    with no fallbacks (model 3) reports none at any update, however many flights the controller flies."""
+    from quadsim.export.flown import ExportedController
+    from quadsim.sim.flight import prepare_flight
+
+    flight = prepare_flight(_short("figure8_fast"), str(exports("model3", "figure8_fast")))
+    assert isinstance(flight.controller, ExportedController)
+    reference = flight.reference_samples()
+    for _ in range(2):
+        flight.controller.reset(flight.x0, reference)
+        assert flight.controller.reference is reference and flight.controller.fallbacks == 0
+        flight.controller.update(0, 0.0, flight.x0)
+        assert flight.controller.fallbacks == 0
