@@ -509,3 +509,33 @@ def test_the_exported_controller_keeps_its_reference_and_counts_no_fallback_of_i
         assert flight.controller.reference is reference and flight.controller.fallbacks == 0
         flight.controller.update(0, 0.0, flight.x0)
         assert flight.controller.fallbacks == 0
+
+
+def test_what_the_export_cannot_take_is_refused_in_one_line_naming_the_flag(tmp_path, capsys, daqp_source):
+    """The CLI's refusals: a flight whose estimator has no C form (mocap_ekf flies an EKF), --out naming a file,
+    --daqp-source naming neither a DAQP distribution nor its folder, or a folder without DAQP's C sources. Each is
+    one line on stderr, exit 2; nothing the user had is changed, and no export (no manifest) is left."""
+    (tmp_path / "a-file").write_text("mine")
+    (tmp_path / "notes.txt").write_text("not DAQP")
+    (tmp_path / "empty").mkdir()
+    cases = [
+        (["model3", "--scenario", "mocap_ekf", "--out", str(tmp_path / "ekf")],
+         "quadsim: error: controller model3: the estimator ekf (a stage of the flight, before the law) has no C form "
+         "yet; export with the default, measured"),
+        (["model3", "--scenario", "hover", "--out", str(tmp_path / "a-file")],
+         f"quadsim: error: --out: {tmp_path / 'a-file'} is a file, not a folder"),
+        (["mpc", "--scenario", "hover", "--out", str(tmp_path / "m1"), "--daqp-source", str(tmp_path / "notes.txt")],
+         f"quadsim: error: --daqp-source: {tmp_path / 'notes.txt'}: not a DAQP source distribution (.tar.gz) or "
+         "its folder"),
+        (["mpc", "--scenario", "hover", "--out", str(tmp_path / "m2"), "--daqp-source", str(tmp_path / "empty")],
+         f"quadsim: error: --daqp-source: {tmp_path / 'empty'}: has no DAQP C sources (csrc/src and csrc/include "
+         "with api.h)"),
+    ]
+    for argv, line in cases:
+        assert main(["export", *argv]) == 2
+        assert capsys.readouterr().err.strip().splitlines() == [line]
+    assert (tmp_path / "a-file").read_text() == "mine" and (tmp_path / "notes.txt").read_text() == "not DAQP"
+    assert not (tmp_path / "ekf").exists() and not list(tmp_path.rglob(MANIFEST))
+    assert main(["export", "mpc", "--scenario", "hover", "--out", str(tmp_path / "m3"), "--daqp-source",
+                 str(daqp_source)]) == 0  # the distribution itself, as pip gives it
+    assert (tmp_path / "m3" / "daqp" / "include" / "api.h").is_file()

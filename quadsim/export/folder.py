@@ -52,8 +52,7 @@ def export(scenario, controller: str, out: str | Path, rate_hz: float | None = N
     flight = prepare_flight(scenario, controller, rate_hz=rate_hz, options=options, sources=sources or Sources())
     folder = Path(out)
     _check_folder(folder)
-    if flight.controller is None:
-        raise UserError("export: an open-loop flight has no controller to export")
+    assert flight.controller is not None  # prepare_flight designs one (an open loop is plan_open_loop's alone)
     if flight.estimator_name != "measured":
         raise UserError(f"controller {flight.controller_name}: the estimator {flight.estimator_name} (a stage of the "
                         "flight, before the law) has no C form yet; export with the default, measured")
