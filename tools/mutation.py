@@ -95,7 +95,7 @@ GROUPS = [
           # and each mutant's run makes its exports and fetches DAQP's sources again, work the recording charged
           # to the first test asking (a session fixture, a module's cache): without it a few CPU seconds cut the
           # tests of a mutant that would have failed them
-          ("tests/test_export.py",), marks="", timeout_constant=20.0),
+          ("tests/export",), marks="", timeout_constant=20.0),
     Group("import_path", ("quadsim/import_path.py",), ("tests/test_import_path.py", "tests/test_api.py",
                                                        "tests/test_messages.py")),
     Group("build_cache", ("quadsim/sim/build_cache.py",), ("tests/test_build_cache.py",)),

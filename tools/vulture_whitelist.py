@@ -51,7 +51,7 @@ _.max_thrust
 _.max_torque
 _.max_yaw_torque
 
-# pytest reads a test module's marks from this name (tests/test_export.py: skipped without a C compiler)
+# pytest reads a test module's marks from this name (tests/export/test_export.py: skipped without a C compiler)
 pytestmark
 
 # the estimator contract's figures and calls for users' estimators (quadsim.estimators), and the tests' estimators
