@@ -19,9 +19,10 @@ from quadsim.sim.world import build_world, resolve_model
 from quadsim.vehicle.params import VehicleParams
 
 SLOW_MODULES = {"test_cli_run.py", "test_hostile.py", "test_packaging.py", "test_parallel.py", "test_plugins.py",
-                "test_reliability.py", "test_sweep.py", "test_cli_linearize.py", "test_record.py",
-                "test_export.py"}
+                "test_reliability.py", "test_sweep.py", "test_cli_linearize.py", "test_record.py"}
 """Test modules whose every test runs quadsim as a command or flies many flights."""
+SLOW_FOLDERS = {"export"}
+"""Test folders whose every test does (tests/export: each compiles C)."""
 
 
 def pytest_configure(config):
@@ -38,7 +39,7 @@ def pytest_sessionfinish(session, exitstatus):
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if item.path.name in SLOW_MODULES or item.get_closest_marker("extended"):
+        if item.path.name in SLOW_MODULES or item.path.parent.name in SLOW_FOLDERS or item.get_closest_marker("extended"):
             item.add_marker(pytest.mark.slow)
 
 

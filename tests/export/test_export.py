@@ -13,11 +13,10 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
-from pathlib import Path
 
 import numpy as np
 import pytest
+from export_cases import DESIGNS, MARKS, PLANTS, SCENARIOS, TOLERANCE, agreement, prepared, short_flight
 
 import quadsim
 from quadsim.cli import main
@@ -27,81 +26,7 @@ from quadsim.export.law import exported_law
 from quadsim.export.manifest import MANIFEST
 from quadsim.vehicle import state as S
 
-pytestmark = [pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"),
-              pytest.mark.xdist_group("export")]  # one worker: the exports, DAQP's build and the sdist made once
-
-DESIGNS = ["model1", "model2", "model3", "model4", "model5", "model6", "mpc"]
-SCENARIOS = ["figure8_fast", "noisy"]
-PLANTS = ["linear", "nonlinear", "mujoco"]
-FLOWN_S = {"figure8_fast": 7.0, "noisy": 10.0}
-"""How long the agreement tests fly each scenario, s: figure8_fast past its ramp, at full speed and tilt (it starts
-at 1 s and ramps for 2 s); noisy through its climb and into its first move (4 s and 8 s). The agreement is checked
-at every update, so a longer flight repeats what these already check."""
-TOLERANCE = {"mpc": 1e-6}
-"""Relative agreement of the commands (the thrust's to its largest magnitude in the flight, the torques' to the
-largest torque's): 1e-12 but the MPC's."""
-
-
-@pytest.fixture(scope="session")
-def daqp_source(request, tmp_path_factory):
-    """DAQP's source distribution, downloaded by pip (as ``quadsim export mpc`` does without --daqp-source) once
-    for every run of the suite in this checkout (kept in pytest's cache; a mutation run starts hundreds), and
-    DAQP's objects built once for every export of the session (``QUADSIM_BUILD_CACHE``)."""
-    from quadsim.export.daqp_source import daqp_version
-
-    before = os.environ.get("QUADSIM_BUILD_CACHE")
-    os.environ["QUADSIM_BUILD_CACHE"] = str(tmp_path_factory.mktemp("build-cache"))
-    cache = getattr(request.config, "cache", None)  # None under -p no:cacheprovider: downloaded for this run
-    kept = cache.mkdir("daqp-sdist") if cache is not None else tmp_path_factory.mktemp("daqp-sdist")
-    name = f"daqp-{daqp_version()}.tar.gz"
-    if not (kept / name).is_file():
-        with tempfile.TemporaryDirectory(dir=kept) as download:
-            subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "--no-binary", ":all:",
-                            "--no-build-isolation", f"daqp=={daqp_version()}", "-d", download], check=True)
-            os.replace(Path(download) / name, kept / name)  # whole: another run may be reading it
-    yield kept / name
-    if before is None:
-        del os.environ["QUADSIM_BUILD_CACHE"]
-    else:
-        os.environ["QUADSIM_BUILD_CACHE"] = before
-
-
-@pytest.fixture(scope="module")
-def exports(tmp_path_factory, daqp_source):
-    """(design, scenario, float32) -> its export folder, made on first use."""
-    made = {}
-
-    def get(design, scenario, float32=False):
-        key = (design, scenario, float32)
-        if key not in made:
-            folder = tmp_path_factory.mktemp(f"{design}-{scenario}-{'f32' if float32 else 'f64'}")
-            export(scenario, design, folder, float32=float32, daqp_source=daqp_source)
-            made[key] = folder
-        return made[key]
-
-    return get
-
-
-def _short(name: str):
-    """The shipped scenario ``name``, flown for ``FLOWN_S[name]``."""
-    from quadsim.scenario import load_scenario
-
-    return load_scenario(name).with_overrides(duration=FLOWN_S[name])
-
-
-def _prepared(scenario, design, **kw):
-    from quadsim.scenario import load_scenario
-    from quadsim.sim.flight import prepare_flight
-
-    return prepare_flight(load_scenario(scenario), design, **kw)
-
-
-def _agreement(python, exported) -> float:
-    up, uc = np.asarray(python.u), np.asarray(exported.u)
-    assert up.shape == uc.shape
-    thrust, torque = np.abs(up[:, 0]).max(), np.abs(up[:, 1:]).max()
-    scale = np.array([thrust, torque, torque, torque])  # a yaw torque that stays near zero: rounding is all it has
-    return float((np.abs(uc - up).max(axis=0) / scale).max())
+pytestmark = MARKS
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
@@ -109,10 +34,10 @@ def _agreement(python, exported) -> float:
 def test_exported_design_flies_its_python_flight_on_every_plant(exports, design, scenario):
     folder = exports(design, scenario)
     for plant in PLANTS:
-        python = quadsim.fly(_short(scenario), design, plant=plant)
-        exported = quadsim.fly(_short(scenario), str(folder), plant=plant)
+        python = quadsim.fly(short_flight(scenario), design, plant=plant)
+        exported = quadsim.fly(short_flight(scenario), str(folder), plant=plant)
         assert exported.status == python.status == "completed", plant
-        assert _agreement(python, exported) <= TOLERANCE.get(design, 1e-12), plant
+        assert agreement(python, exported) <= TOLERANCE.get(design, 1e-12), plant
         if python.estimate is not None:  # the filter's posterior, read from the C state
             assert np.allclose(exported.estimate, python.estimate, rtol=0, atol=1e-9), plant
         assert np.array_equal(exported.fallbacks, python.fallbacks), plant  # the MPC's, update by update; else 0
@@ -123,11 +48,11 @@ def test_exported_design_flies_its_python_flight_on_every_plant(exports, design,
 @pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.parametrize("design", DESIGNS)
 def test_single_precision_tracks_as_the_double(exports, design, scenario):
-    double = quadsim.fly(_short(scenario), str(exports(design, scenario)))
-    single = quadsim.fly(_short(scenario), str(exports(design, scenario, float32=True)))
+    double = quadsim.fly(short_flight(scenario), str(exports(design, scenario)))
+    single = quadsim.fly(short_flight(scenario), str(exports(design, scenario, float32=True)))
     rmse_d, rmse_s = double.metrics["rmse"]["position"], single.metrics["rmse"]["position"]
     assert abs(rmse_s - rmse_d) <= 0.01 * rmse_d
-    assert 0 < _agreement(double, single) < 1e-3  # it is single precision: close, and not the same
+    assert 0 < agreement(double, single) < 1e-3  # it is single precision: close, and not the same
     if double.estimate is not None:  # the posterior, read from the C state in its own precision
         assert np.abs(np.asarray(single.estimate) - np.asarray(double.estimate)).max() < 1e-3
 
@@ -135,15 +60,15 @@ def test_single_precision_tracks_as_the_double(exports, design, scenario):
 def test_a_constraint_binding_is_solved_by_daqp_in_the_c(exports):
     """figure8_fast's MPC meets its tilt limit: the C then calls DAQP, and its commands still agree."""
     folder = exports("mpc", "figure8_fast")
-    python = quadsim.fly(_short("figure8_fast"), "mpc", options={"tilt_limit": 0.2})
+    python = quadsim.fly(short_flight("figure8_fast"), "mpc", options={"tilt_limit": 0.2})
     with pytest.raises(UserError, match="takes no options"):
         quadsim.fly("figure8_fast", str(folder), options={"tilt_limit": 0.2})
     tight = folder.parent / "mpc-tight"
     export("figure8_fast", "mpc", tight, options={"tilt_limit": 0.2}, daqp_source=folder / "daqp")
-    exported = quadsim.fly(_short("figure8_fast"), str(tight))
+    exported = quadsim.fly(short_flight("figure8_fast"), str(tight))
     tilt = np.abs(np.asarray(python.x)[:, [S.PHI, S.THETA]]).max()
     assert tilt > 0.19  # the limit is met, so the QP's constraints were active
-    assert _agreement(python, exported) <= 1e-6
+    assert agreement(python, exported) <= 1e-6
 
 
 def test_the_readme_builds_as_it_says_from_an_empty_folder(tmp_path, exports):
@@ -159,7 +84,7 @@ def test_the_readme_builds_as_it_says_from_an_empty_folder(tmp_path, exports):
         commands = re.search(r"```sh\n(.*?)```", text, re.S).group(1)
         printed = subprocess.run(commands, shell=True, cwd=folder, capture_output=True, text=True, check=True).stdout
         u_c = np.array(printed.split(), dtype=float)
-        flight = _prepared("figure8_fast", design)
+        flight = prepared("figure8_fast", design)
         N = flight.controller.preview
         hover = float(re.search(r"u_ref\[k\]\[0\] = ([0-9.e+-]+);", text).group(1))
         x = np.zeros(S.NX)
@@ -235,12 +160,12 @@ def test_a_missing_compiler_and_a_failing_build_are_one_line(tmp_path, monkeypat
 
 def test_the_law_reads_off_every_design_and_refuses_the_rest():
     for design in DESIGNS:
-        flight = _prepared("figure8_fast", design)
+        flight = prepared("figure8_fast", design)
         law = exported_law(flight.controller, design, flight.rate_hz)
         assert (law.mpc is not None) == (design == "mpc")
         assert (law.filter is not None) == (design in ("model5", "mpc"))
         assert law.frame == "measured" and law.preview == flight.controller.preview
-    world = _prepared("figure8_fast", "model3", options={"heading_frame": False})
+    world = prepared("figure8_fast", "model3", options={"heading_frame": False})
     assert exported_law(world.controller, "model3", 100.0).frame == "world"
     with pytest.raises(UserError, match="has no C form"):
         exported_law(object(), "thing", 100.0)  # type: ignore[arg-type]
@@ -252,9 +177,9 @@ def test_every_frame_exports(tmp_path, exports, design, options):
     """The world-frame law and the reference's heading: the C turns the same vectors as the Python."""
     daqp = exports("mpc", "figure8_fast") / "daqp" if design == "mpc" else None
     export("figure8_fast", design, tmp_path / "e", options=options, daqp_source=daqp)
-    python = quadsim.fly(_short("figure8_fast"), design, options=options)
-    exported = quadsim.fly(_short("figure8_fast"), str(tmp_path / "e"))
-    assert _agreement(python, exported) <= TOLERANCE.get(design, 1e-12)
+    python = quadsim.fly(short_flight("figure8_fast"), design, options=options)
+    exported = quadsim.fly(short_flight("figure8_fast"), str(tmp_path / "e"))
+    assert agreement(python, exported) <= TOLERANCE.get(design, 1e-12)
 
 
 def test_the_build_is_cached_by_content(exports):
@@ -275,9 +200,9 @@ def test_an_mpc_exported_to_and_flown_from_a_relative_folder(tmp_path, monkeypat
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("QUADSIM_BUILD_CACHE", raising=False)
     export("figure8_fast", "mpc", "mpc", daqp_source=daqp)
-    exported = quadsim.fly(_short("figure8_fast"), "mpc/")
-    python = quadsim.fly(_short("figure8_fast"), "mpc")
-    assert _agreement(python, exported) <= TOLERANCE["mpc"]
+    exported = quadsim.fly(short_flight("figure8_fast"), "mpc/")
+    python = quadsim.fly(short_flight("figure8_fast"), "mpc")
+    assert agreement(python, exported) <= TOLERANCE["mpc"]
     assert sorted(p.name for p in (tmp_path / "mpc" / ".build").iterdir())[0].startswith("controller-")
 
 
@@ -501,7 +426,7 @@ def test_the_exported_controller_keeps_its_reference_and_counts_no_fallback_of_i
     from quadsim.export.flown import ExportedController
     from quadsim.sim.flight import prepare_flight
 
-    flight = prepare_flight(_short("figure8_fast"), str(exports("model3", "figure8_fast")))
+    flight = prepare_flight(short_flight("figure8_fast"), str(exports("model3", "figure8_fast")))
     assert isinstance(flight.controller, ExportedController)
     reference = flight.reference_samples()
     for _ in range(2):
