@@ -42,3 +42,28 @@ def test_daqp_is_copied_from_its_distribution_or_its_unpacked_folder_with_its_li
     assert _copied(tmp_path / "b" / "daqp") == wanted
     install_daqp(tmp_path / "b", tmp_path / "a" / "daqp")  # an export's own daqp/, over a previous copy
     assert _copied(tmp_path / "b" / "daqp") == wanted
+
+
+def test_pip_is_asked_for_the_source_distribution_even_beside_a_wheel(tmp_path, monkeypatch, daqp_source):
+    """A wheel holds DAQP compiled, not its C: the export asks pip for the source distribution of the installed
+    version, so that a mirror offering both (as PyPI does) gives the sources. The wheel here is a minimal one of the
+    same name and version (its metadata as the wheel format, PEP 427, and core metadata 2.1 require), which pip would
+    take first were binaries allowed."""
+    import shutil
+    import zipfile
+
+    from quadsim.export.daqp_source import daqp_version
+
+    mirror = tmp_path / "mirror"
+    mirror.mkdir()
+    shutil.copy2(daqp_source, mirror / daqp_source.name)
+    info = f"daqp-{daqp_version()}.dist-info"
+    with zipfile.ZipFile(mirror / f"daqp-{daqp_version()}-py3-none-any.whl", "w") as wheel:
+        wheel.writestr(f"{info}/METADATA", f"Metadata-Version: 2.1\nName: daqp\nVersion: {daqp_version()}\n")
+        wheel.writestr(f"{info}/WHEEL", "Wheel-Version: 1.0\nGenerator: quadsim-tests\nRoot-Is-Purelib: true\n"
+                                        "Tag: py3-none-any\n")
+        wheel.writestr(f"{info}/RECORD", "")
+    monkeypatch.setenv("PIP_NO_INDEX", "1")
+    monkeypatch.setenv("PIP_FIND_LINKS", str(mirror))
+    assert install_daqp(tmp_path / "e") == f"daqp=={daqp_version()} source distribution"
+    assert _copied(tmp_path / "e" / "daqp") == _distributed(daqp_source)
