@@ -859,9 +859,12 @@ def mutation_counts() -> str:
         counts = Counter(results.values())
         equivalent = sum(1 for n, o in results.items() if o == "survived" and n in marked)
         ended = max(meta.stat().st_mtime for meta in (target / "mutants").rglob("*.py.meta"))
+        measured = datetime.fromtimestamp(ended, UTC).strftime("%Y-%m-%d %H:%M")
+        if counts["not run"]:  # a run stopped part way (``--resume`` goes on with it)
+            measured += f", in part: {counts['not run']} not run yet"
         rows.append([group.name, ", ".join(f"`{m}`" for m in group.modules), str(len(results)), str(counts["killed"]),
                      str(counts["survived"] - equivalent), str(equivalent), str(counts["no tests"]),
-                     str(counts["timeout"]), datetime.fromtimestamp(ended, UTC).strftime("%Y-%m-%d %H:%M")])
+                     str(counts["timeout"]), measured])
     return markdown_table(["group", "modules", "mutants", "killed", "survived", "equivalent", "no tests", "timeout",
                            "measured"], rows, "llrrrrrrl")
 
