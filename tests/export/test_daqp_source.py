@@ -5,8 +5,10 @@ The independent source is the distribution itself, as pip downloads it from PyPI
 
 from __future__ import annotations
 
+import re
 import tarfile
 
+import pytest
 from export_cases import MARKS
 
 from quadsim.export.daqp_source import install_daqp
@@ -67,3 +69,36 @@ def test_pip_is_asked_for_the_source_distribution_even_beside_a_wheel(tmp_path, 
     monkeypatch.setenv("PIP_FIND_LINKS", str(mirror))
     assert install_daqp(tmp_path / "e") == f"daqp=={daqp_version()} source distribution"
     assert _copied(tmp_path / "e" / "daqp") == _distributed(daqp_source)
+
+
+def test_when_pip_gives_no_source_distribution_the_refusal_quotes_its_first_error(tmp_path, monkeypatch,
+                                                                                   daqp_source):
+    """Offline (a mirror with nothing), pip's own first error line is quoted (pip prints two; the first says what
+    it could not find). A mirror with the sources only as a .zip (the old sdist format): pip succeeds, there is
+    no .tar.gz to take, and the refusal is the same one line, never a traceback."""
+    import shutil
+    import tarfile
+
+    from quadsim.errors import UserError
+    from quadsim.export.daqp_source import daqp_version
+
+    monkeypatch.setenv("PIP_NO_INDEX", "1")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    monkeypatch.setenv("PIP_FIND_LINKS", str(empty))
+    wanted = f"daqp=={daqp_version()}"
+    with pytest.raises(UserError) as refused:
+        install_daqp(tmp_path / "offline")
+    assert str(refused.value) == (
+        f"exporting the MPC needs DAQP's C sources: pip download --quiet --no-deps {wanted} failed (ERROR: Could not "
+        f"find a version that satisfies the requirement {wanted} (from versions: none)); give a DAQP source "
+        "distribution with --daqp-source")
+    zipped = tmp_path / "zipped"
+    with tarfile.open(daqp_source) as archive:
+        archive.extractall(tmp_path / "unpacked", filter="data")
+    shutil.make_archive(str(zipped / f"daqp-{daqp_version()}"), "zip", tmp_path / "unpacked")
+    monkeypatch.setenv("PIP_FIND_LINKS", str(zipped))
+    with pytest.raises(UserError, match=rf"^exporting the MPC needs DAQP's C sources: .* {re.escape(wanted)} failed "
+                                        r"\(.+\); give a DAQP source distribution with --daqp-source$"):
+        install_daqp(tmp_path / "zip")
+    assert not (tmp_path / "zip" / "daqp").exists()
