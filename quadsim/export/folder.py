@@ -121,7 +121,7 @@ def readme(law: ExportedLaw, manifest: Mapping[str, Any]) -> str:
 
     flags = " ".join(build_flags(bool(manifest["float32"]), mpc))
     estimate = ("the filter's posterior estimate is `st.estimate` (12 entries, then the disturbance's 6 for the "
-                "MPC)" if law.filter is not None else "it keeps no state between updates")
+                "MPC)" if law.filter is not None else "it keeps no state")
     free = ", ".join(S.STATE_NAMES[i] for i in law.free) or "none"
     daqp_note = (f"\nThe MPC's QP is solved by DAQP {manifest['daqp']} (`daqp/`, its MIT licence in "
                  "`daqp/LICENSE`), built with `malloc`, `calloc` and `free` renamed so that its workspace lives in "
