@@ -104,6 +104,9 @@ def _measured_arena(folder: Path, law: ExportedLaw, float32: bool, banner: str) 
     (folder / HEADER).write_text(probe.header)
     (folder / SOURCE).write_text(probe.source)
     lib = ctypes.CDLL(str(host_library(folder, float32, with_daqp=True)))
+    lib.qs_state_bytes.restype = lib.qs_counter.restype = ctypes.c_long
+    lib.qs_init.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    lib.qs_counter.argtypes = [ctypes.c_void_p, ctypes.c_int]
     state = ctypes.create_string_buffer(int(lib.qs_state_bytes()))
     x0 = np.zeros(S.NX, dtype=np.float32 if float32 else np.float64)
     if lib.qs_init(state, x0.ctypes.data_as(ctypes.c_void_p)) < 0:
