@@ -33,7 +33,7 @@ from quadsim.controllers.kalman import KalmanFilter, KalmanLQR
 from quadsim.controllers.lqr import StateFeedback
 from quadsim.controllers.mpc import ConstrainedMPC
 from quadsim.controllers.mpc_fold import FORCE_PAIR
-from quadsim.controllers.mpc_qp import INF, CondensedQP
+from quadsim.controllers.mpc_qp import FORMULATIONS, INF, CondensedQP
 from quadsim.controllers.rhc import RecedingHorizon
 from quadsim.errors import UserError
 from quadsim.vehicle import state as S
@@ -206,8 +206,10 @@ def _filter(kf: KalmanFilter, world_pairs) -> FilterLaw:
 
 def _mpc_law(mpc: ConstrainedMPC, design: str, rate_hz: float) -> ExportedLaw:
     if mpc.backend.name != "daqp" or not isinstance(mpc.qp, CondensedQP):
+        formulation = next(name for name, kind in FORMULATIONS.items() if isinstance(mpc.qp, kind))
         raise UserError(f"controller {design}: the export solves the MPC's condensed QP with DAQP; solver = "
-                        f"{mpc.backend.name!r} has no C form here (use solver = 'daqp')")
+                        f"{mpc.backend.name!r} with formulation = {formulation!r} has no C form here (use solver = "
+                        "'daqp' and formulation = 'condensed', the defaults)")
     if not mpc._unbudgeted:
         raise UserError(f"controller {design}: time_budget has no C form (the exported MPC has no clock); export it "
                         "without that option")
