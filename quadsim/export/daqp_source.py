@@ -32,14 +32,14 @@ def install_daqp(folder: Path, source: Path | None = None) -> str:
         return str(source)
     wanted = f"daqp=={daqp_version()}"
     with tempfile.TemporaryDirectory(prefix="quadsim-daqp-") as tmp:
-        command = [sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "--no-binary", ":all:",
-                   "--no-build-isolation", wanted, "-d", tmp]
-        done = subprocess.run(command, capture_output=True, text=True)
+        download = ["download", "--no-deps", "--no-binary", ":all:", wanted]  # as the refusal shows it
+        done = subprocess.run([sys.executable, "-m", "pip", *download, "--quiet", "--no-build-isolation", "-d", tmp],
+                              capture_output=True, text=True)
         tarballs = sorted(Path(tmp).glob("daqp-*.tar.gz"))
         if done.returncode != 0 or not tarballs:
             lines = [line for line in (done.stderr + done.stdout).splitlines() if line.strip()]
             first = next((line for line in lines if "error" in line.lower()), lines[-1] if lines else "no output")
-            raise UserError(f"exporting the MPC needs DAQP's C sources: {' '.join(command[2:6])} {wanted} failed "
+            raise UserError(f"exporting the MPC needs DAQP's C sources: pip {' '.join(download)} failed "
                             f"({first.strip()}); give a DAQP source distribution with --daqp-source")
         _copy_from(tarballs[0], folder / "daqp", f"{wanted} (PyPI source distribution)")
     return f"{wanted} source distribution"
@@ -48,9 +48,12 @@ def install_daqp(folder: Path, source: Path | None = None) -> str:
 def _copy_from(source: Path, dest: Path, where: str) -> None:
     if source.is_file() and source.name.endswith((".tar.gz", ".tgz")):
         with tempfile.TemporaryDirectory(prefix="quadsim-daqp-") as tmp:
-            with tarfile.open(source) as archive:
-                members = [m for m in archive.getmembers() if _wanted(m.name) and m.isfile()]
-                archive.extractall(tmp, members=members, filter="data")
+            try:
+                with tarfile.open(source, "r:gz") as archive:
+                    members = [m for m in archive.getmembers() if _wanted(m.name) and m.isfile()]
+                    archive.extractall(tmp, members=members, filter="data")  # refuses a path out of tmp
+            except (tarfile.TarError, EOFError) as error:  # not an archive, cut short, or a path out of it
+                raise UserError(f"--daqp-source: {where}: cannot be unpacked ({error})") from None
             roots = sorted(Path(tmp).glob("*"))
             _copy_tree(roots[0] if roots else Path(tmp), dest, where)
         return

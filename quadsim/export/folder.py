@@ -14,7 +14,7 @@ import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +23,9 @@ from quadsim.export.csource import HEADER, SOURCE, CSources, render
 from quadsim.export.law import ExportedLaw, exported_law
 from quadsim.export.manifest import FORMAT, MANIFEST, is_export
 from quadsim.vehicle import state as S
+
+if TYPE_CHECKING:
+    from quadsim.sim.flight import Flight
 
 ARENA_PROBE_BYTES = 1 << 22
 """The arena the MPC's DAQP setup is measured in (4 MiB), before the export is sized to what it used."""
@@ -57,10 +60,22 @@ def export(scenario, controller: str, out: str | Path, rate_hz: float | None = N
         raise UserError(f"controller {flight.controller_name}: the estimator {flight.estimator_name} (a stage of the "
                         "flight, before the law) has no C form yet; export with the default, measured")
     law = exported_law(flight.controller, flight.controller_name, flight.rate_hz)
+    made = [f for f in (folder, *folder.parents) if not f.exists()]  # the folders this export creates
     folder.mkdir(parents=True, exist_ok=True)
-    for stale in (folder / "daqp", folder / ".build"):
-        if stale.exists():
-            shutil.rmtree(stale)
+    try:
+        return _write(folder, law, flight, float32, daqp_source)
+    except BaseException:
+        if made:  # a failed export leaves no folder of its own behind
+            shutil.rmtree(made[-1], ignore_errors=True)
+        raise
+
+
+def _write(folder: Path, law: ExportedLaw, flight: Flight, float32: bool, daqp_source: str | Path | None) -> Export:
+    """The export's files, into ``folder`` (made, empty or a previous export's)."""
+    stale = [folder / ".build"] + ([folder / "daqp"] if law.mpc is None else [])  # an MPC's is replaced once copied
+    for path in stale:
+        if path.exists():
+            shutil.rmtree(path)
     banner = (f"quadsim export: {law.design} at {law.rate_hz:g} Hz for scenario {flight.scenario.title!r}, "
               f"{'single' if float32 else 'double'} precision.\nGenerated: edit the design in quadsim and export "
               "again, not this file.")

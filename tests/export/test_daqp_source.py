@@ -90,8 +90,8 @@ def test_when_pip_gives_no_source_distribution_the_refusal_quotes_its_first_erro
     with pytest.raises(UserError) as refused:
         install_daqp(tmp_path / "offline")
     assert str(refused.value) == (
-        f"exporting the MPC needs DAQP's C sources: pip download --quiet --no-deps {wanted} failed (ERROR: Could not "
-        f"find a version that satisfies the requirement {wanted} (from versions: none)); give a DAQP source "
+        f"exporting the MPC needs DAQP's C sources: pip download --no-deps --no-binary :all: {wanted} failed (ERROR: "
+        f"Could not find a version that satisfies the requirement {wanted} (from versions: none)); give a DAQP source "
         "distribution with --daqp-source")
     zipped = tmp_path / "zipped"
     with tarfile.open(daqp_source) as archive:
