@@ -14,7 +14,7 @@ import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -23,9 +23,6 @@ from quadsim.export.csource import HEADER, SOURCE, CSources, render
 from quadsim.export.law import ExportedLaw, exported_law
 from quadsim.export.manifest import FORMAT, MANIFEST, is_export
 from quadsim.vehicle import state as S
-
-if TYPE_CHECKING:
-    from quadsim.sim.flight import Flight
 
 ARENA_PROBE_BYTES = 1 << 22
 """The arena the MPC's DAQP setup is measured in (4 MiB), before the export is sized to what it used."""
@@ -63,44 +60,39 @@ def export(scenario, controller: str, out: str | Path, rate_hz: float | None = N
     made = [f for f in (folder, *folder.parents) if not f.exists()]  # the folders this export creates
     folder.mkdir(parents=True, exist_ok=True)
     try:
-        return _write(folder, law, flight, float32, daqp_source)
+        stale = [folder / ".build"] + ([folder / "daqp"] if law.mpc is None else [])  # an MPC's is replaced once copied
+        for path in stale:
+            if path.exists():
+                shutil.rmtree(path)
+        banner = (f"quadsim export: {law.design} at {law.rate_hz:g} Hz for scenario {flight.scenario.title!r}, "
+                  f"{'single' if float32 else 'double'} precision.\nGenerated: edit the design in quadsim and export "
+                  "again, not this file.")
+        daqp = None
+        arena = 0
+        if law.mpc is not None:
+            from quadsim.export.daqp_source import daqp_version, install_daqp
+
+            install_daqp(folder, None if daqp_source is None else Path(daqp_source))
+            daqp = daqp_version()
+            arena = _measured_arena(folder, law, float32, banner)
+        csrc = render(law, float32, arena, banner)
+        (folder / HEADER).write_text(csrc.header)
+        (folder / SOURCE).write_text(csrc.source)
+        manifest = {
+            "format": FORMAT, "design": law.design, "scenario": flight.scenario.title, "rate_hz": law.rate_hz,
+            "preview": law.preview, "free": [int(i) for i in law.free], "float32": bool(float32),
+            "measures": list(flight.contract.measures if flight.contract is not None else S.ALL_CHANNELS),
+            "filter": law.filter is not None, "mpc": law.mpc is not None, "daqp": daqp,
+            "constant_bytes": csrc.constant_bytes, "arena_bytes": arena,
+            "hover_thrust": float(flight.params.hover_thrust),
+        }
+        (folder / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+        (folder / "README.md").write_text(readme(law, manifest))
+        return Export(folder, law, csrc, manifest)
     except BaseException:
         if made:  # a failed export leaves no folder of its own behind
             shutil.rmtree(made[-1], ignore_errors=True)
         raise
-
-
-def _write(folder: Path, law: ExportedLaw, flight: Flight, float32: bool, daqp_source: str | Path | None) -> Export:
-    """The export's files, into ``folder`` (made, empty or a previous export's)."""
-    stale = [folder / ".build"] + ([folder / "daqp"] if law.mpc is None else [])  # an MPC's is replaced once copied
-    for path in stale:
-        if path.exists():
-            shutil.rmtree(path)
-    banner = (f"quadsim export: {law.design} at {law.rate_hz:g} Hz for scenario {flight.scenario.title!r}, "
-              f"{'single' if float32 else 'double'} precision.\nGenerated: edit the design in quadsim and export "
-              "again, not this file.")
-    daqp = None
-    arena = 0
-    if law.mpc is not None:
-        from quadsim.export.daqp_source import daqp_version, install_daqp
-
-        install_daqp(folder, None if daqp_source is None else Path(daqp_source))
-        daqp = daqp_version()
-        arena = _measured_arena(folder, law, float32, banner)
-    csrc = render(law, float32, arena, banner)
-    (folder / HEADER).write_text(csrc.header)
-    (folder / SOURCE).write_text(csrc.source)
-    manifest = {
-        "format": FORMAT, "design": law.design, "scenario": flight.scenario.title, "rate_hz": law.rate_hz,
-        "preview": law.preview, "free": [int(i) for i in law.free], "float32": bool(float32),
-        "measures": list(flight.contract.measures if flight.contract is not None else S.ALL_CHANNELS),
-        "filter": law.filter is not None, "mpc": law.mpc is not None, "daqp": daqp,
-        "constant_bytes": csrc.constant_bytes, "arena_bytes": arena,
-        "hover_thrust": float(flight.params.hover_thrust),
-    }
-    (folder / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
-    (folder / "README.md").write_text(readme(law, manifest))
-    return Export(folder, law, csrc, manifest)
 
 
 def _check_folder(folder: Path) -> None:
