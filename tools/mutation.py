@@ -122,7 +122,10 @@ def prepare(work: Path, group: Group, resume: bool = False) -> Path:
     ``resume``, the checkout's files are copied over the group's last copy, its mutants and verdicts kept: mutmut
     then tests only the mutants its last run did not reach, those of functions that changed, and those a changed or
     new test may decide (its incremental run: a test edited resets every verdict of the functions it covered, a new
-    one the survivors of the functions it reaches)."""
+    one the survivors of the functions it reaches). A function added since the last run is credited only to the
+    new or edited tests that reach it (mutmut collects the others' coverage on a full run alone): its mutants
+    survive every test that is not among them, so a function added under existing tests needs a run without
+    ``resume``."""
     target = work / group.name
     files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True,
                            text=True, check=True).stdout.split()
