@@ -1,0 +1,41 @@
+"""Of DAQP's source distribution an export unpacks its C and its licence alone.
+
+The rest of the distribution (its Python interface, its tests, its build files) is never written to disk, so a
+member there that unpacking would refuse (a link to an absolute path, a path climbing out of the folder, both
+refused by tarfile's ``data`` filter, Python's documentation of ``tarfile.extractall``) does not stop the export.
+The independent source is DAQP's distribution as pip downloads it, read and re-packed here with tarfile.
+"""
+
+from __future__ import annotations
+
+import io
+import tarfile
+
+from export_cases import MARKS
+
+from quadsim.export.daqp_source import install_daqp
+
+pytestmark = MARKS
+
+
+def test_members_outside_daqps_c_are_not_unpacked(tmp_path, daqp_source):
+    repacked = tmp_path / daqp_source.name
+    with tarfile.open(daqp_source) as original, tarfile.open(repacked, "w:gz") as archive:
+        root = original.getmembers()[0].name.split("/")[0]
+        for member in original.getmembers():
+            archive.addfile(member, original.extractfile(member) if member.isfile() else None)
+        link = tarfile.TarInfo(f"{root}/interfaces/passwd")
+        link.type, link.linkname = tarfile.SYMTYPE, "/etc/passwd"
+        archive.addfile(link)
+        data = b"outside\n"
+        climbing = tarfile.TarInfo(f"{root}/../../outside.txt")  # out of the folder unpacked into
+        climbing.size = len(data)
+        archive.addfile(climbing, io.BytesIO(data))
+    install_daqp(tmp_path / "given", daqp_source)
+    assert install_daqp(tmp_path / "repacked", repacked) == str(repacked)
+    copied = {p.relative_to(tmp_path / "repacked").as_posix(): p.read_bytes()
+              for p in (tmp_path / "repacked").rglob("*") if p.is_file()}
+    given = {p.relative_to(tmp_path / "given").as_posix(): p.read_bytes()
+             for p in (tmp_path / "given").rglob("*") if p.is_file()}
+    assert copied == given and "daqp/include/api.h" in copied
+    assert not list(tmp_path.parent.rglob("outside.txt"))
