@@ -28,7 +28,7 @@ def daqp_version() -> str:
 def install_daqp(folder: Path, source: Path | None = None) -> str:
     """Copy DAQP's C sources and licence into ``folder / "daqp"``; returns where they came from."""
     if source is not None:
-        _copy_from(Path(source), folder / "daqp", str(source))
+        _copy_from(Path(source), folder / "daqp", f"--daqp-source: {source}")
         return str(source)
     wanted = f"daqp=={daqp_version()}"
     with tempfile.TemporaryDirectory(prefix="quadsim-daqp-") as tmp:
@@ -41,11 +41,12 @@ def install_daqp(folder: Path, source: Path | None = None) -> str:
             first = next((line for line in lines if "error" in line.lower()), lines[-1] if lines else "no output")
             raise UserError(f"exporting the MPC needs DAQP's C sources: pip {' '.join(download)} failed "
                             f"({first.strip()}); give a DAQP source distribution with --daqp-source")
-        _copy_from(tarballs[0], folder / "daqp", f"{wanted} (PyPI source distribution)")
+        _copy_from(tarballs[0], folder / "daqp", f"pip's {wanted} download")
     return f"{wanted} source distribution"
 
 
 def _copy_from(source: Path, dest: Path, where: str) -> None:
+    """DAQP's C and licence from ``source`` (a .tar.gz or a folder) into ``dest``; ``where`` begins a refusal."""
     if source.is_file() and source.name.endswith((".tar.gz", ".tgz")):
         with tempfile.TemporaryDirectory(prefix="quadsim-daqp-") as tmp:
             try:
@@ -53,7 +54,7 @@ def _copy_from(source: Path, dest: Path, where: str) -> None:
                     members = [m for m in archive.getmembers() if _wanted(m.name) and m.isfile()]
                     archive.extractall(tmp, members=members, filter="data")  # refuses a path out of tmp
             except (tarfile.TarError, EOFError) as error:  # not an archive, cut short, or a path out of it
-                raise UserError(f"--daqp-source: {where}: cannot be unpacked ({error})") from None
+                raise UserError(f"{where}: cannot be unpacked ({error})") from None
             roots = sorted(Path(tmp).glob("*"))
             _copy_tree(roots[0] if roots else Path(tmp), dest, where)
         return
@@ -72,7 +73,7 @@ def _copy_tree(root: Path, dest: Path, where: str) -> None:
     csrc = root / "csrc" if (root / "csrc").is_dir() else root
     src, include = csrc / "src", csrc / "include"
     if not (src.is_dir() and include.is_dir() and (include / "api.h").exists()):
-        raise UserError(f"--daqp-source: {where}: has no DAQP C sources (csrc/src and csrc/include with api.h)")
+        raise UserError(f"{where}: has no DAQP C sources (csrc/src and csrc/include with api.h)")
     if dest.exists():
         shutil.rmtree(dest)
     (dest / "src").mkdir(parents=True)
