@@ -24,9 +24,8 @@ def test_members_outside_daqps_c_are_not_unpacked(tmp_path, daqp_source):
         root = original.getmembers()[0].name.split("/")[0]
         for member in original.getmembers():
             archive.addfile(member, original.extractfile(member) if member.isfile() else None)
-        link = tarfile.TarInfo(f"{root}/interfaces/passwd")
-        link.type, link.linkname = tarfile.SYMTYPE, "/etc/passwd"
-        archive.addfile(link)
+        (tmp_path / "passwd").symlink_to("/etc/passwd")
+        archive.add(tmp_path / "passwd", arcname=f"{root}/interfaces/passwd")  # the link itself, not its target
         data = b"outside\n"
         climbing = tarfile.TarInfo(f"{root}/../../outside.txt")  # out of the folder unpacked into
         climbing.size = len(data)
