@@ -49,3 +49,13 @@ def test_the_header_states_the_rate_the_precision_and_the_mpcs_rows(tmp_path, da
         assert int(said[2]) == int(said[3]) > 0
     else:
         assert len(said) == 2
+
+
+def test_the_mpc_header_names_the_flag_daqp_is_built_with_in_single_precision(tmp_path, daqp_source):
+    """The header's note on DAQP's precision names the flag the single-precision build passes (the flags quadsim
+    builds with, which the export's README prints), as a user copying it from the header would type it."""
+    folder = tmp_path / "mpc"
+    export("figure8_fast", "mpc", folder, float32=True, daqp_source=daqp_source)
+    (flag,) = [f for f in build_flags(True, True) if "PRECISION" in f]
+    note = "/* DAQP must be built in this precision: -DDAQP_SINGLE_PRECISION with --float32 */"
+    assert flag == "-DDAQP_SINGLE_PRECISION" and note in (folder / "quadsim_controller.h").read_text().splitlines()
