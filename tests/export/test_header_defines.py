@@ -59,3 +59,13 @@ def test_the_mpc_header_names_the_flag_daqp_is_built_with_in_single_precision(tm
     (flag,) = [f for f in build_flags(True, True) if "PRECISION" in f]
     note = "/* DAQP must be built in this precision: -DDAQP_SINGLE_PRECISION with --float32 */"
     assert flag == "-DDAQP_SINGLE_PRECISION" and note in (folder / "quadsim_controller.h").read_text().splitlines()
+
+
+def test_both_files_open_with_what_was_exported_and_that_they_are_generated(tmp_path):
+    """The banner heading the header and the source, line by line, as an engineer opening either file reads it."""
+    folder = tmp_path / "model3"
+    export("hover", "model3", folder, rate_hz=50.0, float32=True)
+    banner = ["/* quadsim export: model3 at 50 Hz for scenario 'hover', single precision.",
+              " * Generated: edit the design in quadsim and export again, not this file. */"]
+    for name in ("quadsim_controller.h", "quadsim_controller.c"):
+        assert (folder / name).read_text().splitlines()[:2] == banner, name
