@@ -7,6 +7,7 @@ The fixtures (``daqp_source``, ``exports``) are in this folder's conftest.py. Ea
 from __future__ import annotations
 
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +26,12 @@ at every update, so a longer flight repeats what these already check."""
 TOLERANCE = {"mpc": 1e-6}
 """Relative agreement of the commands (the thrust's to its largest magnitude in the flight, the torques' to the
 largest torque's): 1e-12 but the MPC's."""
+
+
+def files_of(folder) -> dict[str, bytes]:
+    """Every file under ``folder`` by its path there (posix) and its bytes, the host builds' ``.build`` left out."""
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in Path(folder).rglob("*")
+            if p.is_file() and ".build" not in p.relative_to(folder).parts}
 
 
 def short_flight(name: str):

@@ -9,7 +9,7 @@ import re
 import tarfile
 
 import pytest
-from export_cases import MARKS
+from export_cases import MARKS, files_of
 
 from quadsim.export.daqp_source import install_daqp
 
@@ -26,24 +26,20 @@ def _distributed(sdist) -> dict[str, bytes]:
                                          and name.endswith((".c", ".h")) and name.count("/") == 2)}
 
 
-def _copied(folder) -> dict[str, bytes]:
-    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
-
-
 def test_daqp_is_copied_from_its_distribution_or_its_unpacked_folder_with_its_licence(tmp_path, daqp_source):
     """The licence travels with the code (its terms require it; the export's README points to daqp/LICENSE), and
     nothing else of the distribution does (its Python, its tests, its build files)."""
     wanted = _distributed(daqp_source)
     assert b"Permission is hereby granted" in wanted["LICENSE"] and len(wanted) > 20
     assert install_daqp(tmp_path / "a", daqp_source) == str(daqp_source)
-    assert _copied(tmp_path / "a" / "daqp") == wanted
+    assert files_of(tmp_path / "a" / "daqp") == wanted
     with tarfile.open(daqp_source) as archive:
         archive.extractall(tmp_path / "unpacked", filter="data")
     unpacked = next((tmp_path / "unpacked").iterdir())
     install_daqp(tmp_path / "b", unpacked)
-    assert _copied(tmp_path / "b" / "daqp") == wanted
+    assert files_of(tmp_path / "b" / "daqp") == wanted
     install_daqp(tmp_path / "b", tmp_path / "a" / "daqp")  # an export's own daqp/, over a previous copy
-    assert _copied(tmp_path / "b" / "daqp") == wanted
+    assert files_of(tmp_path / "b" / "daqp") == wanted
 
 
 def test_pip_is_asked_for_the_source_distribution_even_beside_a_wheel(tmp_path, monkeypatch, daqp_source):
@@ -68,7 +64,7 @@ def test_pip_is_asked_for_the_source_distribution_even_beside_a_wheel(tmp_path, 
     monkeypatch.setenv("PIP_NO_INDEX", "1")
     monkeypatch.setenv("PIP_FIND_LINKS", str(mirror))
     assert install_daqp(tmp_path / "e") == f"daqp=={daqp_version()} source distribution"
-    assert _copied(tmp_path / "e" / "daqp") == _distributed(daqp_source)
+    assert files_of(tmp_path / "e" / "daqp") == _distributed(daqp_source)
 
 
 def test_when_pip_gives_no_source_distribution_the_refusal_quotes_its_first_error(tmp_path, monkeypatch,

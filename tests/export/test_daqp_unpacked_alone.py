@@ -10,15 +10,16 @@ from __future__ import annotations
 
 import io
 import tarfile
+import tempfile
 
-from export_cases import MARKS
+from export_cases import MARKS, files_of
 
 from quadsim.export.daqp_source import install_daqp
 
 pytestmark = MARKS
 
 
-def test_members_outside_daqps_c_are_not_unpacked(tmp_path, daqp_source):
+def test_members_outside_daqps_c_are_not_unpacked(tmp_path, monkeypatch, daqp_source):
     repacked = tmp_path / daqp_source.name
     with tarfile.open(daqp_source) as original, tarfile.open(repacked, "w:gz") as archive:
         root = original.getmembers()[0].name.split("/")[0]
@@ -31,10 +32,10 @@ def test_members_outside_daqps_c_are_not_unpacked(tmp_path, daqp_source):
         climbing.size = len(data)
         archive.addfile(climbing, io.BytesIO(data))
     install_daqp(tmp_path / "given", daqp_source)
+    unpacked_in = tmp_path / "system-temp" / "inner"  # where the archive is unpacked: a member two folders up lands
+    unpacked_in.mkdir(parents=True)  # in system-temp/inner itself
+    monkeypatch.setattr(tempfile, "tempdir", str(unpacked_in))
     assert install_daqp(tmp_path / "repacked", repacked) == str(repacked)
-    copied = {p.relative_to(tmp_path / "repacked").as_posix(): p.read_bytes()
-              for p in (tmp_path / "repacked").rglob("*") if p.is_file()}
-    given = {p.relative_to(tmp_path / "given").as_posix(): p.read_bytes()
-             for p in (tmp_path / "given").rglob("*") if p.is_file()}
-    assert copied == given and "daqp/include/api.h" in copied
-    assert not list(tmp_path.parent.rglob("outside.txt"))
+    copied = files_of(tmp_path / "repacked")
+    assert copied == files_of(tmp_path / "given") and "daqp/include/api.h" in copied
+    assert not list(tmp_path.rglob("outside.txt")) and list(unpacked_in.iterdir()) == []

@@ -317,23 +317,6 @@ def test_the_cortex_m4_build_compiles_every_source_as_the_readme_says(tmp_path, 
             for name, obj in zip(sources, objects)]
 
 
-def test_the_mpc_export_carries_daqps_sources_and_licence_from_its_distribution(exports, daqp_source):
-    """The independent source is DAQP's source distribution itself, read here with tarfile: the export's daqp/
-    holds its C sources and headers byte for byte and its MIT licence (which the README points to and which its
-    terms require to travel with the code), and nothing else of it (its Python, its tests)."""
-    import tarfile
-
-    folder = exports("mpc", "figure8_fast") / "daqp"
-    with tarfile.open(daqp_source) as archive:
-        members = {m.name.split("/", 1)[1]: m for m in archive.getmembers() if m.isfile() and "/" in m.name}
-        wanted = {name: archive.extractfile(m).read() for name, m in members.items()
-                  if name == "LICENSE" or (name.startswith(("csrc/src/", "csrc/include/"))
-                                           and name.endswith((".c", ".h")) and name.count("/") == 2)}
-    assert b"MIT" in wanted["LICENSE"] and len(wanted) > 20
-    copied = {p.relative_to(folder).as_posix(): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
-    assert copied == {name.removeprefix("csrc/"): data for name, data in wanted.items()}
-
-
 def test_the_mpc_export_fetches_daqp_with_pip_or_says_how_to_give_it(tmp_path, monkeypatch, daqp_source):
     """Without --daqp-source the export asks pip for DAQP's source distribution of the version installed: here pip
     is pointed at a folder holding it (no index, as on a machine with a local mirror), and the export's daqp/ is the

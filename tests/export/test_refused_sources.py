@@ -12,9 +12,10 @@ from __future__ import annotations
 import io
 import shutil
 import tarfile
+import tempfile
 
 import pytest
-from export_cases import MARKS
+from export_cases import MARKS, files_of
 
 from quadsim.cli import main
 from quadsim.errors import UserError
@@ -34,15 +35,14 @@ def _archive(path, members: dict[str, bytes]):
     return path
 
 
-def _files(folder) -> dict[str, bytes]:
-    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in folder.rglob("*")
-            if p.is_file() and ".build" not in p.relative_to(folder).parts}
-
-
-def test_an_archive_that_cannot_be_unpacked_is_refused_naming_it_and_writes_nothing_outside(tmp_path, daqp_source):
+def test_an_archive_that_cannot_be_unpacked_is_refused_naming_it_and_writes_nothing_outside(tmp_path, monkeypatch,
+                                                                                          daqp_source):
     """Not a gzip file, a distribution cut in half, and a member whose path climbs out of the folder it is unpacked
     into (``daqp-0/csrc/../../../escaped.c``, which the ``data`` filter refuses): one line each, naming the flag,
     the file and why; the escaped file is nowhere."""
+    unpacked_in = tmp_path / "system-temp" / "inner"  # the archive is unpacked in a temporary folder made here:
+    unpacked_in.mkdir(parents=True)  # the escaping member would land in system-temp/inner itself
+    monkeypatch.setattr(tempfile, "tempdir", str(unpacked_in))
     (tmp_path / "text.tar.gz").write_text("not DAQP")
     data = daqp_source.read_bytes()
     (tmp_path / "half.tar.gz").write_bytes(data[: len(data) // 2])
@@ -59,7 +59,7 @@ def test_an_archive_that_cannot_be_unpacked_is_refused_naming_it_and_writes_noth
         assert message.startswith(f"--daqp-source: {source}: cannot be unpacked ({why}") and "\n" not in message
         assert message.endswith(")")
     assert not (tmp_path / "out").exists()
-    assert not [p for p in tmp_path.parent.rglob("escaped.c")]
+    assert not list(tmp_path.rglob("escaped.c")) and list(unpacked_in.iterdir()) == []
 
 
 def test_a_tgz_is_taken_as_the_tar_gz_it_is(tmp_path, daqp_source):
@@ -69,7 +69,7 @@ def test_a_tgz_is_taken_as_the_tar_gz_it_is(tmp_path, daqp_source):
     shutil.copy2(daqp_source, short)
     install_daqp(tmp_path / "long", daqp_source)
     assert install_daqp(tmp_path / "short", short) == str(short)
-    assert _files(tmp_path / "short") == _files(tmp_path / "long") and _files(tmp_path / "short")
+    assert files_of(tmp_path / "short") == files_of(tmp_path / "long") and files_of(tmp_path / "short")
 
 
 def test_sources_without_daqps_c_are_refused_naming_where_they_came_from(tmp_path):
@@ -112,7 +112,7 @@ def test_a_re_export_that_cannot_get_daqp_keeps_the_previous_export(tmp_path, mo
     exported over an MPC's export then takes DAQP's folder away (the LQR does not use it)."""
     folder = tmp_path / "mpc"
     export("hover", "mpc", folder, daqp_source=daqp_source)
-    before = _files(folder)
+    before = files_of(folder)
     assert "daqp/include/api.h" in before and MANIFEST in before
     empty = tmp_path / "empty"
     empty.mkdir()
@@ -120,6 +120,6 @@ def test_a_re_export_that_cannot_get_daqp_keeps_the_previous_export(tmp_path, mo
     monkeypatch.setenv("PIP_FIND_LINKS", str(empty))
     with pytest.raises(UserError, match="^exporting the MPC needs DAQP's C sources: pip download "):
         export("hover", "mpc", folder)
-    assert _files(folder) == before
+    assert files_of(folder) == before
     export("hover", "model3", folder)
     assert not (folder / "daqp").exists() and (folder / MANIFEST).is_file()
