@@ -115,9 +115,9 @@ def test_a_reading_is_the_latest_delivered():
     """A reading taken at sample r arrives latency samples later: a continuous channel's at k is the one taken at
     k - latency, one read every 5 samples the latest of those taken at multiples of 5; before the first delivery
     the reading at t = 0 stands in."""
-    timed = ChannelSchedule(ChannelClock("position", latency=7, period=5), S.POSITION, np.zeros((10, 3)), 5)
+    timed = ChannelSchedule(ChannelClock("position", latency=7, period=5), np.zeros((10, 3)), 5)
     assert [timed.reading(k) for k in (0, 6, 7, 11, 12, 16, 17)] == [0, 0, 0, 0, 5, 5, 10]
-    continuous = ChannelSchedule(ChannelClock("position", latency=7), S.POSITION, np.zeros((10, 3)), 5)
+    continuous = ChannelSchedule(ChannelClock("position", latency=7), np.zeros((10, 3)), 5)
     assert [continuous.reading(k) for k in (0, 7, 8, 20)] == [0, 0, 1, 13]
 
 

@@ -64,6 +64,7 @@ Recorder
 Stale
 Short
 ImuLog
+FixesOnly
 Gained
 Documented
 undocumented

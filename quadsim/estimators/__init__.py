@@ -20,8 +20,9 @@ When it is called, in the order of a flight:
 * ``reset(x0)`` once, before anything else, with the believed initial 12-state (the flight's start);
 * ``imu(t, gyro, accel)`` with every IMU reading as it is delivered (``[sensors.imu]``): body rates (rad/s) and
   specific force (m/s^2), both (3,) in the body frame (x forward, y left, z up) at the vehicle's ``imu`` site,
-  errors included; t (s) when it was taken. A flight without an IMU makes no such call; readings that arrive at
-  the same sample as a fix come first;
+  errors included; t (s) when it was taken. A flight without an IMU makes no such call, nor does one whose
+  estimator has no ``imu`` (its fixes arrive all the same); readings that arrive at the same sample as a fix come
+  first;
 * ``fix(t, channel, value)`` with every reading of another channel as it is delivered: ``channel`` is one of
   ``quadsim.state.CHANNELS`` (``position``, ``velocity``, ``attitude``, ``rate``) and ``value`` (3,) its entries
   of the 12-state, in the state's units and order (m; m/s; ZYX Euler angles in rad; their rates in rad/s); t (s)

@@ -197,7 +197,7 @@ def build_flight(plan: FlightPlan, cache: BuildCache | None = None) -> Flight:
         c: (getattr(scenario.sensors, c).dropouts, getattr(scenario.sensors, c).dropout_probability)
         for c in sensors if getattr(scenario.sensors, c).drops}
     sensing = Sensing(schedules(clocks, updates_every, n_samples, noise, noise_levels.per_state(), scenario.seed,
-                                drops, clock.sample_dt),
+                                clock.sample_dt, drops),
                       updates_every, clock.sample_dt, noisy=bool(clock.channels) or bool(np.any(noise)),
                       imu=None if imu is None or clock.imu is None else
                       ImuReadings(clock.imu, _imu_errors(imu.figures(), clock.imu, n_samples, clock.sample_dt,

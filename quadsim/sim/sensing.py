@@ -42,13 +42,12 @@ class ChannelClock:
 
 @dataclass(frozen=True, eq=False)
 class ChannelSchedule:
-    """A channel's clock, its state entries and its readings' noise: a reading taken at sample r carries row
-    ``r // noise_every`` of ``noise`` (same units as the state entries). ``lost[i]`` says whether reading i is
-    lost (empty: none is); a channel with a rate numbers its readings by when they are taken (r // period), one
-    without by the control update that delivers them."""
+    """A channel's clock and its readings' noise: a reading taken at sample r carries row ``r // noise_every`` of
+    ``noise`` (same units as the channel's state entries, ``quadsim.vehicle.state.CHANNELS``). ``lost[i]`` says
+    whether reading i is lost (empty: none is); a channel with a rate numbers its readings by when they are taken
+    (r // period), one without by the control update that delivers them."""
 
     clock: ChannelClock
-    states: np.ndarray
     noise: np.ndarray
     noise_every: int
     lost: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
@@ -99,11 +98,12 @@ class ImuReadings:
     def __init__(self, clock: ChannelClock, errors: np.ndarray):
         assert clock.period is not None  # an IMU is read at a rate of its own
         self.period, self.latency, self.errors = clock.period, clock.latency, errors
-        self.values = errors.copy()
+        self.values = np.empty_like(errors)
         """(readings, 6) the readings as taken: truth plus error, filled as the flight goes"""
-        self.taken = self.delivered = 0
+        self.start()
 
     def start(self) -> None:
+        """Before a flight's first sample: no reading taken yet."""
         self.values[:] = self.errors
         self.taken = self.delivered = 0
 
@@ -130,7 +130,7 @@ class Sensing:
     estimator when they arrive, and the IMU's.
 
     Args:
-        schedules: one per channel the scenario provides (an estimator never hears of the others).
+        schedules: one per channel the scenario provides (at least one; an estimator never hears of the others).
         updates_every: samples per control update; sample_dt: s per sample.
         noisy: whether readings carry their noise (False: a flight without noise or timing, whose readings are the
             state's entries exactly).
@@ -144,11 +144,8 @@ class Sensing:
         self.exact = not noisy and all(s.clock == ChannelClock(s.clock.name, 0) and not s.lost.any()
                                        for s in schedules)
         """every channel provided is read at each update, on time, without noise and without a loss"""
-        self.horizon = max((s.clock.latency for s in schedules), default=0)
+        self.horizon = max(s.clock.latency for s in schedules)
         """samples: the largest latency"""
-        self._next = [0] * len(schedules)
-        self.next = 0
-        """the sample at which the next reading arrives"""
         self._channels = [(s, S.CHANNEL_SLICES[s.clock.name],
                            s.clock == ChannelClock(s.clock.name, 0) and not s.lost.size, s.clock.name)
                           for s in schedules]  # what deliver reads of each, worked out once
@@ -159,11 +156,13 @@ class Sensing:
                 taken = s.taken(numbers, updates_every)
                 keep = taken > 0  # a channel read at each update re-delivers nothing while its latency runs
                 self._lost[s.clock.name] = taken[keep], s.delivery(numbers[keep], updates_every)
+        self.start()
 
     def start(self) -> None:
         """Before the first sample of a flight: every channel's first reading arrives at sample 0."""
         self._next = [0] * len(self.schedules)
         self.next = 0
+        """the sample at which the next reading arrives"""
         if self.imu is not None:
             self.imu.start()
 
@@ -175,20 +174,23 @@ class Sensing:
         self._imu_next()
 
     def _imu_next(self) -> None:
-        assert self.imu is not None
-        arrives = self.imu.next_delivery
-        if arrives >= 0 and self.imu.delivered < self.imu.taken and (self.next < 0 or arrives < self.next):
-            self.next = arrives
+        """``next`` brought forward to the IMU's next reading, if one is taken and arrives earlier."""
+        imu = self.imu
+        assert imu is not None
+        if imu.delivered < imu.taken and imu.next_delivery < self.next:
+            self.next = imu.next_delivery
 
     def deliver(self, X: np.ndarray, k: int, fix: Fix, imu: ImuCall | None = None) -> None:
         """Hand ``fix`` every reading that arrives at sample k, read from the true states ``X`` (rows 0..k
-        recorded), in channel order, after ``imu`` the IMU's readings that arrive then."""
+        recorded), in channel order, after ``imu`` the IMU's readings that arrive then (an estimator without
+        ``imu`` is handed none, and the IMU's readings go on arriving)."""
         readings = self.imu
-        if readings is not None and imu is not None:
+        if readings is not None:
             while readings.delivered < readings.taken and readings.next_delivery == k:
-                i = readings.delivered
-                row = readings.values[i]
-                imu(i * readings.period * self.sample_dt, row[:3], row[3:])
+                if imu is not None:
+                    i = readings.delivered
+                    row = readings.values[i]
+                    imu(i * readings.period * self.sample_dt, row[:3], row[3:])
                 readings.delivered += 1
         nexts, every, noisy = self._next, self.updates_every, self.noisy
         for i, (s, entries, plain, name) in enumerate(self._channels):
@@ -214,7 +216,7 @@ class Sensing:
         within the first ``rows`` samples; None without an IMU."""
         if self.imu is None:
             return None
-        n = min(self.imu.taken, (rows - 1) // self.imu.period + 1 if rows else 0)
+        n = min(self.imu.taken, -(-rows // self.imu.period))  # those taken at 0, period, ... before sample rows
         return np.arange(n) * (self.imu.period * self.sample_dt), self.imu.values[:n]
 
     def lost_readings(self, rows: int) -> dict[str, np.ndarray]:
@@ -228,8 +230,8 @@ Drops = Mapping[str, tuple[list[list[float]], float]]
 
 
 def schedules(clocks: tuple[ChannelClock, ...], updates_every: int, n_samples: int, update_noise: np.ndarray,
-              std: np.ndarray, seed: int, drops: Drops | None = None,
-              sample_dt: float = 0.0) -> tuple[ChannelSchedule, ...]:
+              std: np.ndarray, seed: int, sample_dt: float,
+              drops: Drops | None = None) -> tuple[ChannelSchedule, ...]:
     """The schedule of each channel: one without a rate of its own carries the update noise's columns, one with
     its own rate draws one per reading from a stream of its own (``default_rng([seed, 1, channel number])``); a
     channel in ``drops`` loses the readings taken in its intervals and each other one with its probability (a
@@ -238,20 +240,20 @@ def schedules(clocks: tuple[ChannelClock, ...], updates_every: int, n_samples: i
     Args:
         clocks: the channels provided, in ``S.CHANNELS`` order; updates_every: samples per control update;
         n_samples: samples of the flight; update_noise: (updates, 12) the noise drawn per update; std: (12,) the
-            noise's standard deviation per state entry; seed: the scenario's seed; drops: what each channel loses;
-        sample_dt: s per sample (to place the intervals).
+            noise's standard deviation per state entry; seed: the scenario's seed; sample_dt: s per sample (to place
+        the intervals); drops: what each channel loses.
     """
     out = []
     for clock in clocks:
         states = S.CHANNELS[clock.name]
         number = list(S.CHANNELS).index(clock.name)
         if clock.period is None:
-            schedule = ChannelSchedule(clock, states, np.ascontiguousarray(update_noise[:, states]), updates_every)
+            schedule = ChannelSchedule(clock, np.ascontiguousarray(update_noise[:, states]), updates_every)
             readings = update_noise.shape[0]
         else:
             readings = (n_samples - 1) // clock.period + 1
             noise = np.random.default_rng([seed, 1, number]).standard_normal((readings, len(states))) * std[states]
-            schedule = ChannelSchedule(clock, states, noise, clock.period)
+            schedule = ChannelSchedule(clock, noise, clock.period)
         if drops and clock.name in drops:
             intervals, probability = drops[clock.name]
             taken = schedule.taken(np.arange(readings), updates_every) * sample_dt
@@ -259,6 +261,6 @@ def schedules(clocks: tuple[ChannelClock, ...], updates_every: int, n_samples: i
             for t0, t1 in intervals:
                 lost |= (taken >= t0) & (taken < t1)
             lost[0] = False  # the reading at t = 0 always arrives
-            schedule = ChannelSchedule(clock, states, schedule.noise, schedule.noise_every, lost)
+            schedule = ChannelSchedule(clock, schedule.noise, schedule.noise_every, lost)
         out.append(schedule)
     return tuple(out)
