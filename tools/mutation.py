@@ -64,12 +64,13 @@ GROUPS = [
                                                        "tests/test_dropouts.py")),
     Group("mpc", ("controllers/mpc.py",),
           ("tests/test_mpc.py", "tests/test_mpc_constraints.py", "tests/test_pinned.py", "tests/test_heading.py",
-           "tests/test_delay_margin.py")),
+           "tests/test_delay_margin.py", "tests/test_mpc_linear_law.py")),
     Group("interrupts", ("quadsim/interrupts.py",), ("tests/test_interrupts.py",)),
     Group("endings", ("quadsim/sim/endings.py",), ("tests/test_endings.py", "tests/test_sim.py", "tests/test_api.py",
                                                    "tests/test_battery.py")),
     Group("sensing", ("quadsim/sim/sensing.py",), ("tests/test_timing.py", "tests/test_estimators.py",
-                                                   "tests/test_dropouts.py", "tests/test_imu.py")),
+                                                   "tests/test_dropouts.py", "tests/test_imu.py",
+                                                   "tests/test_sensing_edges.py")),
     Group("imu", ("quadsim/vehicle/imu.py",), ("tests/test_imu.py",)),
     Group("estimators", ("quadsim/estimators/base.py", "quadsim/estimators/measured.py",
                          "quadsim/estimators/predicted.py", "quadsim/estimators/registry.py"),
@@ -89,14 +90,15 @@ GROUPS = [
     Group("vehicles", ("quadsim/vehicle/params.py", "quadsim/sim/vehicle_file.py", "quadsim/vehicle/catalogue.py"),
           ("tests/test_model.py", "tests/test_mixer.py", "tests/test_vehicle_check.py", "tests/test_vehicles.py",
            "tests/test_crazyflie_rotorpy.py", "tests/test_vehicle_params.py")),
-    Group("export", ("quadsim/export/law.py", "quadsim/export/csource.py", "quadsim/export/toolchain.py",
-                     "quadsim/export/flown.py", "quadsim/export/folder.py", "quadsim/export/manifest.py",
-                     "quadsim/export/daqp_source.py"),
-          # every export test builds C, so the module is slow for its time alone; all of them, in-process
-          # and each mutant's run makes its exports and fetches DAQP's sources again, work the recording charged
-          # to the first test asking (a session fixture, a module's cache): without it a few CPU seconds cut the
-          # tests of a mutant that would have failed them
-          ("tests/export",), marks="", timeout_constant=20.0),
+    # the export package in three groups, each measured within a sitting (the whole of it, 1890 mutants, takes
+    # some four hours on two cores): every export test builds C, so the tests are slow for their time alone; all
+    # of them, in-process, and each mutant's run makes its exports and fetches DAQP's sources again, work the
+    # recording charged to the first test asking (a session fixture, a module's cache): without the larger
+    # constant a few CPU seconds cut the tests of a mutant that would have failed them
+    *(Group(name, modules, ("tests/export",), marks="", timeout_constant=20.0) for name, modules in (
+        ("export_c", ("quadsim/export/law.py", "quadsim/export/csource.py", "quadsim/export/manifest.py")),
+        ("export_build", ("quadsim/export/toolchain.py", "quadsim/export/daqp_source.py")),
+        ("export_folder", ("quadsim/export/folder.py", "quadsim/export/flown.py")))),
     Group("import_path", ("quadsim/import_path.py",), ("tests/test_import_path.py", "tests/test_api.py",
                                                        "tests/test_messages.py")),
     Group("build_cache", ("quadsim/sim/build_cache.py",), ("tests/test_build_cache.py",)),
