@@ -64,7 +64,8 @@ GROUPS = [
                                                        "tests/test_dropouts.py")),
     Group("mpc", ("controllers/mpc.py",),
           ("tests/test_mpc.py", "tests/test_mpc_constraints.py", "tests/test_pinned.py", "tests/test_heading.py",
-           "tests/test_delay_margin.py", "tests/test_mpc_linear_law.py")),
+           "tests/test_delay_margin.py", "tests/test_mpc_linear_law.py",
+           "tests/test_mpc_estimate.py")),
     Group("interrupts", ("quadsim/interrupts.py",), ("tests/test_interrupts.py",)),
     Group("endings", ("quadsim/sim/endings.py",), ("tests/test_endings.py", "tests/test_sim.py", "tests/test_api.py",
                                                    "tests/test_battery.py")),
@@ -128,7 +129,8 @@ def prepare(work: Path, group: Group, resume: bool = False) -> Path:
     one the survivors of the functions it reaches). A function added since the last run is credited only to the
     new or edited tests that reach it (mutmut collects the others' coverage on a full run alone): its mutants
     survive every test that is not among them, so a function added under existing tests needs a run without
-    ``resume``."""
+    ``resume``. A group whose tests changed in ``GROUPS`` (a file added to its list) is run again whole: mutmut
+    reads the new selection as a change of its configuration and forgets every verdict."""
     target = work / group.name
     files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True,
                            text=True, check=True).stdout.split()
