@@ -157,8 +157,10 @@ def prepare(work: Path, group: Group, resume: bool = False) -> Path:
         f"pytest_add_cli_args_test_selection = {json.dumps(selection)}",
         'pytest_add_cli_args = ["-n", "0"]',  # mutmut runs its tests in its own process: no xdist workers
         # a mutant that loops for ever is cut at 6x its tests' CPU time (mutmut's default, 30x, spends a quarter of
-        # an hour on one whose tests fly for thirty seconds); the flights are deterministic, and CPU time does not
-        # grow with the machine's load
+        # an hour on one whose tests fly for thirty seconds); the flights are deterministic. mutmut (3.10) also
+        # cuts a run at half that limit in wall time, 3x: on a machine running more than the two children on two
+        # cores (two groups at once, say), a survivor whose tests take long is cut as a timeout that is no kill, so
+        # run one group at a time and run a loaded run's timeouts again (mutmut run NAME ... in the group's copy)
         "timeout_multiplier = 3.0",
         f"timeout_constant = {group.timeout_constant!r}",
         'also_copy = ["models", "scenarios", "examples", "docs", "README.md", "benchmarks"]', "",
