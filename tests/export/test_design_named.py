@@ -1,5 +1,6 @@
-"""An export says which design it is, whichever kind of controller that design is (a state feedback, a preview law,
-the DLQR + Kalman of model 6, the MPC), and a design without a C form is refused with what can be exported.
+"""An export says which design it is, whichever kind of controller that design is (a state feedback, the DLQR +
+Kalman of model 5, the receding horizon of model 6), and a design without a C form is refused with what can be
+exported.
 
 Independent sources: the design the user asked for (its name in the manifest and in the banner heading both
 files) and the command line's one-line refusal as the user reads it.
@@ -19,7 +20,7 @@ from quadsim.export.folder import export
 pytestmark = MARKS
 
 
-@pytest.mark.parametrize("design", ["model1", "model4", "model6"])
+@pytest.mark.parametrize("design", ["model1", "model5", "model6"])
 def test_the_manifest_and_the_banner_name_the_design_exported(tmp_path, design):
     folder = tmp_path / design
     export("hover", design, folder)
