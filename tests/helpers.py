@@ -120,3 +120,38 @@ def fast_cases(values, *fast, ids=None):
     ids = list(ids) if ids is not None else [None] * len(values)
     return [pytest.param(v, id=i, marks=() if (v if i is None else i) in fast else pytest.mark.extended)
             for v, i in zip(values, ids)]
+
+
+def _law_residual(flight, law, scale: float, updates: int = 80) -> tuple[float, float]:
+    """A controller's own updates against its small-signal ``law`` (``controllers.base.LinearLaw``): the flight's
+    controller reset at hover and fed ``updates`` deviations of standard deviation ``scale`` (m, m/s, rad, rad/s;
+    the same draws for every scale); returns (the largest difference of their wrenches from the law's, the largest
+    wrench deviation), N and N m. First order: the difference falls with the square of ``scale``."""
+    import numpy as np
+
+    ctrl, reference = flight.controller, flight.reference_samples()
+    hover = reference.x[0].copy()
+    rng = np.random.default_rng(7)
+    ctrl.reset(hover.copy(), reference)
+    trim = ctrl.update(0, 0.0, hover.copy())
+    ctrl.reset(hover.copy(), reference)
+    s = np.zeros(law.A.shape[0])
+    worst = largest = 0.0
+    for j in range(updates):
+        e = rng.normal(0.0, scale, hover.size)
+        u = ctrl.update(j, j / flight.rate_hz, hover + e) - trim
+        w = law.C @ s + law.D @ e
+        s = law.A @ s + law.B @ e
+        worst, largest = max(worst, np.abs(u - w).max()), max(largest, np.abs(u).max())
+    return worst, largest
+
+
+def assert_law_is_first_order(flight, law) -> None:
+    """The flight's controller and its small-signal ``law`` differ by second-order terms only: fed deviations a
+    hundredth as large, the difference is a ten-thousandth (plus rounding), and at 1e-3 it is under a hundredth of
+    the response."""
+    big, response = _law_residual(flight, law, 1e-3)
+    small, _ = _law_residual(flight, law, 1e-5)
+    assert response > 1e-4  # the law acts
+    assert small < 1e-3 * big + 1e-12  # the difference falls with the square of the input: second order
+    assert big < 1e-2 * response

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import assert_law_is_first_order
 
 from quadsim.batch import delay_margin as D
 from quadsim.controllers import registry
@@ -38,31 +39,10 @@ def test_the_linear_law_is_the_controllers_own_to_first_order(trial, controller)
     """The controller's own update (not its matrices) fed small deviations from hover: what the law says differs by
     second-order terms only (a hundredth of the input, a ten-thousandth of the difference)."""
     flight = prepare_flight(trial, controller, "linear")
-    ctrl, reference = flight.controller, flight.reference_samples()
-    law = ctrl.linear_law()
-    hover = reference.x[0].copy()
+    law = flight.controller.linear_law()
+    hover = flight.reference_samples().x[0]
     assert hover[S.Z] == 1.0 and not hover[[S.X, S.Y, S.PSI]].any()
-
-    def largest_difference(scale: float) -> tuple[float, float]:
-        rng = np.random.default_rng(7)
-        ctrl.reset(hover.copy(), reference)
-        trim = ctrl.update(0, 0.0, hover.copy())
-        ctrl.reset(hover.copy(), reference)
-        s = np.zeros(law.A.shape[0])
-        worst = largest = 0.0
-        for j in range(80):
-            e = rng.normal(0.0, scale, S.NX)
-            u = ctrl.update(j, j / flight.rate_hz, hover + e) - trim
-            w = law.C @ s + law.D @ e
-            s = law.A @ s + law.B @ e
-            worst, largest = max(worst, np.abs(u - w).max()), max(largest, np.abs(u).max())
-        return worst, largest
-
-    big, response = largest_difference(1e-3)
-    small, _ = largest_difference(1e-5)
-    assert response > 1e-4  # the law acts
-    assert small < 1e-3 * big + 1e-12  # the difference falls with the square of the input: second order
-    assert big < 1e-2 * response
+    assert_law_is_first_order(flight, law)
 
 
 @pytest.mark.parametrize("d", [0, 3, 5, 7, 12, 23])

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import assert_law_is_first_order
 
 from quadsim.batch import delay_margin as D
 from quadsim.sim.flight import prepare_flight
@@ -20,26 +21,14 @@ from quadsim.sim.flight import prepare_flight
                          ids=["qp-at-every-update", "reference-heading"])
 def test_without_the_explicit_step_the_law_is_the_updates_own_to_first_order(options):
     """The same law as the default MPC's (the closed form the explicit step flies, 1e-9), and what the QP's
-    updates do with deviations of 1e-4 (m, m/s, rad, rad/s) from hover to a thousandth of their response."""
+    updates do with small deviations from hover to first order (the difference falls with the input's square), as
+    tests/test_delay_margin.py asks of every design."""
     trial = D.hover_trial()
     default = prepare_flight(trial, "mpc", "linear").controller.linear_law()
     flight = prepare_flight(trial, "mpc", "linear", options=options)
-    ctrl, reference = flight.controller, flight.reference_samples()
+    ctrl = flight.controller
     assert ctrl._explicit is None  # the path under test: no closed-form step to take the law from
     law = ctrl.linear_law()
     for name in ("A", "B", "C", "D"):
         np.testing.assert_allclose(getattr(law, name), getattr(default, name), rtol=0, atol=1e-9, err_msg=name)
-    hover = reference.x[0].copy()
-    ctrl.reset(hover.copy(), reference)
-    trim = ctrl.update(0, 0.0, hover.copy())
-    ctrl.reset(hover.copy(), reference)
-    rng = np.random.default_rng(3)
-    s = np.zeros(law.A.shape[0])
-    worst = largest = 0.0
-    for j in range(40):
-        e = rng.normal(0.0, 1e-4, 12)
-        u = ctrl.update(j, j / flight.rate_hz, hover + e) - trim
-        w = law.C @ s + law.D @ e
-        s = law.A @ s + law.B @ e
-        worst, largest = max(worst, np.abs(u - w).max()), max(largest, np.abs(u).max())
-    assert largest > 1e-5 and worst < 1e-3 * largest
+    assert_law_is_first_order(flight, law)
