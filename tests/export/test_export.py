@@ -129,7 +129,9 @@ def test_what_has_no_c_form_is_refused_in_one_line(tmp_path, capsys):
     assert main(["export", "mpc", "--scenario", "hover", "--out", str(tmp_path / "b"),
                  "--option", "time_budget=0.01"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
-    assert "has no C form" in lines[0] and "time_budget has no C form" in lines[1]
+    assert lines[0] == ("quadsim: error: controller mine:PD: has no C form (quadsim exports its built-in designs, "
+                        "models 1-6 and the MPC)")
+    assert "time_budget has no C form" in lines[1]
     assert not (tmp_path / "pd").exists() and not (tmp_path / "b").exists()
 
 
